@@ -1,0 +1,87 @@
+cmake_minimum_required(VERSION 3.25)
+project(calfree VERSION 0.1.0 DESCRIPTION "Calibration-free hand-eye robot control via a database"
+        LANGUAGES C CXX)
+
+option(CALFREE_BUILD_TESTS "Build the test suite" ON)
+option(CALFREE_BUILD_BENCHMARKS "Build the benchmarks" ON)
+option(CALFREE_SANITIZE "Build with sanitizers: address (ASan+UBSan) or thread (TSan)" "")
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+include(GNUInstallDirs)
+# The layout of the build folder is the layout of an install: bin/calfree, lib/ for the
+# libraries, lib/calfree/plugins/ for every plugin. The loader finds plugins relative to the
+# program, so the same rule works in both.
+set(CALFREE_PLUGIN_SUBDIR "${CMAKE_INSTALL_LIBDIR}/calfree/plugins")
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bin")
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR}")
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR}")
+set(CALFREE_PLUGIN_OUTPUT_DIR "${PROJECT_BINARY_DIR}/${CALFREE_PLUGIN_SUBDIR}")
+set(CMAKE_BUILD_RPATH_USE_ORIGIN ON)
+set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+
+if(CALFREE_SANITIZE STREQUAL "address")
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+elseif(CALFREE_SANITIZE STREQUAL "thread")
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+endif()
+
+# ---- dependencies (Debian 12 packages; scripts/install-deps.sh installs them) ----
+find_package(PkgConfig REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(SQLite3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(fmt REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(TBB REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio highgui)
+find_package(urdfdom REQUIRED)
+pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet)
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+pkg_check_modules(PLPLOT REQUIRED IMPORTED_TARGET plplot-c++)
+find_package(Threads REQUIRED)
+
+include(cmake/CalfreeWarnings.cmake)
+include(cmake/CalfreePlugin.cmake)
+
+# ---- the SDK: what plugins compile and link against ----
+add_subdirectory(plugins)
+# ---- modules ----
+add_subdirectory(learning)
+add_subdirectory(vision)
+add_subdirectory(robots)
+add_subdirectory(engine)
+
+if(CALFREE_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(CALFREE_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()
+
+# ---- install: program, plugins, SDK headers, libraries, CMake package ----
+include(CMakePackageConfigHelpers)
+install(EXPORT calfreeTargets NAMESPACE calfree:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/calfree)
+configure_package_config_file(cmake/calfreeConfig.cmake.in
+  "${PROJECT_BINARY_DIR}/calfreeConfig.cmake"
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/calfree
+  PATH_VARS CALFREE_PLUGIN_SUBDIR)
+write_basic_package_version_file("${PROJECT_BINARY_DIR}/calfreeConfigVersion.cmake"
+  COMPATIBILITY SameMinorVersion)
+install(FILES "${PROJECT_BINARY_DIR}/calfreeConfig.cmake"
+              "${PROJECT_BINARY_DIR}/calfreeConfigVersion.cmake"
+              cmake/CalfreePlugin.cmake cmake/CalfreeWarnings.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/calfree)
+install(DIRECTORY configs/ DESTINATION ${CMAKE_INSTALL_DATADIR}/calfree/configs)

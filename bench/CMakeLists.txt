@@ -1,0 +1,2 @@
+# bench/: Google Benchmark programs for the hot parts.
+find_package(benchmark REQUIRED)

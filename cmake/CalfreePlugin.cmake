@@ -1,0 +1,33 @@
+# calfree_add_plugin(NAME SOURCES src... [LINK target...])
+#
+# Builds a calfree plugin: a shared module `calfree-NAME.so` linked against calfree::sdk,
+# written into CALFREE_PLUGIN_OUTPUT_DIR (default: the current build folder) and installed into
+# the plugin folder of the prefix. The same helper builds the in-tree plugins and plugins built
+# out of tree against an installed calfree (find_package(calfree)).
+function(calfree_add_plugin name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LINK" ${ARGN})
+  if(NOT ARG_SOURCES)
+    message(FATAL_ERROR "calfree_add_plugin(${name}): SOURCES is required")
+  endif()
+  set(target calfree_plugin_${name})
+  add_library(${target} MODULE ${ARG_SOURCES})
+  target_link_libraries(${target} PRIVATE calfree::sdk ${ARG_LINK})
+  if(COMMAND calfree_warnings)
+    calfree_warnings(${target})
+  endif()
+  if(NOT CALFREE_PLUGIN_OUTPUT_DIR)
+    set(CALFREE_PLUGIN_OUTPUT_DIR "${CMAKE_CURRENT_BINARY_DIR}")
+  endif()
+  if(NOT CALFREE_PLUGIN_SUBDIR)
+    set(CALFREE_PLUGIN_SUBDIR "lib/calfree/plugins")
+  endif()
+  set_target_properties(${target} PROPERTIES
+    OUTPUT_NAME "calfree-${name}"
+    PREFIX ""
+    LIBRARY_OUTPUT_DIRECTORY "${CALFREE_PLUGIN_OUTPUT_DIR}"
+    CXX_VISIBILITY_PRESET hidden
+    VISIBILITY_INLINES_HIDDEN ON
+    BUILD_RPATH_USE_ORIGIN ON
+    INSTALL_RPATH "$ORIGIN/../..")
+  install(TARGETS ${target} LIBRARY DESTINATION "${CALFREE_PLUGIN_SUBDIR}")
+endfunction()

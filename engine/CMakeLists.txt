@@ -1,0 +1,1 @@
+# engine/: config, plugin loader, sessions, and the calfree program.

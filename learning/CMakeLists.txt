@@ -1,0 +1,2 @@
+# learning/: the database (memory table in the SDK, SQLite store here), SPSA, and the learner
+# strategies, each a plugin.

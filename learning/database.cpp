@@ -1,0 +1,107 @@
+#include <calfree/database.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace calfree {
+
+Vec3 Cell::spread_mm() const {
+  if (count < 2) return Vec3::Zero();
+  return (m2 / static_cast<double>(count - 1)).cwiseSqrt();
+}
+
+Database::Database(GridSize grid) : grid_(grid) {}
+
+// Each index is stored as a biased 16-bit field, so the packed order is the key order.
+std::uint64_t Database::pack(const Key& k) {
+  auto f = [](int v) { return static_cast<std::uint64_t>(static_cast<std::uint16_t>(v + 32768)); };
+  return (f(k.ax) << 48) | (f(k.ay) << 32) | (f(k.bx) << 16) | f(k.by);
+}
+
+Key Database::unpack(std::uint64_t p) {
+  auto f = [](std::uint64_t v) { return static_cast<int>(v & 0xffff) - 32768; };
+  return Key{f(p >> 48), f(p >> 32), f(p >> 16), f(p)};
+}
+
+std::int64_t Database::samples() const {
+  std::int64_t n = 0;
+  for (const auto& [k, c] : cells_) n += c.count;
+  return n;
+}
+
+const Cell* Database::find(const Key& key) const {
+  auto it = cells_.find(pack(key));
+  return it == cells_.end() ? nullptr : &it->second;
+}
+
+std::optional<Neighbour> Database::nearest(const Key& key, int window) const {
+  if (const Cell* c = find(key)) return Neighbour{key, *c, 0.0};
+  std::optional<Neighbour> best;
+  int best_d2 = std::numeric_limits<int>::max();
+  // the window holds (2w+1)^4 keys; scanning it in key order keeps ties deterministic
+  for (int dax = -window; dax <= window; ++dax)
+    for (int day = -window; day <= window; ++day)
+      for (int dbx = -window; dbx <= window; ++dbx)
+        for (int dby = -window; dby <= window; ++dby) {
+          const int d2 = dax * dax + day * day + dbx * dbx + dby * dby;
+          if (d2 >= best_d2) continue;
+          const Key k{key.ax + dax, key.ay + day, key.bx + dbx, key.by + dby};
+          if (const Cell* c = find(k)) {
+            best_d2 = d2;
+            best = Neighbour{k, *c, std::sqrt(static_cast<double>(d2))};
+          }
+        }
+  return best;
+}
+
+void Database::add(const Sample& s, std::int64_t stamp) {
+  Cell& c = cells_[pack(s.key)];
+  const double n = static_cast<double>(++c.count);
+  const Vec3 delta = s.deviation_mm - c.mean_mm;
+  c.mean_mm += delta / n;
+  c.m2 += delta.cwiseProduct(s.deviation_mm - c.mean_mm);
+  c.best_J = c.count == 1 ? s.final_J : std::min(c.best_J, s.final_J);
+  c.updated = std::max(c.updated, stamp);
+}
+
+void Database::merge(const Database& other) {
+  for (const auto& [packed, o] : other.cells_) {
+    auto it = cells_.find(packed);
+    if (it == cells_.end()) {
+      cells_.emplace(packed, o);
+      continue;
+    }
+    Cell& c = it->second;
+    // Chan et al.'s pairwise combination of means and sums of squares
+    const double na = static_cast<double>(c.count), nb = static_cast<double>(o.count);
+    const double n = na + nb;
+    const Vec3 delta = o.mean_mm - c.mean_mm;
+    c.mean_mm += delta * (nb / n);
+    c.m2 += o.m2 + delta.cwiseProduct(delta) * (na * nb / n);
+    c.count += o.count;
+    c.best_J = std::min(c.best_J, o.best_J);
+    c.updated = std::max(c.updated, o.updated);
+  }
+}
+
+void Database::put(const Key& key, const Cell& cell) { cells_[pack(key)] = cell; }
+
+std::vector<std::pair<Key, Cell>> Database::sorted() const {
+  std::vector<std::pair<std::uint64_t, const Cell*>> order;
+  order.reserve(cells_.size());
+  for (const auto& [p, c] : cells_) order.emplace_back(p, &c);
+  std::sort(order.begin(), order.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<std::pair<Key, Cell>> out;
+  out.reserve(order.size());
+  for (const auto& [p, c] : order) out.emplace_back(unpack(p), *c);
+  return out;
+}
+
+std::int64_t Database::key_space() const {
+  const std::int64_t per_camera = static_cast<std::int64_t>(grid_.rows) * grid_.cols;
+  return per_camera * per_camera;
+}
+
+}  // namespace calfree

@@ -1,0 +1,24 @@
+# The plugin SDK: the public headers of the three plugin kinds and the library behind them
+# (parameters, camera model and grid, the episode Environment, the in-memory Database).
+add_library(calfree_sdk SHARED
+  sdk/params.cpp
+  sdk/robot.cpp
+  sdk/camera.cpp
+  sdk/environment.cpp
+  ${PROJECT_SOURCE_DIR}/learning/database.cpp)
+add_library(calfree::sdk ALIAS calfree_sdk)
+target_include_directories(calfree_sdk PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/learning/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(calfree_sdk PUBLIC Eigen3::Eigen)
+target_compile_features(calfree_sdk PUBLIC cxx_std_20)
+set_target_properties(calfree_sdk PROPERTIES EXPORT_NAME sdk VERSION ${PROJECT_VERSION}
+                      SOVERSION ${PROJECT_VERSION_MAJOR})
+calfree_warnings(calfree_sdk)
+install(TARGETS calfree_sdk EXPORT calfreeTargets
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/calfree DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(FILES ${PROJECT_SOURCE_DIR}/learning/include/calfree/database.hpp
+        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/calfree)
+install(DIRECTORY example DESTINATION ${CMAKE_INSTALL_DATADIR}/calfree)

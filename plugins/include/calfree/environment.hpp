@@ -1,0 +1,85 @@
+// The Environment: the only way a learner observes and moves during an episode. It counts moves
+// and observations, records the tip locus and J at every step (the trace), enforces the
+// episode's budget, and stops the episode (EpisodeStopped) on a robot fault or a lost target.
+// Every learner therefore works on every backend, simulated or real.
+#pragma once
+
+#include <calfree/camera.hpp>
+#include <calfree/robot.hpp>
+#include <calfree/vision.hpp>
+
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace calfree {
+
+// Thrown by Environment when the episode cannot go on: budget spent, robot fault, target lost for
+// good. The engine catches it and reports a failed episode; learners let it pass.
+class EpisodeStopped : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct EpisodeLimits {
+  int max_moves = 300;         // moves per episode (each move_by counts one)
+  int max_observations = 600;  // observations per episode
+};
+
+// One observation, with what the grid makes of it.
+struct View {
+  Observation obs;
+  bool complete = false;  // both markers in both cameras
+  Key key;                // valid only when complete
+  double J = 0;           // d1 + d2, px; valid only when complete
+};
+
+struct TraceStep {
+  int index = 0;
+  double time_s = 0;
+  Vec3 tip_mm = Vec3::Zero();  // robot's own tip position, base frame
+  bool complete = false;
+  double J = 0;
+  Key key;
+  std::string action;  // what led here: "start", "database", "neighbour", "perturb", "update",
+                       // "return", ...
+};
+
+class Environment {
+ public:
+  Environment(Robot& robot, Vision& vision, const CameraRig& rig, EpisodeLimits limits = {});
+
+  // Observes and records a trace step labelled `action`. Throws EpisodeStopped when the
+  // observation budget is spent.
+  const View& observe(const std::string& action = "observe");
+  // The last observation (observe() must have been called once).
+  const View& last() const;
+  // Moves the tip; counts one move. Throws EpisodeStopped when the move budget is spent or the
+  // robot faulted. Other statuses (clamped, unreachable, timeout, collision) are returned.
+  MoveResult move_by(const Vec3& delta_mm);
+  // The robot's own tip position in its base frame (known to any servo controller; no camera
+  // calibration is involved).
+  Vec3 tip_mm();
+
+  int moves() const { return moves_; }
+  int observations() const { return observations_; }
+  const std::vector<TraceStep>& trace() const { return trace_; }
+  const Grid& grid() const { return grid_; }
+  const EpisodeLimits& limits() const { return limits_; }
+  // Simulation only, for reports (learners must not use it): distance tip marker to target
+  // surface centre, mm. nullopt on hardware.
+  std::optional<double> true_error_mm();
+
+ private:
+  Robot& robot_;
+  Vision& vision_;
+  Grid grid_;
+  EpisodeLimits limits_;
+  int moves_ = 0;
+  int observations_ = 0;
+  std::optional<View> last_;
+  std::vector<TraceStep> trace_;
+};
+
+}  // namespace calfree

@@ -1,0 +1,50 @@
+// The learner plugin kind: a strategy that runs one reaching episode through the Environment,
+// reading the database and returning the samples it learned. Strategies: spsa,
+// neighbour_spsa (the paper's three movement patterns), database_only (real time).
+//
+// Learners never write the database: they return samples, and the engine merges them (in
+// episode order, so pretraining is reproducible for any thread count).
+//
+// Thread rules: one Learner per worker; run() may be called many times, one episode at a time.
+#pragma once
+
+#include <calfree/database.hpp>
+#include <calfree/environment.hpp>
+#include <calfree/types.hpp>
+
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace calfree {
+
+// The movement pattern an episode used (paper section IV-B, Fig. 7 and 10).
+enum class Pattern {
+  Hit,        // a datum for the key: moved by it
+  Neighbour,  // a datum in the search area: moved by it, then SPSA
+  Cold,       // no datum near: SPSA from the start
+  Miss        // database_only found nothing and did not move
+};
+const char* to_string(Pattern pattern);
+
+struct EpisodeResult {
+  Pattern pattern = Pattern::Cold;
+  bool success = false;         // final J under the learner's stop_J
+  int moves = 0;
+  int observations = 0;
+  double final_J = std::numeric_limits<double>::quiet_NaN();  // px
+  Vec3 deviation_mm = Vec3::Zero();  // tip move from the start to the end of the episode
+  double tip_error_mm = std::numeric_limits<double>::quiet_NaN();  // simulation only
+  std::vector<Sample> samples;  // what the database should learn (empty for database_only)
+  std::string message;          // why it failed, when it did
+};
+
+class Learner {
+ public:
+  virtual ~Learner() = default;
+  // Runs one episode from the current pose. Throws nothing but EpisodeStopped (from env), which
+  // the engine turns into a failed result.
+  virtual EpisodeResult run(Environment& env, const Database& db, Rng& rng) = 0;
+};
+
+}  // namespace calfree

@@ -1,0 +1,114 @@
+// The plugin ABI: a plugin is a shared library exporting one C entry point,
+// `calfree_plugin_manifest`, that returns a PluginManifest. The engine's loader checks the ABI
+// version and the sizeof/alignof handshake before it calls anything else, then reads the kind,
+// name, version, schema and factory.
+//
+// A plugin author writes a class and registers it with one macro:
+//
+//   class PointRobot : public calfree::Robot {
+//    public:
+//     static calfree::Schema schema();                 // the config keys it accepts
+//     explicit PointRobot(const calfree::Params& p);   // gets its own validated section
+//     ...
+//   };
+//   CALFREE_REGISTER_ROBOT(PointRobot, "point", "1.0.0", "A point whose tip follows commands")
+//
+// Vision classes take (const Params&, const VisionContext&); learner classes take
+// (const Params&). The factory may throw (ConfigError for a bad value, anything else for a
+// failure); the loader reports it with the plugin's file and exits with status 2.
+#pragma once
+
+#include <calfree/learner.hpp>
+#include <calfree/params.hpp>
+#include <calfree/robot.hpp>
+#include <calfree/vision.hpp>
+
+#include <cstdint>
+#include <string>
+
+namespace calfree {
+
+// Bumped whenever an SDK type changes layout or a virtual method is added or reordered.
+inline constexpr std::uint32_t kAbiVersion = 1;
+
+enum class PluginKind : std::uint32_t { Robot = 1, Vision = 2, Learner = 3 };
+const char* to_string(PluginKind kind);
+
+// Sizes and alignments of the types that cross the plugin boundary, as the plugin was compiled.
+// The loader compares them with its own: a mismatch means the plugin was built against another
+// SDK or with another standard library, and calling into it would corrupt memory.
+struct AbiHandshake {
+  std::uint32_t robot_size, robot_align;
+  std::uint32_t vision_size, vision_align;
+  std::uint32_t learner_size, learner_align;
+  std::uint32_t params_size, params_align;
+  std::uint32_t observation_size, move_result_size, episode_result_size;
+  std::uint32_t string_size, vector_size;
+  std::uint32_t cxx11_abi;  // _GLIBCXX_USE_CXX11_ABI
+  friend bool operator==(const AbiHandshake&, const AbiHandshake&) = default;
+};
+
+constexpr AbiHandshake abi_handshake() {
+  return AbiHandshake{
+      sizeof(Robot),         alignof(Robot),       sizeof(Vision),
+      alignof(Vision),       sizeof(Learner),      alignof(Learner),
+      sizeof(Params),        alignof(Params),      sizeof(Observation),
+      sizeof(MoveResult),    sizeof(EpisodeResult), sizeof(std::string),
+      sizeof(std::vector<int>),
+#ifdef _GLIBCXX_USE_CXX11_ABI
+      static_cast<std::uint32_t>(_GLIBCXX_USE_CXX11_ABI)
+#else
+      0u
+#endif
+  };
+}
+
+struct PluginManifest {
+  std::uint32_t abi_version;  // kAbiVersion the plugin was built with
+  AbiHandshake handshake;     // abi_handshake() as the plugin was built
+  PluginKind kind;
+  const char* name;           // unique among plugins of all kinds: [a-z0-9_.]+
+  const char* version;        // the plugin's own version, e.g. "1.0.0"
+  const char* description;    // one line
+  Schema (*schema)();         // the keys of the plugin's config section (besides `plugin`)
+  // Exactly one factory is set, the one of `kind`. Ownership passes to the caller.
+  Robot* (*make_robot)(const Params&);
+  Vision* (*make_vision)(const Params&, const VisionContext&);
+  Learner* (*make_learner)(const Params&);
+};
+
+}  // namespace calfree
+
+#define CALFREE_PLUGIN_ENTRY_NAME "calfree_plugin_manifest"
+
+#define CALFREE_DETAIL_REGISTER(Kind, robot_f, vision_f, learner_f, Class, name, ver, desc) \
+  extern "C" __attribute__((visibility("default"))) const ::calfree::PluginManifest*       \
+  calfree_plugin_manifest() {                                                               \
+    static const ::calfree::PluginManifest manifest{                                        \
+        ::calfree::kAbiVersion, ::calfree::abi_handshake(), ::calfree::PluginKind::Kind,     \
+        name, ver, desc, &Class::schema, robot_f, vision_f, learner_f};                     \
+    return &manifest;                                                                       \
+  }
+
+// Registers a Robot subclass with constructor (const Params&).
+#define CALFREE_REGISTER_ROBOT(Class, name, version, description)                          \
+  CALFREE_DETAIL_REGISTER(                                                                 \
+      Robot,                                                                               \
+      [](const ::calfree::Params& p) -> ::calfree::Robot* { return new Class(p); }, nullptr, \
+      nullptr, Class, name, version, description)
+
+// Registers a Vision subclass with constructor (const Params&, const VisionContext&).
+#define CALFREE_REGISTER_VISION(Class, name, version, description)                          \
+  CALFREE_DETAIL_REGISTER(                                                                  \
+      Vision, nullptr,                                                                      \
+      [](const ::calfree::Params& p, const ::calfree::VisionContext& c) -> ::calfree::Vision* { \
+        return new Class(p, c);                                                             \
+      },                                                                                    \
+      nullptr, Class, name, version, description)
+
+// Registers a Learner subclass with constructor (const Params&).
+#define CALFREE_REGISTER_LEARNER(Class, name, version, description)                         \
+  CALFREE_DETAIL_REGISTER(                                                                  \
+      Learner, nullptr, nullptr,                                                            \
+      [](const ::calfree::Params& p) -> ::calfree::Learner* { return new Class(p); }, Class, \
+      name, version, description)

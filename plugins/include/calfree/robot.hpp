@@ -1,0 +1,87 @@
+// The robot plugin kind: an arm whose tip moves by commanded displacements in its base frame,
+// as the paper's servo driver does. Backends: bullet_pa10 (simulation), serial (hardware),
+// mock (tests and reading), and plugins built against the SDK.
+//
+// Thread rules: one Robot is used by one thread at a time. Different Robot objects may be
+// used from different threads at once (pretraining runs one per worker).
+//
+// Time: on hardware time passes by itself; in simulation it passes only inside move_by(),
+// home() and advance(). advance(dt) is "let dt seconds of robot time pass": the simulation
+// steps its world, hardware sleeps. The tracking loop calls it once per control period, so the
+// same loop runs on both.
+#pragma once
+
+#include <calfree/types.hpp>
+
+#include <string>
+#include <vector>
+
+namespace calfree {
+
+class SimScene;
+
+enum class MoveStatus {
+  Reached,      // settled at the commanded tip position within tolerance
+  Clamped,      // the command left the workspace box and was cut to it; settled there
+  Unreachable,  // inverse kinematics found no joint solution (limits, singularity)
+  Timeout,      // did not settle within the move timeout
+  Collision,    // the arm touched itself or the world; stopped where it was
+  Fault         // the device reported a fault or the line to it failed; the arm is stopped
+};
+const char* to_string(MoveStatus status);
+
+struct MoveResult {
+  MoveStatus status = MoveStatus::Reached;
+  Vec3 tip_mm = Vec3::Zero();        // tip position actually reached, base frame
+  Vec3 commanded_mm = Vec3::Zero();  // tip goal after clamping, base frame
+  int ik_iterations = 0;             // simulation only; 0 where unknown
+  std::string message;               // human-readable detail for anything but Reached
+  bool ok() const { return status == MoveStatus::Reached || status == MoveStatus::Clamped; }
+};
+
+struct RobotState {
+  Vec3 tip_mm = Vec3::Zero();   // tip position, base frame
+  std::vector<double> joints;   // joint positions, rad
+  bool moving = false;          // still travelling toward a streamed goal
+  double time_s = 0;            // robot time: simulated seconds, or seconds since start
+  std::string fault;            // empty unless the robot is faulted (then it refuses to move)
+};
+
+class Robot {
+ public:
+  virtual ~Robot() = default;
+
+  // Current state. Non-blocking.
+  virtual RobotState state() = 0;
+
+  // Moves the tip by `delta_mm` in the base frame, tool orientation held as at home. Blocks until
+  // the arm has settled or the move timed out. A non-finite delta throws std::invalid_argument.
+  // Never throws for a move the arm cannot make: the status says why.
+  MoveResult move_by(const Vec3& delta_mm);
+
+  // Streaming goal for real-time tracking: replaces the current goal with the absolute tip
+  // position `tip_mm` and returns at once. The arm travels toward the newest goal within its
+  // limits while time passes (advance()). Goals outside the workspace are clamped.
+  void set_goal(const Vec3& tip_mm);
+  void set_goal_by(const Vec3& delta_mm) { set_goal(state().tip_mm + delta_mm); }
+
+  // Lets `dt_s` seconds of robot time pass (simulation: steps the world; hardware: sleeps).
+  virtual void advance(double dt_s) = 0;
+
+  // Moves to the home pose (the start pose of every episode). Blocks like move_by.
+  virtual MoveResult home() = 0;
+
+  // Stops all motion at once and drops any streamed goal. Safe to call at any time, any number
+  // of times, including on a faulted robot.
+  virtual void stop() = 0;
+
+  // Optional capability: the simulated scene (visual shapes, camera mount, target ball). nullptr
+  // on hardware. Vision backends that render or project need it.
+  virtual SimScene* scene() { return nullptr; }
+
+ protected:
+  virtual MoveResult do_move_by(const Vec3& delta_mm) = 0;
+  virtual void do_set_goal(const Vec3& tip_mm) = 0;
+};
+
+}  // namespace calfree

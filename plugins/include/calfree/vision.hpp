@@ -1,0 +1,76 @@
+// The vision plugin kind: the two hand-eye cameras. Each observation says where the white tip
+// marker and the red target are in camera A and camera B. Backends: rendered (OSMesa + marker
+// detection), projected (exact pinhole projection of the simulated scene), captured (OpenCV
+// VideoCapture: devices, files, image sequences, MJPEG URLs).
+//
+// Thread rules: one Vision is used by one thread at a time; separate Vision objects may run in
+// separate threads at once (each rendered backend owns its GL context).
+#pragma once
+
+#include <calfree/camera.hpp>
+#include <calfree/types.hpp>
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+namespace calfree {
+
+class Robot;
+
+struct MarkerSighting {
+  bool visible = false;     // false: not found; px is then meaningless (never a guess)
+  Vec2 px = Vec2::Zero();   // centroid, image pixels (u right, v down), sub-pixel
+  double area_px = 0;       // blob area in pixels (0 for projected)
+};
+
+struct CameraView {
+  MarkerSighting tip;
+  MarkerSighting target;
+};
+
+struct Observation {
+  std::array<CameraView, 2> cameras;  // A, B
+  double time_s = 0;                  // robot time of the observation
+  // Both markers seen in both cameras: only then are a key and J defined.
+  bool complete() const {
+    return cameras[0].tip.visible && cameras[0].target.visible && cameras[1].tip.visible &&
+           cameras[1].target.visible;
+  }
+  // J = d1 + d2: image distance tip-target in camera A plus in camera B, px. Needs complete().
+  double J() const {
+    return (cameras[0].target.px - cameras[0].tip.px).norm() +
+           (cameras[1].target.px - cameras[1].tip.px).norm();
+  }
+};
+
+// An 8-bit BGR image, row-major, top row first (OpenCV's CV_8UC3 layout).
+struct Image {
+  int width = 0;
+  int height = 0;
+  std::vector<std::uint8_t> bgr;
+  bool empty() const { return bgr.empty(); }
+};
+
+// Context the engine gives a vision factory: the camera rig from the config's `cameras` section
+// and the robot the cameras ride on (ask robot.scene() for the simulated scene).
+struct VisionContext {
+  const CameraRig& rig;
+  Robot& robot;
+};
+
+class Vision {
+ public:
+  virtual ~Vision() = default;
+  // Takes one fresh observation (blocks for the frames; captured drains driver buffers so the
+  // frames are new). Throws BackendError when a source fails beyond its retry budget.
+  virtual Observation observe() = 0;
+  // The images behind the last observation, for recording and the live view. Backends without
+  // images (projected) return false.
+  virtual bool last_images(std::array<Image, 2>& out) const {
+    (void)out;
+    return false;
+  }
+};
+
+}  // namespace calfree

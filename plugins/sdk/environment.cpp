@@ -1,0 +1,58 @@
+#include <calfree/environment.hpp>
+#include <calfree/scene.hpp>
+
+namespace calfree {
+
+Environment::Environment(Robot& robot, Vision& vision, const CameraRig& rig, EpisodeLimits limits)
+    : robot_(robot), vision_(vision), grid_(rig), limits_(limits) {}
+
+const View& Environment::observe(const std::string& action) {
+  if (observations_ >= limits_.max_observations)
+    throw EpisodeStopped("observation budget of " + std::to_string(limits_.max_observations) +
+                         " spent");
+  ++observations_;
+  View v;
+  v.obs = vision_.observe();
+  v.complete = v.obs.complete();
+  if (v.complete) {
+    const auto& a = v.obs.cameras[0];
+    const auto& b = v.obs.cameras[1];
+    v.key = grid_.key(a.tip.px, a.target.px, b.tip.px, b.target.px);
+    v.J = v.obs.J();
+  }
+  last_ = v;
+  TraceStep step;
+  step.index = static_cast<int>(trace_.size());
+  step.time_s = v.obs.time_s;
+  step.tip_mm = robot_.state().tip_mm;
+  step.complete = v.complete;
+  step.J = v.J;
+  step.key = v.key;
+  step.action = action;
+  trace_.push_back(std::move(step));
+  return *last_;
+}
+
+const View& Environment::last() const {
+  if (!last_) throw std::logic_error("Environment::last() before the first observe()");
+  return *last_;
+}
+
+MoveResult Environment::move_by(const Vec3& delta_mm) {
+  if (moves_ >= limits_.max_moves)
+    throw EpisodeStopped("move budget of " + std::to_string(limits_.max_moves) + " spent");
+  ++moves_;
+  MoveResult r = robot_.move_by(delta_mm);
+  if (r.status == MoveStatus::Fault) throw EpisodeStopped("robot fault: " + r.message);
+  return r;
+}
+
+Vec3 Environment::tip_mm() { return robot_.state().tip_mm; }
+
+std::optional<double> Environment::true_error_mm() {
+  SimScene* scene = robot_.scene();
+  if (!scene) return std::nullopt;
+  return (scene->tip_marker() - scene->target()).norm();
+}
+
+}  // namespace calfree

@@ -1,0 +1,1 @@
+calfree_add_plugin(mock SOURCES mock_robot.cpp)

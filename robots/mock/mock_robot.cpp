@@ -1,0 +1,150 @@
+// mock: a point robot with a simulated scene, beside the real backends (ros2_control's habit).
+//
+// The tip is a point that moves exactly (or with Gaussian noise) by each command, inside a
+// workspace box; streamed goals are followed at a bounded speed as time advances. It has a
+// SimScene (tip marker, tool plate, target ball, camera mount at the tip with the base frame's
+// axes), so the projected and rendered vision backends work on it: fast, exact tests of learners
+// without Bullet. Plugin authors: this file is the smallest complete robot backend to read.
+#include <calfree/plugin.hpp>
+#include <calfree/scene.hpp>
+
+#include <algorithm>
+#include <random>
+
+namespace calfree {
+namespace {
+
+class MockRobot final : public Robot, public SimScene {
+ public:
+  // Config keys of `robot: {plugin: mock, ...}`.
+  static Schema schema() {
+    return {
+        param::vec3("home_mm", {450, 0, 600}, "mm", "tip position at home, base frame"),
+        param::vec3("workspace.min_mm", {0, -600, 100}, "mm", "lower corner of the tip box"),
+        param::vec3("workspace.max_mm", {1100, 600, 1200}, "mm", "upper corner of the tip box"),
+        param::number("noise_mm", 0.0, "mm", "std. deviation of Gaussian noise on each move", 0,
+                      100),
+        param::integer("seed", 1, "", "seed of the move noise"),
+        param::number("speed_mm_s", 500, "mm/s", "tip speed toward a streamed goal", 1, 1e5),
+        param::number("move_time_s", 0.5, "s", "robot time one move_by takes", 0, 100),
+        param::vec3("target_mm", {700, 0, 600}, "mm", "initial position of the target ball"),
+        param::number("target_radius_mm", 20, "mm", "radius of the red target ball", 1, 500),
+        param::number("marker_radius_mm", 10, "mm", "radius of the white tip marker", 1, 500),
+    };
+  }
+
+  explicit MockRobot(const Params& p)
+      : home_(p.vec3("home_mm")),
+        min_(p.vec3("workspace.min_mm")),
+        max_(p.vec3("workspace.max_mm")),
+        noise_(p.number("noise_mm")),
+        rng_(static_cast<std::uint64_t>(p.integer("seed"))),
+        speed_(p.number("speed_mm_s")),
+        move_time_(p.number("move_time_s")),
+        target_(p.vec3("target_mm")),
+        target_radius_(p.number("target_radius_mm")),
+        marker_radius_(p.number("marker_radius_mm")) {
+    if ((min_.array() >= max_.array()).any())
+      p.fail("workspace.max_mm", "must be above workspace.min_mm on every axis");
+    if (!inside(home_)) p.fail("home_mm", "lies outside the workspace box");
+    tip_ = goal_ = home_;
+  }
+
+  RobotState state() override {
+    RobotState s;
+    s.tip_mm = tip_;
+    s.joints = {tip_.x(), tip_.y(), tip_.z()};
+    s.moving = (goal_ - tip_).norm() > 1e-9;
+    s.time_s = time_;
+    return s;
+  }
+
+  void advance(double dt_s) override {
+    if (dt_s <= 0) return;
+    time_ += dt_s;
+    const Vec3 d = goal_ - tip_;
+    const double step = speed_ * dt_s;
+    tip_ = d.norm() <= step ? goal_ : Vec3(tip_ + d.normalized() * step);
+  }
+
+  MoveResult home() override {
+    tip_ = goal_ = home_;
+    time_ += move_time_;
+    return {MoveStatus::Reached, tip_, home_, 0, ""};
+  }
+
+  void stop() override { goal_ = tip_; }
+
+  SimScene* scene() override { return this; }
+
+  // SimScene
+  std::vector<VisualShape> shapes() const override {
+    std::vector<VisualShape> out;
+    VisualShape plate;
+    plate.kind = VisualShape::Kind::Box;
+    plate.size = Vec3(10, 60, 60);
+    plate.pose = Pose(Eigen::Translation3d(tip_ - Vec3(marker_radius_ + 5, 0, 0)));
+    plate.rgb = {0.35f, 0.35f, 0.4f};
+    plate.role = "tool";
+    out.push_back(plate);
+    VisualShape marker;
+    marker.kind = VisualShape::Kind::Sphere;
+    marker.size = Vec3::Constant(marker_radius_);
+    marker.pose = Pose(Eigen::Translation3d(tip_));
+    marker.rgb = {1, 1, 1};
+    marker.role = "tip_marker";
+    out.push_back(marker);
+    VisualShape ball;
+    ball.kind = VisualShape::Kind::Sphere;
+    ball.size = Vec3::Constant(target_radius_);
+    ball.pose = Pose(Eigen::Translation3d(target_));
+    ball.rgb = {0.9f, 0.05f, 0.05f};
+    ball.role = "target";
+    out.push_back(ball);
+    return out;
+  }
+  Pose mount_pose() const override { return Pose(Eigen::Translation3d(tip_)); }
+  Vec3 tip_marker() const override { return tip_; }
+  Vec3 target() const override { return target_; }
+  double target_radius_mm() const override { return target_radius_; }
+  void set_target(const Vec3& p) override { target_ = p; }
+
+ protected:
+  MoveResult do_move_by(const Vec3& delta_mm) override {
+    const Vec3 wanted = tip_ + delta_mm;
+    const Vec3 goal = clamp(wanted);
+    MoveResult r;
+    r.status = (goal - wanted).norm() > 1e-9 ? MoveStatus::Clamped : MoveStatus::Reached;
+    r.commanded_mm = goal;
+    std::normal_distribution<double> n(0.0, 1.0);
+    Vec3 noise = Vec3::Zero();
+    if (noise_ > 0) noise = Vec3(n(rng_), n(rng_), n(rng_)) * noise_;
+    tip_ = goal_ = clamp(goal + noise);
+    time_ += move_time_;
+    r.tip_mm = tip_;
+    if (r.status == MoveStatus::Clamped) r.message = "move left the workspace box; clamped";
+    return r;
+  }
+  void do_set_goal(const Vec3& tip_mm) override { goal_ = clamp(tip_mm); }
+
+ private:
+  bool inside(const Vec3& p) const {
+    return (p.array() >= min_.array()).all() && (p.array() <= max_.array()).all();
+  }
+  Vec3 clamp(const Vec3& p) const { return p.cwiseMax(min_).cwiseMin(max_); }
+
+  Vec3 home_, min_, max_;
+  double noise_;
+  std::mt19937_64 rng_;
+  double speed_, move_time_;
+  Vec3 target_;
+  double target_radius_, marker_radius_;
+  Vec3 tip_, goal_;
+  double time_ = 0;
+};
+
+}  // namespace
+}  // namespace calfree
+
+CALFREE_REGISTER_ROBOT(calfree::MockRobot, "mock", "1.0.0",
+                       "point robot with a simulated scene, for tests and as a reading example")

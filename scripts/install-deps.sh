@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# Installs calfree's build and test dependencies from Debian 12's packages.
+# Idempotent: packages already present are skipped, and apt-get runs only when
+# something is missing. Used by both README commands and by CI.
+set -euo pipefail
+
+packages=(
+  build-essential cmake pkg-config ninja-build git
+  libbullet-dev            # physics of the simulated PA-10
+  libopencv-dev            # marker detection, capture, image I/O
+  libeigen3-dev            # kinematics and inverse kinematics
+  libtbb-dev               # parallel pretraining
+  libosmesa6-dev           # offscreen rendering of the hand-eye cameras
+  libyaml-cpp-dev          # configs
+  liburdfdom-dev           # robot models
+  libsqlite3-dev sqlite3   # the database on disk
+  libcli11-dev             # the command line
+  libspdlog-dev libfmt-dev # logging and formatting
+  nlohmann-json3-dev       # --json output
+  libcpp-httplib-dev       # MJPEG camera streams of the hardware twin
+  libplplot-dev plplot-driver-cairo  # PNG figures
+  libgtest-dev libgmock-dev libbenchmark-dev  # tests and benchmarks
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#packages[@]} packages present"
+  exit 0
+fi
+
+if [ "$(id -u)" -ne 0 ]; then
+  echo "install-deps: missing packages (${missing[*]}); run as root to install them" >&2
+  exit 1
+fi
+echo "install-deps: installing ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+apt-get update -qq
+apt-get install -y -qq --no-install-recommends "${missing[@]}"
