@@ -9,6 +9,7 @@
 #include <calfree/scene.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <random>
 
 namespace calfree {
@@ -80,13 +81,23 @@ class MockRobot final : public Robot, public SimScene {
   // SimScene
   std::vector<VisualShape> shapes() const override {
     std::vector<VisualShape> out;
+    // the tool as on the PA-10: a plate 110 mm behind the tip and a rod out to the marker, so
+    // cameras mounted behind and beside the tip see the marker past the plate
     VisualShape plate;
     plate.kind = VisualShape::Kind::Box;
     plate.size = Vec3(10, 60, 60);
-    plate.pose = Pose(Eigen::Translation3d(tip_ - Vec3(marker_radius_ + 5, 0, 0)));
+    plate.pose = Pose(Eigen::Translation3d(tip_ - Vec3(110, 0, 0)));
     plate.rgb = {0.35f, 0.35f, 0.4f};
     plate.role = "tool";
     out.push_back(plate);
+    VisualShape rod;
+    rod.kind = VisualShape::Kind::Cylinder;
+    rod.size = Vec3(6, 6, 100);
+    rod.pose = Pose(Eigen::Translation3d(tip_ - Vec3(55, 0, 0)) *
+                    Eigen::AngleAxisd(M_PI / 2, Vec3::UnitY()));
+    rod.rgb = {0.3f, 0.3f, 0.3f};
+    rod.role = "tool";
+    out.push_back(rod);
     VisualShape marker;
     marker.kind = VisualShape::Kind::Sphere;
     marker.size = Vec3::Constant(marker_radius_);
@@ -118,7 +129,8 @@ class MockRobot final : public Robot, public SimScene {
     r.commanded_mm = goal;
     std::normal_distribution<double> n(0.0, 1.0);
     Vec3 noise = Vec3::Zero();
-    if (noise_ > 0) noise = Vec3(n(rng_), n(rng_), n(rng_)) * noise_;
+    if (noise_ > 0)
+      for (int i = 0; i < 3; ++i) noise[i] = n(rng_) * noise_;  // drawn in a fixed order
     tip_ = goal_ = clamp(goal + noise);
     time_ += move_time_;
     r.tip_mm = tip_;
