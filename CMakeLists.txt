@@ -54,6 +54,7 @@ find_package(Threads REQUIRED)
 
 include(cmake/CalfreeWarnings.cmake)
 include(cmake/CalfreePlugin.cmake)
+include(cmake/CalfreeSubdirs.cmake)
 
 # ---- the SDK: what plugins compile and link against ----
 add_subdirectory(plugins)

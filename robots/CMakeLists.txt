@@ -1,2 +1,3 @@
-# robots/: robot backends, each a plugin, and the robot models.
-add_subdirectory(mock)
+# robots/: robot backends, each a plugin in a folder of its own (mock, bullet_pa10, serial), and
+# models/ (URDF).
+calfree_add_subdirs()

@@ -1,0 +1,1 @@
+calfree_add_subdirs()
