@@ -1,1 +1,32 @@
-# engine/: config, plugin loader, sessions, and the calfree program.
+# engine/: config loading and validation, the plugin loader, sessions, and the calfree program.
+
+# configs/sim.yaml compiled in as the embedded default
+set(embedded "${CMAKE_CURRENT_BINARY_DIR}/embedded_config.cpp")
+add_custom_command(OUTPUT "${embedded}"
+  COMMAND ${CMAKE_COMMAND} -DIN=${PROJECT_SOURCE_DIR}/configs/sim.yaml -DOUT=${embedded}
+          -DNAME=kEmbeddedDefaultConfig -P ${PROJECT_SOURCE_DIR}/cmake/embed.cmake
+  DEPENDS ${PROJECT_SOURCE_DIR}/configs/sim.yaml ${PROJECT_SOURCE_DIR}/cmake/embed.cmake
+  COMMENT "Embedding configs/sim.yaml")
+
+add_library(calfree_engine STATIC
+  src/config.cpp
+  src/loader.cpp
+  src/sections.cpp
+  src/setup.cpp
+  "${embedded}")
+add_library(calfree::engine ALIAS calfree_engine)
+target_include_directories(calfree_engine PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(calfree_engine PUBLIC calfree::sdk yaml-cpp ${CMAKE_DL_LIBS})
+calfree_warnings(calfree_engine)
+
+add_executable(calfree
+  cli/main.cpp
+  cli/common.cpp
+  cli/cmd_plugins.cpp
+  cli/cmd_check.cpp)
+target_link_libraries(calfree PRIVATE calfree::engine CLI11::CLI11 spdlog::spdlog fmt::fmt
+                      nlohmann_json::nlohmann_json)
+target_compile_definitions(calfree PRIVATE CALFREE_VERSION="${PROJECT_VERSION}")
+calfree_warnings(calfree)
+install(TARGETS calfree RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
+#include <stdexcept>
+#include <string>
 
 namespace calfree {
 
@@ -12,6 +15,21 @@ Vec3 Cell::spread_mm() const {
 }
 
 Database::Database(GridSize grid) : grid_(grid) {}
+
+namespace {
+constexpr int kIndexMin = -32768, kIndexMax = 32767;  // a biased 16-bit field per index
+bool packable(const Key& k) {
+  for (int v : {k.ax, k.ay, k.bx, k.by})
+    if (v < kIndexMin || v > kIndexMax) return false;
+  return true;
+}
+void require_packable(const Key& k) {
+  if (!packable(k))
+    throw std::out_of_range("database key (" + std::to_string(k.ax) + ", " + std::to_string(k.ay) +
+                            ", " + std::to_string(k.bx) + ", " + std::to_string(k.by) +
+                            ") has an index outside [-32768, 32767]");
+}
+}  // namespace
 
 // Each index is stored as a biased 16-bit field, so the packed order is the key order.
 std::uint64_t Database::pack(const Key& k) {
@@ -31,31 +49,45 @@ std::int64_t Database::samples() const {
 }
 
 const Cell* Database::find(const Key& key) const {
+  if (!packable(key)) return nullptr;  // such a key cannot have been stored
   auto it = cells_.find(pack(key));
   return it == cells_.end() ? nullptr : &it->second;
 }
 
 std::optional<Neighbour> Database::nearest(const Key& key, int window) const {
   if (const Cell* c = find(key)) return Neighbour{key, *c, 0.0};
+  if (window <= 0 || cells_.empty()) return std::nullopt;
   std::optional<Neighbour> best;
-  int best_d2 = std::numeric_limits<int>::max();
-  // the window holds (2w+1)^4 keys; scanning it in key order keeps ties deterministic
+  std::int64_t best_d2 = std::numeric_limits<std::int64_t>::max();
+  auto consider = [&](const Key& k, const Cell& c) {
+    const std::int64_t dax = k.ax - key.ax, day = k.ay - key.ay, dbx = k.bx - key.bx,
+                       dby = k.by - key.by;
+    if (std::max({std::abs(dax), std::abs(day), std::abs(dbx), std::abs(dby)}) > window) return;
+    const std::int64_t d2 = dax * dax + day * day + dbx * dbx + dby * dby;
+    // nearest first; among equally near keys the smallest key, so the answer is deterministic
+    if (d2 < best_d2 || (d2 == best_d2 && k < best->key)) {
+      best_d2 = d2;
+      best = Neighbour{k, c, std::sqrt(static_cast<double>(d2))};
+    }
+  };
+  const std::int64_t side = 2 * static_cast<std::int64_t>(window) + 1;
+  if (window > 50 || static_cast<std::int64_t>(cells_.size()) < side * side * side * side) {
+    // a sparse table: scanning its cells is cheaper than probing the (2w+1)^4 keys of the window
+    for (const auto& [packed, c] : cells_) consider(unpack(packed), c);
+    return best;
+  }
   for (int dax = -window; dax <= window; ++dax)
     for (int day = -window; day <= window; ++day)
       for (int dbx = -window; dbx <= window; ++dbx)
         for (int dby = -window; dby <= window; ++dby) {
-          const int d2 = dax * dax + day * day + dbx * dbx + dby * dby;
-          if (d2 >= best_d2) continue;
           const Key k{key.ax + dax, key.ay + day, key.bx + dbx, key.by + dby};
-          if (const Cell* c = find(k)) {
-            best_d2 = d2;
-            best = Neighbour{k, *c, std::sqrt(static_cast<double>(d2))};
-          }
+          if (const Cell* c = find(k)) consider(k, *c);
         }
   return best;
 }
 
 void Database::add(const Sample& s, std::int64_t stamp) {
+  require_packable(s.key);
   Cell& c = cells_[pack(s.key)];
   const double n = static_cast<double>(++c.count);
   const Vec3 delta = s.deviation_mm - c.mean_mm;
@@ -66,10 +98,16 @@ void Database::add(const Sample& s, std::int64_t stamp) {
 }
 
 void Database::merge(const Database& other) {
+  if (other.grid_.rows != grid_.rows || other.grid_.cols != grid_.cols)
+    throw std::invalid_argument("cannot merge a database of a " + std::to_string(other.grid_.rows) +
+                                " x " + std::to_string(other.grid_.cols) + " grid into one of a " +
+                                std::to_string(grid_.rows) + " x " + std::to_string(grid_.cols) +
+                                " grid");
   for (const auto& [packed, o] : other.cells_) {
+    if (o.count <= 0) continue;  // an empty cell carries nothing to merge
     auto it = cells_.find(packed);
-    if (it == cells_.end()) {
-      cells_.emplace(packed, o);
+    if (it == cells_.end() || it->second.count <= 0) {
+      cells_[packed] = o;
       continue;
     }
     Cell& c = it->second;
@@ -85,7 +123,10 @@ void Database::merge(const Database& other) {
   }
 }
 
-void Database::put(const Key& key, const Cell& cell) { cells_[pack(key)] = cell; }
+void Database::put(const Key& key, const Cell& cell) {
+  require_packable(key);
+  cells_[pack(key)] = cell;
+}
 
 std::vector<std::pair<Key, Cell>> Database::sorted() const {
   std::vector<std::pair<std::uint64_t, const Cell*>> order;

@@ -95,13 +95,20 @@ std::string to_yaml(const ParamValue& value) {
 
 const char* to_string(ParamType type) {
   switch (type) {
-    case ParamType::Bool: return "bool";
-    case ParamType::Int: return "integer";
-    case ParamType::Number: return "number";
-    case ParamType::String: return "string";
-    case ParamType::Vec3: return "[x, y, z]";
-    case ParamType::NumberList: return "list of numbers";
-    case ParamType::StringList: return "list of strings";
+    case ParamType::Bool:
+      return "bool";
+    case ParamType::Int:
+      return "integer";
+    case ParamType::Number:
+      return "number";
+    case ParamType::String:
+      return "string";
+    case ParamType::Vec3:
+      return "[x, y, z]";
+    case ParamType::NumberList:
+      return "list of numbers";
+    case ParamType::StringList:
+      return "list of strings";
   }
   return "?";
 }

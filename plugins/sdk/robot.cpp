@@ -8,31 +8,44 @@ namespace calfree {
 
 const char* to_string(MoveStatus status) {
   switch (status) {
-    case MoveStatus::Reached: return "reached";
-    case MoveStatus::Clamped: return "clamped";
-    case MoveStatus::Unreachable: return "unreachable";
-    case MoveStatus::Timeout: return "timeout";
-    case MoveStatus::Collision: return "collision";
-    case MoveStatus::Fault: return "fault";
+    case MoveStatus::Reached:
+      return "reached";
+    case MoveStatus::Clamped:
+      return "clamped";
+    case MoveStatus::Unreachable:
+      return "unreachable";
+    case MoveStatus::Timeout:
+      return "timeout";
+    case MoveStatus::Collision:
+      return "collision";
+    case MoveStatus::Fault:
+      return "fault";
   }
   return "?";
 }
 
 const char* to_string(Pattern pattern) {
   switch (pattern) {
-    case Pattern::Hit: return "hit";
-    case Pattern::Neighbour: return "neighbour";
-    case Pattern::Cold: return "cold";
-    case Pattern::Miss: return "miss";
+    case Pattern::Hit:
+      return "hit";
+    case Pattern::Neighbour:
+      return "neighbour";
+    case Pattern::Cold:
+      return "cold";
+    case Pattern::Miss:
+      return "miss";
   }
   return "?";
 }
 
 const char* to_string(PluginKind kind) {
   switch (kind) {
-    case PluginKind::Robot: return "robot";
-    case PluginKind::Vision: return "vision";
-    case PluginKind::Learner: return "learner";
+    case PluginKind::Robot:
+      return "robot";
+    case PluginKind::Vision:
+      return "vision";
+    case PluginKind::Learner:
+      return "learner";
   }
   return "unknown";
 }

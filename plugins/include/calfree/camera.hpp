@@ -14,9 +14,9 @@ namespace calfree {
 
 // One pinhole camera fixed on the tool. Camera frame: x right, y down, z forward (optical axis).
 struct CameraModel {
-  int width = 320;         // px
-  int height = 240;        // px
-  double fov_y_deg = 60;   // vertical field of view, degrees
+  int width = 320;                // px
+  int height = 240;               // px
+  double fov_y_deg = 60;          // vertical field of view, degrees
   Pose mount = Pose::Identity();  // camera frame relative to the robot's mount frame, mm
 
   double focal_px() const;  // focal length in pixels from fov_y_deg and height

@@ -29,7 +29,7 @@ const char* to_string(Pattern pattern);
 
 struct EpisodeResult {
   Pattern pattern = Pattern::Cold;
-  bool success = false;         // final J under the learner's stop_J
+  bool success = false;  // final J under the learner's stop_J
   int moves = 0;
   int observations = 0;
   double final_J = std::numeric_limits<double>::quiet_NaN();  // px

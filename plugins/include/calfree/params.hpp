@@ -28,14 +28,14 @@ using ParamValue = std::variant<bool, std::int64_t, double, std::string, std::ve
                                 std::vector<std::string>>;
 
 struct ParamSpec {
-  std::string key;                    // dotted path inside the section
+  std::string key;  // dotted path inside the section
   ParamType type = ParamType::Number;
   std::optional<ParamValue> fallback;  // the default; nullopt makes the key required
-  std::string unit;                   // "mm", "px", "s", "deg", ... or empty
-  std::string doc;                    // one line: what the key does
+  std::string unit;                    // "mm", "px", "s", "deg", ... or empty
+  std::string doc;                     // one line: what the key does
   double min = -std::numeric_limits<double>::infinity();  // numbers, ints, list elements
   double max = std::numeric_limits<double>::infinity();
-  std::vector<std::string> choices;   // strings: the allowed values (empty: any)
+  std::vector<std::string> choices;  // strings: the allowed values (empty: any)
 };
 using Schema = std::vector<ParamSpec>;
 
@@ -51,8 +51,7 @@ ParamSpec number(std::string key, double fallback, std::string unit, std::string
 ParamSpec text(std::string key, std::string fallback, std::string doc,
                std::vector<std::string> choices = {});
 ParamSpec vec3(std::string key, Vec3 fallback, std::string unit, std::string doc);
-ParamSpec numbers(std::string key, std::vector<double> fallback, std::string unit,
-                  std::string doc);
+ParamSpec numbers(std::string key, std::vector<double> fallback, std::string unit, std::string doc);
 ParamSpec texts(std::string key, std::vector<std::string> fallback, std::string doc);
 // Marks a spec as required (no default).
 ParamSpec required(ParamSpec spec);
@@ -68,7 +67,7 @@ class Params {
  public:
   struct Entry {
     ParamValue value;
-    std::string where;  // "FILE:LINE:COL", "--set", or "default"
+    std::string where;     // "FILE:LINE:COL", "--set", or "default"
     std::string base_dir;  // folder of the file that set the value (relative paths resolve here)
   };
 

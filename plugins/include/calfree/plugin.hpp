@@ -49,16 +49,23 @@ struct AbiHandshake {
 };
 
 constexpr AbiHandshake abi_handshake() {
-  return AbiHandshake{
-      sizeof(Robot),         alignof(Robot),       sizeof(Vision),
-      alignof(Vision),       sizeof(Learner),      alignof(Learner),
-      sizeof(Params),        alignof(Params),      sizeof(Observation),
-      sizeof(MoveResult),    sizeof(EpisodeResult), sizeof(std::string),
-      sizeof(std::vector<int>),
+  return AbiHandshake{sizeof(Robot),
+                      alignof(Robot),
+                      sizeof(Vision),
+                      alignof(Vision),
+                      sizeof(Learner),
+                      alignof(Learner),
+                      sizeof(Params),
+                      alignof(Params),
+                      sizeof(Observation),
+                      sizeof(MoveResult),
+                      sizeof(EpisodeResult),
+                      sizeof(std::string),
+                      sizeof(std::vector<int>),
 #ifdef _GLIBCXX_USE_CXX11_ABI
-      static_cast<std::uint32_t>(_GLIBCXX_USE_CXX11_ABI)
+                      static_cast<std::uint32_t>(_GLIBCXX_USE_CXX11_ABI)
 #else
-      0u
+                       0u
 #endif
   };
 }
@@ -67,10 +74,10 @@ struct PluginManifest {
   std::uint32_t abi_version;  // kAbiVersion the plugin was built with
   AbiHandshake handshake;     // abi_handshake() as the plugin was built
   PluginKind kind;
-  const char* name;           // unique among plugins of all kinds: [a-z0-9_.]+
-  const char* version;        // the plugin's own version, e.g. "1.0.0"
-  const char* description;    // one line
-  Schema (*schema)();         // the keys of the plugin's config section (besides `plugin`)
+  const char* name;         // unique among plugins of all kinds: [a-z0-9_.]+
+  const char* version;      // the plugin's own version, e.g. "1.0.0"
+  const char* description;  // one line
+  Schema (*schema)();       // the keys of the plugin's config section (besides `plugin`)
   // Exactly one factory is set, the one of `kind`. Ownership passes to the caller.
   Robot* (*make_robot)(const Params&);
   Vision* (*make_vision)(const Params&, const VisionContext&);
@@ -82,33 +89,39 @@ struct PluginManifest {
 #define CALFREE_PLUGIN_ENTRY_NAME "calfree_plugin_manifest"
 
 #define CALFREE_DETAIL_REGISTER(Kind, robot_f, vision_f, learner_f, Class, name, ver, desc) \
-  extern "C" __attribute__((visibility("default"))) const ::calfree::PluginManifest*       \
+  extern "C" __attribute__((visibility("default"))) const ::calfree::PluginManifest*        \
   calfree_plugin_manifest() {                                                               \
-    static const ::calfree::PluginManifest manifest{                                        \
-        ::calfree::kAbiVersion, ::calfree::abi_handshake(), ::calfree::PluginKind::Kind,     \
-        name, ver, desc, &Class::schema, robot_f, vision_f, learner_f};                     \
+    static const ::calfree::PluginManifest manifest{::calfree::kAbiVersion,                 \
+                                                    ::calfree::abi_handshake(),             \
+                                                    ::calfree::PluginKind::Kind,            \
+                                                    name,                                   \
+                                                    ver,                                    \
+                                                    desc,                                   \
+                                                    &Class::schema,                         \
+                                                    robot_f,                                \
+                                                    vision_f,                               \
+                                                    learner_f};                             \
     return &manifest;                                                                       \
   }
 
 // Registers a Robot subclass with constructor (const Params&).
 #define CALFREE_REGISTER_ROBOT(Class, name, version, description)                          \
   CALFREE_DETAIL_REGISTER(                                                                 \
-      Robot,                                                                               \
-      [](const ::calfree::Params& p) -> ::calfree::Robot* { return new Class(p); }, nullptr, \
-      nullptr, Class, name, version, description)
+      Robot, [](const ::calfree::Params& p) -> ::calfree::Robot* { return new Class(p); }, \
+      nullptr, nullptr, Class, name, version, description)
 
 // Registers a Vision subclass with constructor (const Params&, const VisionContext&).
-#define CALFREE_REGISTER_VISION(Class, name, version, description)                          \
-  CALFREE_DETAIL_REGISTER(                                                                  \
-      Vision, nullptr,                                                                      \
+#define CALFREE_REGISTER_VISION(Class, name, version, description)                              \
+  CALFREE_DETAIL_REGISTER(                                                                      \
+      Vision, nullptr,                                                                          \
       [](const ::calfree::Params& p, const ::calfree::VisionContext& c) -> ::calfree::Vision* { \
-        return new Class(p, c);                                                             \
-      },                                                                                    \
+        return new Class(p, c);                                                                 \
+      },                                                                                        \
       nullptr, Class, name, version, description)
 
 // Registers a Learner subclass with constructor (const Params&).
-#define CALFREE_REGISTER_LEARNER(Class, name, version, description)                         \
-  CALFREE_DETAIL_REGISTER(                                                                  \
-      Learner, nullptr, nullptr,                                                            \
-      [](const ::calfree::Params& p) -> ::calfree::Learner* { return new Class(p); }, Class, \
-      name, version, description)
+#define CALFREE_REGISTER_LEARNER(Class, name, version, description)                                \
+  CALFREE_DETAIL_REGISTER(                                                                         \
+      Learner, nullptr, nullptr,                                                                   \
+      [](const ::calfree::Params& p) -> ::calfree::Learner* { return new Class(p); }, Class, name, \
+      version, description)

@@ -40,11 +40,11 @@ struct MoveResult {
 };
 
 struct RobotState {
-  Vec3 tip_mm = Vec3::Zero();   // tip position, base frame
-  std::vector<double> joints;   // joint positions, rad
-  bool moving = false;          // still travelling toward a streamed goal
-  double time_s = 0;            // robot time: simulated seconds, or seconds since start
-  std::string fault;            // empty unless the robot is faulted (then it refuses to move)
+  Vec3 tip_mm = Vec3::Zero();  // tip position, base frame
+  std::vector<double> joints;  // joint positions, rad
+  bool moving = false;         // still travelling toward a streamed goal
+  double time_s = 0;           // robot time: simulated seconds, or seconds since start
+  std::string fault;           // empty unless the robot is faulted (then it refuses to move)
 };
 
 class Robot {

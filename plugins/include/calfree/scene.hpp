@@ -13,8 +13,8 @@ namespace calfree {
 struct VisualShape {
   enum class Kind { Box, Cylinder, Sphere };
   Kind kind = Kind::Box;
-  Vec3 size = Vec3::Zero();  // Box: full extents x, y, z; Cylinder: radius, radius, length
-                             // (along local z); Sphere: radius, radius, radius. mm
+  Vec3 size = Vec3::Zero();      // Box: full extents x, y, z; Cylinder: radius, radius, length
+                                 // (along local z); Sphere: radius, radius, radius. mm
   Pose pose = Pose::Identity();  // shape centre in the world, mm
   Eigen::Vector3f rgb{0.6f, 0.6f, 0.6f};  // colour, 0..1
   std::string role;  // "link", "tool", "tip_marker", "target", "table", "floor"

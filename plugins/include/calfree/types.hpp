@@ -13,9 +13,9 @@
 
 namespace calfree {
 
-using Vec3 = Eigen::Vector3d;      // mm, robot base frame, unless stated otherwise
-using Vec2 = Eigen::Vector2d;      // pixels
-using Pose = Eigen::Isometry3d;    // rigid transform; translation in mm
+using Vec3 = Eigen::Vector3d;    // mm, robot base frame, unless stated otherwise
+using Vec2 = Eigen::Vector2d;    // pixels
+using Pose = Eigen::Isometry3d;  // rigid transform; translation in mm
 
 // The one random generator type. Every episode owns one, seeded from (run seed, episode index)
 // by episode_seed(); never from a thread id or the clock.

@@ -19,9 +19,9 @@ namespace calfree {
 class Robot;
 
 struct MarkerSighting {
-  bool visible = false;     // false: not found; px is then meaningless (never a guess)
-  Vec2 px = Vec2::Zero();   // centroid, image pixels (u right, v down), sub-pixel
-  double area_px = 0;       // blob area in pixels (0 for projected)
+  bool visible = false;    // false: not found; px is then meaningless (never a guess)
+  Vec2 px = Vec2::Zero();  // centroid, image pixels (u right, v down), sub-pixel
+  double area_px = 0;      // blob area in pixels (0 for projected)
 };
 
 struct CameraView {

@@ -1,0 +1,43 @@
+// calfree check --config F: validates the config and its plugins, prints it fully resolved.
+#include "commands.hpp"
+
+namespace calfree::cli {
+
+void add_check_command(CLI::App& app, Runner& runner) {
+  struct Options {
+    ConfigOptions config;
+    bool json = false;
+    bool session = false;
+  };
+  auto opts = std::make_shared<Options>();
+  auto* cmd = app.add_subcommand(
+      "check",
+      "Validate a config and print it fully resolved (defaults filled in); exit 0 if valid");
+  add_config_options(*cmd, opts->config);
+  cmd->add_flag("--json", opts->json, "print {valid, fingerprint, plugins} as JSON");
+  cmd->add_flag("--session", opts->session,
+                "also build the robot, vision and learner once (checks what only the plugins "
+                "can check: model files, the cameras seeing the tip)");
+  cmd->callback([&runner, opts] {
+    runner = [opts] {
+      auto setup = load_setup(opts->config);
+      if (opts->session) setup->make_session();
+      if (opts->json) {
+        nlohmann::json plugins;
+        for (const char* s : {"robot", "vision", "learner"})
+          plugins[s] = {{"name", setup->plugin(s).name}, {"file", setup->plugin(s).file}};
+        print_json({{"valid", true},
+                    {"config", setup->config().name()},
+                    {"fingerprint", setup->fingerprint()},
+                    {"plugins", plugins}});
+      } else {
+        std::cout << "# " << setup->config().name() << " (valid; database fingerprint "
+                  << setup->fingerprint() << ")\n"
+                  << setup->resolved_yaml();
+      }
+      return 0;
+    };
+  });
+}
+
+}  // namespace calfree::cli

@@ -1,0 +1,43 @@
+// The subcommands of the calfree program. Each lives in its own cmd_NAME.cpp and registers
+// itself with add_NAME_command(app, runner): when the user picks it, its callback stores the
+// work in `runner`, which main() runs inside the one place that turns errors into exit codes:
+//   0 success; 1 a runtime failure (device, camera, episode); 2 bad input (config, plugin,
+//   database file, command-line arguments).
+#pragma once
+
+#include <calfree/engine/setup.hpp>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <functional>
+#include <iostream>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace calfree::cli {
+
+using Runner = std::function<int()>;
+
+// --config FILE and --set KEY=VALUE, shared by every command that reads a config.
+struct ConfigOptions {
+  std::string config;  // empty: the embedded default (configs/sim.yaml)
+  std::vector<std::string> sets;
+};
+void add_config_options(CLI::App& cmd, ConfigOptions& options);
+std::shared_ptr<const engine::Setup> load_setup(const ConfigOptions& options);
+
+// Bad input found while running a command (a file it cannot use, conflicting flags): exit 2.
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Prints JSON on stdout, two-space indented, with a final newline.
+void print_json(const nlohmann::json& j);
+
+void add_plugins_command(CLI::App& app, Runner& runner);
+void add_check_command(CLI::App& app, Runner& runner);
+
+}  // namespace calfree::cli

@@ -1,0 +1,24 @@
+// The engine's own config sections and their schemas (plugins declare theirs in the plugin).
+// docs/config.md is generated from these and from the plugins' schemas.
+#pragma once
+
+#include <calfree/camera.hpp>
+#include <calfree/environment.hpp>
+#include <calfree/params.hpp>
+#include <calfree/plugin.hpp>
+
+#include <map>
+#include <string>
+
+namespace calfree::engine {
+
+// Section name -> schema, for every engine section (cameras, database, targets, episode, ...).
+const std::map<std::string, Schema>& engine_sections();
+// The plugin sections: robot, vision, learner, with the kind each holds.
+const std::map<std::string, PluginKind>& plugin_sections();
+
+// Builds the camera rig from the validated `cameras` section.
+CameraRig make_rig(const Params& cameras);
+EpisodeLimits make_limits(const Params& episode);
+
+}  // namespace calfree::engine

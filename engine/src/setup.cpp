@@ -1,0 +1,141 @@
+#include <calfree/engine/sections.hpp>
+#include <calfree/engine/setup.hpp>
+#include <calfree/scene.hpp>
+
+#include <cstdio>
+#include <filesystem>
+#include <sstream>
+
+namespace fs = std::filesystem;
+
+namespace calfree::engine {
+
+extern const char* const kEmbeddedDefaultConfig;  // generated from configs/sim.yaml
+
+const std::string& embedded_default_config() {
+  static const std::string text = kEmbeddedDefaultConfig;
+  return text;
+}
+
+std::shared_ptr<const Setup> Setup::load(const std::string& config_path,
+                                         const std::vector<std::string>& sets) {
+  if (config_path.empty())
+    return from_config(Config::load_string(embedded_default_config(), "<embedded sim.yaml>",
+                                           fs::current_path().string(), sets));
+  return from_config(Config::load_file(config_path, sets));
+}
+
+std::shared_ptr<const Setup> Setup::from_config(Config config) {
+  std::shared_ptr<Setup> s(new Setup());
+  s->config_ = std::move(config);
+  const Config& c = s->config_;
+
+  // every top-level name must be a known section
+  for (const auto& name : c.sections()) {
+    if (name == "plugin_path" || plugin_sections().count(name) || engine_sections().count(name))
+      continue;
+    std::string known = "plugin_path";
+    for (const auto& [k, v] : plugin_sections()) known += ", " + k;
+    for (const auto& [k, v] : engine_sections()) known += ", " + k;
+    throw ConfigError(c.where(name) + ": unknown section '" + name + "' (known: " + known + ")");
+  }
+
+  // plugin_path: a folder or file, or a list of them, relative to the config file
+  std::vector<std::string> paths;
+  if (c.sections().count("plugin_path")) {
+    const Leaf* leaf = c.find("plugin_path");
+    std::vector<YAML::Node> items;
+    if (leaf && leaf->value.IsScalar()) items.push_back(leaf->value);
+    if (leaf && leaf->value.IsSequence())
+      for (const auto& n : leaf->value) items.push_back(n);
+    if (!leaf || (!leaf->value.IsScalar() && !leaf->value.IsSequence()))
+      throw ConfigError(c.where("plugin_path") + ": plugin_path: expected a folder or a list");
+    for (const auto& n : items) {
+      if (!n.IsScalar())
+        throw ConfigError(leaf->where + ": plugin_path: expected folder or file names");
+      fs::path path = n.Scalar();
+      if (path.is_relative() && !leaf->base_dir.empty()) path = fs::path(leaf->base_dir) / path;
+      paths.push_back(path.lexically_normal().string());
+    }
+  }
+  s->plugins_.load_default(paths);
+
+  for (const auto& [section, kind] : plugin_sections()) {
+    const std::string name = c.text(section + ".plugin");
+    const PluginInfo& info = s->plugins_.require(kind, name, c.find(section + ".plugin")->where);
+    s->section_plugins_[section] = &info;
+    s->params_.emplace(section, c.section(section, info.schema(), {"plugin"}));
+  }
+  for (const auto& [section, schema] : engine_sections())
+    s->params_.emplace(section, c.section(section, schema));
+  s->rig_ = make_rig(s->params_.at("cameras"));
+  return s;
+}
+
+const Params& Setup::params(const std::string& section) const {
+  auto it = params_.find(section);
+  if (it == params_.end()) throw std::logic_error("no config section '" + section + "'");
+  return it->second;
+}
+
+const PluginInfo& Setup::plugin(const std::string& section) const {
+  return *section_plugins_.at(section);
+}
+
+namespace {
+// The hand-eye condition of the paper: both cameras must always see the tip.
+void check_cameras_see_tip(const CameraRig& rig, SimScene& scene, const Params& cameras) {
+  const char* names[2] = {"a", "b"};
+  for (int i = 0; i < 2; ++i) {
+    const CameraModel& cam = rig.cameras[i];
+    const auto px = cam.project(scene.mount_pose(), scene.tip_marker());
+    const std::string label = i == 0 ? "camera A" : "camera B";
+    if (!px)
+      cameras.fail(
+          std::string(names[i]) + ".look_at_mm",
+          label + " cannot see the tip: the tip is behind the camera (hand-eye condition)");
+    if (!cam.in_image(*px, 2.0)) {
+      char buf[160];
+      std::snprintf(buf, sizeof buf,
+                    "%s cannot see the tip: it would be at (%.0f, %.0f), outside "
+                    "the %d x %d image (hand-eye condition)",
+                    label.c_str(), px->x(), px->y(), cam.width, cam.height);
+      cameras.fail(std::string(names[i]) + ".look_at_mm", buf);
+    }
+  }
+}
+}  // namespace
+
+Session Setup::make_session() const {
+  Session s;
+  s.robot = plugins_.make_robot(plugin("robot"), params("robot"));
+  if (SimScene* scene = s.robot->scene()) check_cameras_see_tip(rig_, *scene, params("cameras"));
+  s.vision =
+      plugins_.make_vision(plugin("vision"), params("vision"), VisionContext{rig_, *s.robot});
+  s.learner = plugins_.make_learner(plugin("learner"), params("learner"));
+  return s;
+}
+
+std::string Setup::fingerprint() const {
+  // FNV-1a over the resolved cameras section: the key -> move map depends on the rig and grid,
+  // not on which robot backend carries it (a database pretrained in simulation runs on hardware)
+  const std::string text = to_yaml("cameras", params("cameras"));
+  std::uint64_t h = 1469598103934665603ULL;
+  for (unsigned char ch : text) {
+    h ^= ch;
+    h *= 1099511628211ULL;
+  }
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "cameras-%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
+std::string Setup::resolved_yaml() const {
+  std::ostringstream os;
+  for (const auto& [section, kind] : plugin_sections())
+    os << to_yaml(section, params(section), plugin(section).name);
+  for (const auto& [section, schema] : engine_sections()) os << to_yaml(section, params(section));
+  return os.str();
+}
+
+}  // namespace calfree::engine
