@@ -25,7 +25,8 @@ void add_check_command(CLI::App& app, Runner& runner) {
       if (opts->json) {
         nlohmann::json plugins;
         for (const char* s : {"robot", "vision", "learner"})
-          plugins[s] = {{"name", setup->plugin(s).name}, {"file", setup->plugin(s).file}};
+          if (setup->config().sections().count(s))
+            plugins[s] = {{"name", setup->plugin(s).name}, {"file", setup->plugin(s).file}};
         print_json({{"valid", true},
                     {"config", setup->config().name()},
                     {"fingerprint", setup->fingerprint()},

@@ -37,7 +37,12 @@ class UsageError : public std::runtime_error {
 // Prints JSON on stdout, two-space indented, with a final newline.
 void print_json(const nlohmann::json& j);
 
+// "X,Y,Z" in mm, or UsageError naming the option.
+Vec3 parse_vec3(const std::string& text, const std::string& option);
+nlohmann::json to_json(const Vec3& v);
+
 void add_plugins_command(CLI::App& app, Runner& runner);
 void add_check_command(CLI::App& app, Runner& runner);
+void add_move_command(CLI::App& app, Runner& runner);
 
 }  // namespace calfree::cli

@@ -30,6 +30,7 @@ int main(int argc, char** argv) {
   cli::Runner runner;
   cli::add_plugins_command(app, runner);
   cli::add_check_command(app, runner);
+  cli::add_move_command(app, runner);
 
   try {
     app.parse(argc, argv);

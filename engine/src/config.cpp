@@ -338,10 +338,10 @@ Params Config::section(const std::string& section, const Schema& schema,
       std::string hint;
       std::size_t best = 4;
       for (const auto& s : schema) {
-        if (s.key.starts_with(rel + ".")) {
-          hint = " (expected a map with key '" + s.key.substr(rel.size() + 1) + "')";
-          break;
-        }
+        if (s.key.starts_with(rel + "."))
+          throw ConfigError(it->second.where + ": " + section + "." + rel +
+                            ": expected a map with key '" + s.key.substr(rel.size() + 1) +
+                            "', got " + describe(it->second.value));
         const std::size_t d = edit_distance(rel, s.key);
         if (d < best) {
           best = d;

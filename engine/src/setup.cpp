@@ -60,7 +60,10 @@ std::shared_ptr<const Setup> Setup::from_config(Config config) {
   }
   s->plugins_.load_default(paths);
 
+  // plugin sections are validated when present; make_session() needs all three, a command
+  // that only moves the robot needs only `robot`
   for (const auto& [section, kind] : plugin_sections()) {
+    if (!c.sections().count(section)) continue;
     const std::string name = c.text(section + ".plugin");
     const PluginInfo& info = s->plugins_.require(kind, name, c.find(section + ".plugin")->where);
     s->section_plugins_[section] = &info;
@@ -70,16 +73,6 @@ std::shared_ptr<const Setup> Setup::from_config(Config config) {
     s->params_.emplace(section, c.section(section, schema));
   s->rig_ = make_rig(s->params_.at("cameras"));
   return s;
-}
-
-const Params& Setup::params(const std::string& section) const {
-  auto it = params_.find(section);
-  if (it == params_.end()) throw std::logic_error("no config section '" + section + "'");
-  return it->second;
-}
-
-const PluginInfo& Setup::plugin(const std::string& section) const {
-  return *section_plugins_.at(section);
 }
 
 namespace {
@@ -106,10 +99,32 @@ void check_cameras_see_tip(const CameraRig& rig, SimScene& scene, const Params& 
 }
 }  // namespace
 
+const Params& Setup::params(const std::string& section) const {
+  auto it = params_.find(section);
+  if (it == params_.end()) throw std::logic_error("no config section '" + section + "'");
+  return it->second;
+}
+
+const PluginInfo& Setup::plugin(const std::string& section) const {
+  auto it = section_plugins_.find(section);
+  if (it == section_plugins_.end())
+    throw ConfigError(config_.name() + ": missing required section '" + section +
+                      "' (with its `plugin: NAME`)");
+  return *it->second;
+}
+
+std::unique_ptr<Robot> Setup::make_robot() const {
+  auto robot = plugins_.make_robot(plugin("robot"), params("robot"));
+  if (SimScene* scene = robot->scene()) check_cameras_see_tip(rig_, *scene, params("cameras"));
+  return robot;
+}
+
+
 Session Setup::make_session() const {
   Session s;
-  s.robot = plugins_.make_robot(plugin("robot"), params("robot"));
-  if (SimScene* scene = s.robot->scene()) check_cameras_see_tip(rig_, *scene, params("cameras"));
+  plugin("vision");
+  plugin("learner");  // all sections present before anything is made
+  s.robot = make_robot();
   s.vision =
       plugins_.make_vision(plugin("vision"), params("vision"), VisionContext{rig_, *s.robot});
   s.learner = plugins_.make_learner(plugin("learner"), params("learner"));
@@ -133,7 +148,8 @@ std::string Setup::fingerprint() const {
 std::string Setup::resolved_yaml() const {
   std::ostringstream os;
   for (const auto& [section, kind] : plugin_sections())
-    os << to_yaml(section, params(section), plugin(section).name);
+    if (section_plugins_.count(section))
+      os << to_yaml(section, params(section), plugin(section).name);
   for (const auto& [section, schema] : engine_sections()) os << to_yaml(section, params(section));
   return os.str();
 }

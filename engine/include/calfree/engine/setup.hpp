@@ -32,6 +32,8 @@ class Setup {
   // several threads at once. Checks the hand-eye condition (both cameras see the tip) where the
   // robot has a scene. Throws ConfigError or PluginError.
   Session make_session() const;
+  // Only the robot (commands that just move it). Same checks as make_session().
+  std::unique_ptr<Robot> make_robot() const;
 
   const Config& config() const { return config_; }
   const PluginRegistry& plugins() const { return plugins_; }

@@ -1,0 +1,37 @@
+# Plugins that are wrong on purpose, each alone in a folder of its own so a test can point the
+# loader at exactly one of them.
+set(bad_root "${CMAKE_CURRENT_BINARY_DIR}/bad_plugins")
+function(bad_plugin case name source)
+  calfree_add_plugin(${name} SOURCES ${source})
+  set_target_properties(calfree_plugin_${name} PROPERTIES
+    LIBRARY_OUTPUT_DIRECTORY "${bad_root}/${case}")
+  set(bad_targets ${bad_targets} calfree_plugin_${name} PARENT_SCOPE)
+endfunction()
+bad_plugin(no_entry noentry bad_plugins/no_entry.cpp)
+bad_plugin(abi_version badabi bad_plugins/manifest.cpp)
+target_compile_definitions(calfree_plugin_badabi PRIVATE BAD_CASE=1 BAD_NAME="badabi")
+bad_plugin(handshake badshake bad_plugins/manifest.cpp)
+target_compile_definitions(calfree_plugin_badshake PRIVATE BAD_CASE=2 BAD_NAME="badshake")
+bad_plugin(throws thrower bad_plugins/manifest.cpp)
+target_compile_definitions(calfree_plugin_thrower PRIVATE BAD_CASE=0 BAD_NAME="thrower")
+# two different files that both claim the name "twin_name"
+bad_plugin(duplicate dup_one bad_plugins/manifest.cpp)
+target_compile_definitions(calfree_plugin_dup_one PRIVATE BAD_CASE=0 BAD_NAME="twin_name")
+bad_plugin(duplicate dup_two bad_plugins/manifest.cpp)
+target_compile_definitions(calfree_plugin_dup_two PRIVATE BAD_CASE=0 BAD_NAME="twin_name")
+# a file with a plugin's name that is not a shared library at all
+file(MAKE_DIRECTORY "${bad_root}/not_shared")
+file(WRITE "${bad_root}/not_shared/calfree-text.so" "this is not an ELF file\n")
+
+add_executable(engine_test config_test.cpp loader_test.cpp cli_test.cpp)
+target_include_directories(engine_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(engine_test PRIVATE calfree::engine GTest::gtest_main
+                      nlohmann_json::nlohmann_json)
+target_compile_definitions(engine_test PRIVATE
+  CALFREE_BIN="$<TARGET_FILE:calfree>"
+  BAD_PLUGIN_ROOT="${bad_root}"
+  PLUGIN_DIR="${CALFREE_PLUGIN_OUTPUT_DIR}"
+  TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+add_dependencies(engine_test calfree calfree_plugin_mock ${bad_targets})
+calfree_warnings(engine_test)
+gtest_discover_tests(engine_test DISCOVERY_TIMEOUT 60)

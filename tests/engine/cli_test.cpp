@@ -1,0 +1,102 @@
+// The calfree program end to end: plugin listing, config errors and exit status 2.
+#include <support/process.hpp>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+
+using calfree::test::run;
+using calfree::test::write_file;
+using ::testing::HasSubstr;
+using ::testing::MatchesRegex;
+
+namespace {
+
+const std::string kBin = CALFREE_BIN;
+const std::filesystem::path kDir = std::filesystem::path(TEST_TMP) / "cli";
+
+TEST(Cli, PluginsJsonListsTheBuiltInPlugins) {
+  const auto r = run(kBin + " plugins --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  ASSERT_TRUE(j.is_array());
+  bool mock = false;
+  for (const auto& p : j) {
+    for (const char* key : {"kind", "name", "version", "file"}) ASSERT_TRUE(p.contains(key));
+    EXPECT_TRUE(std::filesystem::exists(p["file"].get<std::string>()));
+    if (p["name"] == "mock") {
+      mock = true;
+      EXPECT_EQ(p["kind"], "robot");
+    }
+  }
+  EXPECT_TRUE(mock);
+}
+
+TEST(Cli, BadPluginOnThePathExitsWith2) {
+  const auto r = run("CALFREE_PLUGIN_PATH=" BAD_PLUGIN_ROOT "/abi_version " + kBin + " plugins");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, MatchesRegex(".*calfree-badabi.so: ABI version 999.*\n"));
+}
+
+TEST(Cli, CheckPrintsTheResolvedConfig) {
+  const auto f = write_file(kDir / "ok.yaml", "robot:\n  plugin: mock\n  noise_mm: 1.5\n");
+  const auto r = run(kBin + " check --config " + f + " --set robot.seed=9");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("noise_mm: 1.5"));
+  EXPECT_THAT(r.out, HasSubstr("seed: 9"));
+  EXPECT_THAT(r.out, HasSubstr("move_time_s: 0.5"));  // a default, filled in
+}
+
+TEST(Cli, BadConfigGivesFileLineColumnAndExit2) {
+  const auto f = write_file(kDir / "bad.yaml", "robot:\n  plugin: mock\n  noise_mm: lots\n");
+  const auto r = run(kBin + " check --config " + f);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, MatchesRegex(".*bad.yaml:3:13: robot.noise_mm: expected a number, got "
+                                  "'lots'\n"));
+}
+
+TEST(Cli, WrongKindAndUnknownPluginInConfig) {
+  const auto f = write_file(kDir / "kind.yaml", "robot:\n  plugin: mock\nvision:\n  plugin: mock\n");
+  auto r = run(kBin + " check --config " + f);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, HasSubstr("kind.yaml:4:11: plugin 'mock' is a robot plugin, not a vision"));
+  const auto g = write_file(kDir / "name.yaml", "robot:\n  plugin: pa11\n");
+  r = run(kBin + " check --config " + g);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, HasSubstr("name.yaml:2:11: no robot plugin named 'pa11' (available: "));
+}
+
+TEST(Cli, FactoryErrorStopsBeforeAnythingMoves) {
+  const auto f = write_file(kDir / "throw.yaml", "robot:\n  plugin: thrower\n");
+  const auto r = run("CALFREE_PLUGIN_PATH=" BAD_PLUGIN_ROOT "/throws " + kBin +
+                     " move --by 10,0,0 --config " + f);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, MatchesRegex(".*calfree-thrower.so: plugin 'thrower': factory failed: .*\n"));
+}
+
+TEST(Cli, UnknownSectionAndBadArguments) {
+  const auto f = write_file(kDir / "sect.yaml", "robto:\n  plugin: mock\n");
+  auto r = run(kBin + " check --config " + f);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, HasSubstr("sect.yaml:1:1: unknown section 'robto'"));
+  r = run(kBin + " move --by 1,2 --set robot.plugin=mock");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, HasSubstr("--by: expected three numbers X,Y,Z in mm, got '1,2'"));
+  r = run(kBin + " frobnicate");
+  EXPECT_EQ(r.status, 2);
+}
+
+TEST(Cli, MoveMovesTheMockRobot) {
+  const auto f = write_file(kDir / "move.yaml", "robot:\n  plugin: mock\n");
+  const auto r = run(kBin + " move --json --by 10,-5,2.5 --config " + f);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["status"], "reached");
+  EXPECT_DOUBLE_EQ(j["tip_mm"][0].get<double>(), 460);
+  EXPECT_DOUBLE_EQ(j["tip_mm"][1].get<double>(), -5);
+  EXPECT_DOUBLE_EQ(j["tip_mm"][2].get<double>(), 602.5);
+}
+
+}  // namespace

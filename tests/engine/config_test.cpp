@@ -1,0 +1,144 @@
+// Config loading: includes, overrides, and every validation error with its FILE:LINE:COL.
+#include <calfree/engine/config.hpp>
+#include <support/process.hpp>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+using calfree::ConfigError;
+using calfree::engine::Config;
+namespace param = calfree::param;
+using ::testing::HasSubstr;
+using ::testing::MatchesRegex;
+
+namespace {
+
+const std::filesystem::path kDir = std::filesystem::path(TEST_TMP) / "config";
+
+calfree::Schema schema() {
+  return {param::number("speed_mm_s", 100, "mm/s", "speed", 1, 1000),
+          param::integer("count", 3, "", "count", 0, 10),
+          param::flag("enabled", true, "on"),
+          param::text("mode", "clamp", "mode", {"clamp", "refuse"}),
+          param::vec3("home_mm", {1, 2, 3}, "mm", "home"),
+          param::number("limits.max_mm", 50, "mm", "largest move", 0, 500),
+          param::required(param::text("port", "", "serial device"))};
+}
+
+std::string error_of(const std::string& yaml, const std::vector<std::string>& sets = {}) {
+  const auto file = calfree::test::write_file(kDir / "c.yaml", yaml);
+  try {
+    Config::load_file(file, sets).section("robot", schema(), {"plugin"});
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Config, ValidSectionFillsDefaults) {
+  const auto file =
+      calfree::test::write_file(kDir / "ok.yaml", "robot:\n  plugin: x\n  port: /dev/ttyS0\n");
+  const auto p = Config::load_file(file).section("robot", schema(), {"plugin"});
+  EXPECT_EQ(p.text("port"), "/dev/ttyS0");
+  EXPECT_DOUBLE_EQ(p.number("speed_mm_s"), 100);
+  EXPECT_EQ(p.integer("count"), 3);
+  EXPECT_TRUE(p.flag("enabled"));
+  EXPECT_EQ(p.vec3("home_mm"), calfree::Vec3(1, 2, 3));
+  EXPECT_DOUBLE_EQ(p.number("limits.max_mm"), 50);
+  EXPECT_EQ(p.where("speed_mm_s"), "default");
+  EXPECT_THAT(p.where("port"), MatchesRegex(".*ok.yaml:3:9"));
+}
+
+TEST(Config, UnknownKeyHasLineColumnAndSuggestion) {
+  EXPECT_THAT(error_of("robot:\n  port: a\n  sped_mm_s: 5\n"),
+              MatchesRegex(".*c.yaml:3:14: robot: unknown key 'sped_mm_s' .did you mean "
+                           "'speed_mm_s'.*"));
+}
+
+TEST(Config, WrongType) {
+  EXPECT_THAT(error_of("robot:\n  port: a\n  speed_mm_s: fast\n"),
+              MatchesRegex(".*c.yaml:3:15: robot.speed_mm_s: expected a number, got 'fast'"));
+  EXPECT_THAT(error_of("robot:\n  port: a\n  count: 2.5\n"),
+              MatchesRegex(".*c.yaml:3:10: robot.count: expected an integer, got '2.5'"));
+  EXPECT_THAT(error_of("robot:\n  port: a\n  home_mm: [1, 2]\n"),
+              MatchesRegex(".*c.yaml:3:12: robot.home_mm: expected .x, y, z. .3 numbers.*"));
+  EXPECT_THAT(error_of("robot:\n  port: a\n  enabled: maybe\n"),
+              MatchesRegex(".*c.yaml:3:12: robot.enabled: expected true or false.*"));
+  EXPECT_THAT(error_of("robot:\n  port: a\n  limits: 4\n"),
+              MatchesRegex(".*c.yaml:3:11: robot.limits: expected a map with key 'max_mm'.*"));
+}
+
+TEST(Config, OutOfRangeAndChoices) {
+  EXPECT_THAT(error_of("robot:\n  port: a\n  speed_mm_s: 5000\n"),
+              MatchesRegex(".*c.yaml:3:15: robot.speed_mm_s: value 5000 out of range \\[1, "
+                           "1000\\] mm/s"));
+  EXPECT_THAT(error_of("robot:\n  port: a\n  mode: wobble\n"),
+              MatchesRegex(".*c.yaml:3:9: robot.mode: 'wobble' is not one of: clamp, refuse"));
+}
+
+TEST(Config, MissingRequiredKeyPointsAtSection) {
+  EXPECT_THAT(error_of("robot:\n  count: 1\n"),
+              MatchesRegex(".*c.yaml:1:1: robot: missing required key 'port'.*"));
+}
+
+TEST(Config, YamlSyntaxErrorHasLocation) {
+  EXPECT_THAT(error_of("robot:\n  port: [a, b\n"), MatchesRegex(".*c.yaml:[0-9]+:[0-9]+: YAML error.*"));
+}
+
+TEST(Config, IncludeAndOverride) {
+  calfree::test::write_file(kDir / "base.yaml",
+                            "robot:\n  plugin: x\n  port: /dev/a\n  count: 2\n  limits:\n    "
+                            "max_mm: 10\n");
+  const auto file = calfree::test::write_file(kDir / "top.yaml",
+                                              "include: base.yaml\nrobot:\n  count: 4\n");
+  const auto p = Config::load_file(file, {"robot.limits.max_mm=20"})
+                     .section("robot", schema(), {"plugin"});
+  EXPECT_EQ(p.text("port"), "/dev/a");          // from the include
+  EXPECT_EQ(p.integer("count"), 4);             // overridden by the including file
+  EXPECT_DOUBLE_EQ(p.number("limits.max_mm"), 20);  // overridden by --set
+  EXPECT_EQ(p.where("limits.max_mm"), "--set robot.limits.max_mm");
+  EXPECT_THAT(p.where("port"), HasSubstr("base.yaml:3:"));
+}
+
+TEST(Config, ChangingThePluginDropsIncludedKeys) {
+  calfree::test::write_file(kDir / "sim.yaml", "robot:\n  plugin: sim\n  model: pa10\n");
+  const auto file = calfree::test::write_file(
+      kDir / "hw.yaml", "include: sim.yaml\nrobot:\n  plugin: x\n  port: /dev/b\n");
+  const auto c = Config::load_file(file);
+  EXPECT_EQ(c.find("robot.model"), nullptr);
+  EXPECT_EQ(c.section("robot", schema(), {"plugin"}).text("port"), "/dev/b");
+  // the same through --set
+  const auto c2 = Config::load_file((kDir / "sim.yaml").string(), {"robot.plugin=x"});
+  EXPECT_EQ(c2.find("robot.model"), nullptr);
+}
+
+TEST(Config, BadSetAndIncludeCycle) {
+  EXPECT_THAT(error_of("robot:\n  port: a\n", {"nonsense"}), HasSubstr("expected KEY=VALUE"));
+  EXPECT_THAT(error_of("robot:\n  port: a\n", {"robot.count=x"}),
+              HasSubstr("--set robot.count: robot.count: expected an integer"));
+  calfree::test::write_file(kDir / "loop_a.yaml", "include: loop_b.yaml\n");
+  calfree::test::write_file(kDir / "loop_b.yaml", "include: loop_a.yaml\n");
+  EXPECT_THROW(
+      {
+        try {
+          Config::load_file((kDir / "loop_a.yaml").string());
+        } catch (const ConfigError& e) {
+          EXPECT_THAT(e.what(), HasSubstr("include cycle"));
+          throw;
+        }
+      },
+      ConfigError);
+}
+
+TEST(Config, MissingFile) {
+  try {
+    Config::load_file((kDir / "nope.yaml").string());
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("nope.yaml: cannot open config"));
+  }
+}
+
+}  // namespace

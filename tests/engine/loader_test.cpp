@@ -1,0 +1,108 @@
+// The plugin loader against real plugins built wrong on purpose (tests/engine/bad_plugins).
+#include <calfree/engine/loader.hpp>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <string>
+
+using calfree::ConfigError;
+using calfree::PluginKind;
+using calfree::engine::PluginError;
+using calfree::engine::PluginRegistry;
+using ::testing::MatchesRegex;
+
+namespace {
+
+std::string bad(const std::string& c) { return std::string(BAD_PLUGIN_ROOT) + "/" + c; }
+
+template <typename F>
+std::string error_of(F&& f) {
+  try {
+    f();
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Loader, FindsTheBuiltInPlugins) {
+  PluginRegistry dut;
+  dut.load_dir(PLUGIN_DIR, true);
+  const auto* mock = dut.find("mock");
+  ASSERT_NE(mock, nullptr);
+  EXPECT_EQ(mock->kind, PluginKind::Robot);
+  EXPECT_EQ(mock->version, "1.0.0");
+  EXPECT_THAT(mock->file, MatchesRegex(".*/calfree-mock.so"));
+}
+
+TEST(Loader, SameFileTwiceIsHarmless) {
+  PluginRegistry dut;
+  dut.load_dir(PLUGIN_DIR);
+  const auto n = dut.list().size();
+  dut.load_dir(PLUGIN_DIR);
+  EXPECT_EQ(dut.list().size(), n);
+}
+
+TEST(Loader, MissingFile) {
+  PluginRegistry dut;
+  EXPECT_THAT(error_of([&] { dut.load_file(bad("none") + "/calfree-ghost.so"); }),
+              MatchesRegex(".*/calfree-ghost.so: plugin file does not exist"));
+  EXPECT_THAT(error_of([&] { dut.load_dir(bad("none"), true); }),
+              MatchesRegex(".*/none: plugin folder does not exist"));
+}
+
+TEST(Loader, NotASharedLibrary) {
+  PluginRegistry dut;
+  EXPECT_THAT(error_of([&] { dut.load_dir(bad("not_shared")); }),
+              MatchesRegex(".*/calfree-text.so: cannot load plugin: .*"));
+}
+
+TEST(Loader, NoEntryPoint) {
+  PluginRegistry dut;
+  EXPECT_THAT(error_of([&] { dut.load_dir(bad("no_entry")); }),
+              MatchesRegex(".*/calfree-noentry.so: not a calfree plugin: no entry point "
+                           "'calfree_plugin_manifest'.*"));
+}
+
+TEST(Loader, AbiVersionMismatch) {
+  PluginRegistry dut;
+  EXPECT_THAT(error_of([&] { dut.load_dir(bad("abi_version")); }),
+              MatchesRegex(".*/calfree-badabi.so: ABI version 999, this calfree needs 1: rebuild "
+                           "the plugin against this SDK"));
+}
+
+TEST(Loader, HandshakeMismatch) {
+  PluginRegistry dut;
+  EXPECT_THAT(error_of([&] { dut.load_dir(bad("handshake")); }),
+              MatchesRegex(".*/calfree-badshake.so: ABI handshake mismatch: sizeof.Robot. [0-9]+ "
+                           ".expected [0-9]+.*"));
+}
+
+TEST(Loader, TwoFilesClaimingOneName) {
+  PluginRegistry dut;
+  EXPECT_THAT(error_of([&] { dut.load_dir(bad("duplicate")); }),
+              MatchesRegex(".*/calfree-dup_two.so: plugin name 'twin_name' is already taken by "
+                           ".*/calfree-dup_one.so"));
+}
+
+TEST(Loader, FactoryThrowing) {
+  PluginRegistry dut;
+  dut.load_dir(bad("throws"));
+  const auto* p = dut.find("thrower");
+  ASSERT_NE(p, nullptr);
+  EXPECT_THAT(error_of([&] { dut.make_robot(*p, calfree::Params("robot")); }),
+              MatchesRegex(".*/calfree-thrower.so: plugin 'thrower': factory failed: cannot open "
+                           "the arm: boom"));
+}
+
+TEST(Loader, WrongKindAndUnknownName) {
+  PluginRegistry dut;
+  dut.load_dir(PLUGIN_DIR);
+  EXPECT_THAT(error_of([&] { dut.require(PluginKind::Vision, "mock", "c.yaml:2:11"); }),
+              MatchesRegex("c.yaml:2:11: plugin 'mock' is a robot plugin, not a vision plugin.*"));
+  EXPECT_THAT(error_of([&] { dut.require(PluginKind::Robot, "pa11", "c.yaml:2:11"); }),
+              MatchesRegex("c.yaml:2:11: no robot plugin named 'pa11' \\(available: .*mock.*\\)"));
+}
+
+}  // namespace

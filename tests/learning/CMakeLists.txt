@@ -1,0 +1,26 @@
+# tests/learning: the database (memory and SQLite), SPSA, and the three learner strategies.
+add_library(calfree_learning_test_support STATIC support/support.cpp)
+target_include_directories(calfree_learning_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_link_libraries(calfree_learning_test_support PUBLIC calfree::sdk ${CMAKE_DL_LIBS})
+target_compile_definitions(calfree_learning_test_support
+  PRIVATE CALFREE_TEST_PLUGIN_DIR="${CALFREE_PLUGIN_OUTPUT_DIR}")
+calfree_warnings(calfree_learning_test_support)
+
+function(calfree_learning_test name)
+  cmake_parse_arguments(ARG "" "" "LINK;PLUGINS" ${ARGN})
+  add_executable(learning_${name} ${name}.cpp)
+  target_link_libraries(learning_${name} PRIVATE ${ARG_LINK} GTest::gtest_main)
+  calfree_warnings(learning_${name})
+  foreach(plugin IN LISTS ARG_PLUGINS)
+    add_dependencies(learning_${name} calfree_plugin_${plugin})
+  endforeach()
+  gtest_discover_tests(learning_${name} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+calfree_learning_test(database_test LINK calfree::sdk)
+calfree_learning_test(database_file_test LINK calfree::database_file SQLite::SQLite3)
+calfree_learning_test(spsa_test LINK calfree::learning calfree_learning_test_support)
+calfree_learning_test(strategy_test
+  LINK calfree::learning calfree_spsa_impl calfree_neighbour_spsa_impl calfree_database_only_impl
+       calfree_learning_test_support
+  PLUGINS mock spsa neighbour_spsa database_only)

@@ -1,0 +1,192 @@
+// The in-memory table: running statistics, merge, exact and neighbour lookups.
+#include <calfree/database.hpp>
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <random>
+#include <vector>
+
+namespace calfree {
+namespace {
+
+Vec3 direct_mean(const std::vector<Vec3>& xs) {
+  Vec3 m = Vec3::Zero();
+  for (const Vec3& x : xs) m += x;
+  return m / static_cast<double>(xs.size());
+}
+
+Vec3 direct_m2(const std::vector<Vec3>& xs) {
+  const Vec3 m = direct_mean(xs);
+  Vec3 s = Vec3::Zero();
+  for (const Vec3& x : xs) s += (x - m).cwiseAbs2();
+  return s;
+}
+
+TEST(Database, RunningMeanAndSpreadMatchTheDirectFormulas) {
+  Database dut;
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> n(10, 5);
+  const Key k{1, -2, 3, 0};
+  std::vector<Vec3> xs;
+  for (int i = 0; i < 50; ++i) {
+    xs.emplace_back(n(rng), n(rng), n(rng));
+    dut.add(Sample{k, xs.back(), 20.0 - i * 0.1}, i);
+  }
+  const Cell* c = dut.find(k);
+  ASSERT_NE(c, nullptr);
+  EXPECT_EQ(c->count, 50);
+  EXPECT_LT((c->mean_mm - direct_mean(xs)).norm(), 1e-9);
+  EXPECT_LT((c->m2 - direct_m2(xs)).norm(), 1e-7);
+  const Vec3 sd = (direct_m2(xs) / 49.0).cwiseSqrt();
+  EXPECT_LT((c->spread_mm() - sd).norm(), 1e-9);
+  EXPECT_DOUBLE_EQ(c->best_J, 20.0 - 49 * 0.1);
+  EXPECT_EQ(c->updated, 49);
+  EXPECT_EQ(dut.samples(), 50);
+}
+
+TEST(Database, OneSampleHasNoSpreadAndItsOwnBestJ) {
+  Database dut;
+  dut.add(Sample{Key{}, Vec3(1, 2, 3), 4.5}, 9);
+  const Cell* c = dut.find(Key{});
+  ASSERT_NE(c, nullptr);
+  EXPECT_EQ(c->spread_mm(), Vec3::Zero());
+  EXPECT_EQ(c->best_J, 4.5);
+  EXPECT_EQ(c->mean_mm, Vec3(1, 2, 3));
+}
+
+TEST(Database, MergeEqualsAddingEverySampleToOneTable) {
+  std::mt19937_64 rng(11);
+  std::uniform_int_distribution<int> idx(-2, 2);
+  std::normal_distribution<double> n(0, 30);
+  Database a, b, all;
+  for (int i = 0; i < 400; ++i) {
+    const Sample s{Key{idx(rng), idx(rng), idx(rng), idx(rng)}, Vec3(n(rng), n(rng), n(rng)),
+                   std::abs(n(rng))};
+    (i % 3 ? a : b).add(s, i);
+    all.add(s, i);
+  }
+  a.merge(b);
+  ASSERT_EQ(a.size(), all.size());
+  EXPECT_EQ(a.samples(), all.samples());
+  for (const auto& [k, c] : all.sorted()) {
+    const Cell* m = a.find(k);
+    ASSERT_NE(m, nullptr);
+    EXPECT_EQ(m->count, c.count);
+    EXPECT_LT((m->mean_mm - c.mean_mm).norm(), 1e-9);
+    EXPECT_LT((m->m2 - c.m2).norm(), 1e-6);
+    EXPECT_EQ(m->best_J, c.best_J);
+    EXPECT_EQ(m->updated, c.updated);
+  }
+}
+
+TEST(Database, MergeRefusesAnotherGridAndSkipsEmptyCells) {
+  Database a(GridSize{13, 20}), b(GridSize{10, 10});
+  EXPECT_THROW(a.merge(b), std::invalid_argument);
+  Database c, d;
+  d.put(Key{1, 1, 1, 1}, Cell{});  // count 0
+  c.add(Sample{Key{1, 1, 1, 1}, Vec3(5, 5, 5), 1}, 1);
+  c.merge(d);
+  EXPECT_EQ(c.find(Key{1, 1, 1, 1})->count, 1);
+  EXPECT_EQ(c.find(Key{1, 1, 1, 1})->mean_mm, Vec3(5, 5, 5));
+}
+
+TEST(Database, SortedIsInKeyOrderIncludingNegativeIndices) {
+  Database dut;
+  std::vector<Key> keys{{0, 0, 0, 0}, {-1, 5, 2, 2}, {-1, -5, 2, 2}, {3, -3, -3, 3}, {0, 0, 0, -1}};
+  for (const Key& k : keys) dut.add(Sample{k, Vec3::Zero(), 0}, 0);
+  std::sort(keys.begin(), keys.end());
+  const auto sorted = dut.sorted();
+  ASSERT_EQ(sorted.size(), keys.size());
+  for (std::size_t i = 0; i < keys.size(); ++i) EXPECT_EQ(sorted[i].first, keys[i]);
+}
+
+TEST(Database, KeysOutsideTheStorableRange) {
+  Database dut;
+  EXPECT_THROW(dut.add(Sample{Key{40000, 0, 0, 0}, Vec3::Zero(), 0}, 0), std::out_of_range);
+  EXPECT_THROW(dut.put(Key{0, 0, 0, -40000}, Cell{}), std::out_of_range);
+  EXPECT_EQ(dut.find(Key{40000, 0, 0, 0}), nullptr);
+  dut.add(Sample{Key{32767, -32768, 0, 0}, Vec3::Zero(), 0}, 0);
+  EXPECT_NE(dut.find(Key{32767, -32768, 0, 0}), nullptr);
+}
+
+TEST(Database, KeySpaceIsCellsOfBothImages) {
+  EXPECT_EQ(Database(GridSize{13, 20}).key_space(), 260 * 260);
+  EXPECT_EQ(Database(GridSize{10, 10}).key_space(), 10000);
+}
+
+// The reference: every cell, Chebyshev window, nearest by Euclidean distance, ties -> smallest.
+std::optional<Key> brute_nearest(const std::vector<Key>& keys, const Key& q, int window) {
+  std::optional<Key> best;
+  long best_d2 = 0;
+  for (const Key& k : keys) {
+    const int d[4] = {k.ax - q.ax, k.ay - q.ay, k.bx - q.bx, k.by - q.by};
+    bool inside = true;
+    long d2 = 0;
+    for (int v : d) {
+      inside = inside && std::abs(v) <= std::max(window, 0);
+      d2 += static_cast<long>(v) * v;
+    }
+    if (!inside) continue;
+    if (!best || d2 < best_d2 || (d2 == best_d2 && k < *best)) {
+      best = k;
+      best_d2 = d2;
+    }
+  }
+  return best;
+}
+
+TEST(Database, NearestMatchesBruteForceOnRandomTables) {
+  std::mt19937_64 rng(3);
+  // sparse tables take the cell-scan path, dense ones the window-probe path
+  for (int fill : {3, 30, 300, 3000}) {
+    for (int range : {3, 8}) {
+      std::uniform_int_distribution<int> idx(-range, range);
+      Database dut;
+      std::vector<Key> keys;
+      for (int i = 0; i < fill; ++i) {
+        const Key k{idx(rng), idx(rng), idx(rng), idx(rng)};
+        if (!dut.find(k)) keys.push_back(k);
+        dut.add(Sample{k, Vec3(k.ax, k.ay, k.bx), 1.0}, i);
+      }
+      for (int q = 0; q < 300; ++q) {
+        const Key query{idx(rng), idx(rng), idx(rng), idx(rng)};
+        for (int window : {0, 1, 2, 3}) {
+          const auto got = dut.nearest(query, window);
+          const auto want = brute_nearest(keys, query, window);
+          ASSERT_EQ(got.has_value(), want.has_value())
+              << "fill " << fill << " window " << window;
+          if (!got) continue;
+          EXPECT_EQ(got->key, *want);
+          const Vec3 d(got->key.ax - query.ax, got->key.ay - query.ay, got->key.bx - query.bx);
+          const double dist =
+              std::sqrt(d.squaredNorm() + std::pow(got->key.by - query.by, 2.0));
+          EXPECT_DOUBLE_EQ(got->distance, dist);
+          EXPECT_EQ(got->cell.mean_mm, dut.find(got->key)->mean_mm);
+        }
+      }
+    }
+  }
+}
+
+TEST(Database, NearestPrefersTheExactKeyThenTheSmallerKeyAmongEquals) {
+  Database dut;
+  dut.add(Sample{Key{1, 0, 0, 0}, Vec3(1, 0, 0), 0}, 0);
+  dut.add(Sample{Key{-1, 0, 0, 0}, Vec3(-1, 0, 0), 0}, 0);
+  dut.add(Sample{Key{0, 0, 0, 1}, Vec3(0, 0, 1), 0}, 0);
+  auto n = dut.nearest(Key{0, 0, 0, 0}, 1);
+  ASSERT_TRUE(n);
+  EXPECT_EQ(n->key, (Key{-1, 0, 0, 0}));
+  EXPECT_EQ(n->distance, 1.0);
+  dut.add(Sample{Key{0, 0, 0, 0}, Vec3(9, 9, 9), 0}, 0);
+  n = dut.nearest(Key{0, 0, 0, 0}, 1);
+  ASSERT_TRUE(n);
+  EXPECT_EQ(n->key, (Key{0, 0, 0, 0}));
+  EXPECT_EQ(n->distance, 0.0);
+  // outside the window: nothing
+  EXPECT_FALSE(dut.nearest(Key{5, 5, 5, 5}, 2));
+  EXPECT_TRUE(dut.nearest(Key{3, 0, 0, 0}, 2));
+}
+
+}  // namespace
+}  // namespace calfree

@@ -1,0 +1,85 @@
+// Test support for tests/learning (and the figures program in bench/learning): parameters from a
+// schema, plugin loading through dlopen, an analytic point robot and vision (J is a known
+// function of the tip position), and a test-only projecting vision for a robot's SimScene.
+#pragma once
+
+#include <calfree/camera.hpp>
+#include <calfree/params.hpp>
+#include <calfree/plugin.hpp>
+#include <calfree/robot.hpp>
+#include <calfree/scene.hpp>
+#include <calfree/vision.hpp>
+
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+
+namespace calfree::test {
+
+// Params of `section` holding every schema key: the default, or the override.
+Params params_from(const Schema& schema, const std::string& section,
+                   const std::map<std::string, ParamValue>& overrides = {});
+
+// Loads build/lib/calfree/plugins/calfree-<name>.so and returns its checked manifest. The
+// library stays loaded for the life of the process.
+const PluginManifest& load_plugin(const std::string& name);
+std::unique_ptr<Robot> make_robot(const std::string& plugin,
+                                  const std::map<std::string, ParamValue>& overrides = {});
+std::unique_ptr<Learner> make_learner(const std::string& plugin,
+                                      const std::map<std::string, ParamValue>& overrides = {});
+
+// A point whose tip moves exactly by each command. Counts commands.
+class PointRobot final : public Robot {
+ public:
+  explicit PointRobot(Vec3 tip = Vec3::Zero()) : tip_(tip) {}
+  RobotState state() override;
+  void advance(double) override {}
+  MoveResult home() override { return {}; }
+  void stop() override {}
+  std::vector<Vec3> commands;
+
+ protected:
+  MoveResult do_move_by(const Vec3& d) override;
+  void do_set_goal(const Vec3& p) override { tip_ = p; }
+
+ private:
+  Vec3 tip_;
+};
+
+// Camera A sees the target at tip_px + fa(tip), camera B at tip_px + fb(tip), so
+// J = |fa(tip)| + |fb(tip)|. `visible(tip)` false hides the target from camera A.
+class AnalyticVision final : public Vision {
+ public:
+  using Offset = std::function<Vec2(const Vec3&)>;
+  AnalyticVision(Robot& robot, Offset fa, Offset fb,
+                 std::function<bool(const Vec3&)> visible = nullptr)
+      : robot_(robot), fa_(std::move(fa)), fb_(std::move(fb)), visible_(std::move(visible)) {}
+  Observation observe() override;
+
+ private:
+  Robot& robot_;
+  Offset fa_, fb_;
+  std::function<bool(const Vec3&)> visible_;
+};
+
+// The camera rig of the learner tests: A at (-150, 100, 80) mm and B at (-150, -100, 80) mm in the
+// mount frame, both looking at (300, 0, 0); fov 60 deg; 320 x 240; 13 x 20 grid.
+CameraRig test_rig();
+// A camera at `eye` (mount frame) looking at `at`, image x right, y down, z forward; world up +z.
+Pose look_at(const Vec3& eye, const Vec3& at);
+
+// Test-only stand-in for vision/projected: projects the scene's tip marker and target centres
+// through CameraModel::project; a marker is visible when it projects inside the image.
+class SceneProjector final : public Vision {
+ public:
+  SceneProjector(Robot& robot, const CameraRig& rig);
+  Observation observe() override;
+
+ private:
+  Robot& robot_;
+  SimScene& scene_;
+  CameraRig rig_;
+};
+
+}  // namespace calfree::test

@@ -1,0 +1,13 @@
+add_executable(calfree_serial_protocol_test protocol_test.cpp)
+target_link_libraries(calfree_serial_protocol_test PRIVATE calfree_serial_protocol GTest::gtest_main)
+calfree_warnings(calfree_serial_protocol_test)
+gtest_discover_tests(calfree_serial_protocol_test DISCOVERY_TIMEOUT 60)
+
+# the driver against the twin's device over a real pseudo-terminal, backed by the mock robot
+add_executable(calfree_serial_driver_test driver_test.cpp
+               ${PROJECT_SOURCE_DIR}/robots/mock/mock_robot.cpp)
+target_include_directories(calfree_serial_driver_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../twin)
+target_link_libraries(calfree_serial_driver_test PRIVATE calfree_serial_impl calfree_twin
+                      GTest::gtest_main)
+calfree_warnings(calfree_serial_driver_test)
+gtest_discover_tests(calfree_serial_driver_test DISCOVERY_TIMEOUT 60)

@@ -1,0 +1,272 @@
+#include <calfree/serial/protocol.hpp>
+
+#include <gtest/gtest.h>
+
+#include <random>
+#include <string_view>
+
+namespace calfree::serial {
+namespace {
+
+using Bytes = std::vector<std::uint8_t>;
+using Kind = FrameParser::Event::Kind;
+
+Frame move_frame(std::uint16_t seq = 7) {
+  return make_frame(MsgType::MoveRel, seq, MovePayload{Vec3(10, -5, 2.5), MoveMode::Wait});
+}
+
+// All events the parser gives for `bytes`.
+std::vector<FrameParser::Event> parse_all(FrameParser& p, const Bytes& bytes) {
+  p.feed(bytes);
+  std::vector<FrameParser::Event> out;
+  while (auto e = p.next()) out.push_back(*e);
+  return out;
+}
+
+std::vector<Frame> frames_of(const std::vector<FrameParser::Event>& events) {
+  std::vector<Frame> out;
+  for (const auto& e : events)
+    if (e.kind == Kind::Frame) out.push_back(e.frame);
+  return out;
+}
+
+TEST(SerialCrc, CheckValueOfCcittFalse) {
+  constexpr std::string_view s = "123456789";
+  const Bytes b(s.begin(), s.end());
+  EXPECT_EQ(crc16(b), 0x29B1);
+  EXPECT_EQ(crc16({}), 0xFFFF);
+}
+
+TEST(SerialFrame, WorkedExampleOfTheDocs) {
+  // docs/serial-protocol.md: move_rel #7 by (10, -5, 2.5) mm
+  const Bytes b = encode(move_frame());
+  EXPECT_EQ(to_hex(b),
+            "a5 0d 07 00 02 10 27 00 00 78 ec ff ff c4 09 00 00 00 " + to_hex(Bytes{b[18], b[19]}));
+  EXPECT_EQ(b.size(), kHeaderSize + 13 + kCrcSize);
+  const std::uint16_t crc = crc16(std::span(b).subspan(1, b.size() - 3));
+  EXPECT_EQ(b[18], crc & 0xFF);
+  EXPECT_EQ(b[19], crc >> 8);
+}
+
+TEST(SerialFrame, EncodeDecodeRoundTrip) {
+  for (const Frame& f : {move_frame(), make_frame(MsgType::GetPosition, 65535),
+                         make_frame(MsgType::Busy, 0), Frame{MsgType::Done, 3, Bytes(64, 0xA5)}}) {
+    Frame out;
+    ASSERT_EQ(decode(encode(f), &out), DecodeError::Ok);
+    EXPECT_EQ(out, f);
+  }
+}
+
+TEST(SerialFrame, TruncatedFramesAreRejected) {
+  const Bytes b = encode(move_frame());
+  for (std::size_t n = 0; n < b.size(); ++n)
+    EXPECT_EQ(decode(std::span(b).first(n), nullptr), DecodeError::Truncated) << n;
+}
+
+TEST(SerialFrame, EverySingleBitFlipIsDetected) {
+  const Bytes good = encode(move_frame());
+  for (std::size_t i = 0; i < good.size(); ++i)
+    for (int bit = 0; bit < 8; ++bit) {
+      Bytes b = good;
+      b[i] ^= static_cast<std::uint8_t>(1 << bit);
+      EXPECT_NE(decode(b, nullptr), DecodeError::Ok) << "byte " << i << " bit " << bit;
+    }
+}
+
+TEST(SerialFrame, OversizedFramesAreRejected) {
+  Bytes b = encode(Frame{MsgType::Done, 1, Bytes(kMaxPayload, 1)});
+  EXPECT_EQ(decode(b, nullptr), DecodeError::Ok);
+  b[1] = kMaxPayload + 1;
+  EXPECT_EQ(decode(b, nullptr), DecodeError::Oversized);
+  EXPECT_THROW(encode(Frame{MsgType::Done, 1, Bytes(kMaxPayload + 1, 1)}), std::invalid_argument);
+}
+
+TEST(SerialFrame, TrailingBytesAndBadStart) {
+  Bytes b = encode(move_frame());
+  b.push_back(0);
+  EXPECT_EQ(decode(b, nullptr), DecodeError::TrailingBytes);
+  b[0] = 0x00;
+  EXPECT_EQ(decode(b, nullptr), DecodeError::BadStart);
+}
+
+TEST(SerialParser, ByteByByte) {
+  FrameParser p;
+  const Bytes b = encode(move_frame());
+  std::vector<Frame> got;
+  for (std::uint8_t byte : b) {
+    p.feed(std::span(&byte, 1));
+    while (auto e = p.next()) {
+      ASSERT_EQ(e->kind, Kind::Frame);
+      got.push_back(e->frame);
+    }
+  }
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_EQ(got[0], move_frame());
+  EXPECT_EQ(p.buffered(), 0u);
+}
+
+TEST(SerialParser, ResyncsAfterGarbage) {
+  FrameParser p;
+  Bytes b = {0x00, 0x13, 0xFF, 0x42};
+  const Bytes f1 = encode(move_frame(1)), f2 = encode(make_frame(MsgType::Stop, 2));
+  b.insert(b.end(), f1.begin(), f1.end());
+  b.insert(b.end(), {0x11, 0x22});
+  b.insert(b.end(), f2.begin(), f2.end());
+  const auto events = parse_all(p, b);
+  const auto frames = frames_of(events);
+  ASSERT_EQ(frames.size(), 2u);
+  EXPECT_EQ(frames[0], move_frame(1));
+  EXPECT_EQ(frames[1].type, MsgType::Stop);
+  EXPECT_EQ(p.stats().garbage_bytes, 6u);
+  EXPECT_EQ(events.front().kind, Kind::Garbage);
+}
+
+TEST(SerialParser, CorruptedFrameThenGoodFrame) {
+  FrameParser p;
+  Bytes bad = encode(move_frame(1));
+  bad[8] ^= 0x10;
+  const Bytes good = encode(move_frame(2));
+  Bytes b = bad;
+  b.insert(b.end(), good.begin(), good.end());
+  const auto events = parse_all(p, b);
+  ASSERT_FALSE(events.empty());
+  EXPECT_EQ(events.front().kind, Kind::BadCrc);
+  const auto frames = frames_of(events);
+  ASSERT_EQ(frames.size(), 1u);
+  EXPECT_EQ(frames[0].seq, 2);
+  EXPECT_EQ(p.stats().crc_errors, 1u);
+}
+
+TEST(SerialParser, TruncatedFrameThenGoodFrame) {
+  // the line cut a frame short; the next frame starts inside the expected length
+  FrameParser p;
+  const Bytes cut = encode(move_frame(1));
+  Bytes b(cut.begin(), cut.begin() + 9);
+  const Bytes good = encode(make_frame(MsgType::GetPosition, 2));
+  b.insert(b.end(), good.begin(), good.end());
+  b.insert(b.end(), good.begin(), good.end());  // enough bytes to finish the false frame
+  const auto frames = frames_of(parse_all(p, b));
+  ASSERT_GE(frames.size(), 1u);
+  EXPECT_EQ(frames.back().seq, 2);
+  EXPECT_EQ(frames.back().type, MsgType::GetPosition);
+  EXPECT_GE(p.stats().crc_errors, 1u);
+}
+
+TEST(SerialParser, OversizedLengthThenGoodFrame) {
+  FrameParser p;
+  Bytes b = {kStartByte, 200, 0, 0};
+  const Bytes good = encode(move_frame(3));
+  b.insert(b.end(), good.begin(), good.end());
+  const auto events = parse_all(p, b);
+  EXPECT_EQ(events.front().kind, Kind::Oversized);
+  const auto frames = frames_of(events);
+  ASSERT_EQ(frames.size(), 1u);
+  EXPECT_EQ(frames[0].seq, 3);
+  EXPECT_EQ(p.stats().oversized, 1u);
+}
+
+TEST(SerialParser, FlushReportsAPartialFrame) {
+  FrameParser p;
+  const Bytes b = encode(move_frame());
+  p.feed(std::span(b).first(6));
+  EXPECT_FALSE(p.next());
+  const auto e = p.flush();
+  ASSERT_TRUE(e);
+  EXPECT_EQ(e->kind, Kind::Truncated);
+  EXPECT_EQ(e->bytes, 6u);
+  EXPECT_FALSE(p.flush());
+}
+
+TEST(SerialParser, RandomNoiseBetweenFramesNeverLosesAFrame) {
+  std::mt19937_64 rng(42);
+  FrameParser p;
+  Bytes stream;
+  std::vector<Frame> sent;
+  for (std::uint16_t i = 1; i <= 200; ++i) {
+    const int noise = static_cast<int>(rng() % 20);
+    for (int k = 0; k < noise; ++k) {
+      auto b = static_cast<std::uint8_t>(rng());
+      stream.push_back(b == kStartByte ? 0 : b);
+    }
+    Frame f{MsgType::Done, i, Bytes(rng() % 30, static_cast<std::uint8_t>(i))};
+    const Bytes e = encode(f);
+    stream.insert(stream.end(), e.begin(), e.end());
+    sent.push_back(f);
+  }
+  // feed in random chunks
+  std::vector<Frame> got;
+  for (std::size_t pos = 0; pos < stream.size();) {
+    const std::size_t n = std::min<std::size_t>(1 + rng() % 40, stream.size() - pos);
+    p.feed(std::span(stream).subspan(pos, n));
+    pos += n;
+    while (auto e = p.next())
+      if (e->kind == Kind::Frame) got.push_back(e->frame);
+  }
+  EXPECT_EQ(got, sent);
+  EXPECT_EQ(p.stats().crc_errors, 0u);
+}
+
+TEST(SerialPayload, RoundTrips) {
+  const MovePayload m{Vec3(-1.234, 1000.5, 0.001), MoveMode::Stream};
+  const auto m2 = parse_move(encode_payload(m));
+  ASSERT_TRUE(m2);
+  EXPECT_TRUE(m2->mm.isApprox(m.mm, 1e-9));
+  EXPECT_EQ(m2->mode, MoveMode::Stream);
+
+  const DonePayload d{Vec3(450, 0, 600), Vec3(451, 0, 600), DoneResult::Clamped};
+  const auto d2 = parse_done(encode_payload(d));
+  ASSERT_TRUE(d2);
+  EXPECT_EQ(d2->tip_mm, d.tip_mm);
+  EXPECT_EQ(d2->result, DoneResult::Clamped);
+
+  const PositionPayload pos{Vec3(1, 2, 3), true, false, std::vector<double>(7, 0.5)};
+  const auto pos2 = parse_position(encode_payload(pos));
+  ASSERT_TRUE(pos2);
+  EXPECT_EQ(pos2->joints, pos.joints);
+  EXPECT_TRUE(pos2->moving);
+  EXPECT_FALSE(pos2->faulted);
+
+  const ErrorPayload err{ErrorCode::Unreachable, Vec3(1, 1, 1), "joint 3 limit"};
+  const auto err2 = parse_error(encode_payload(err));
+  ASSERT_TRUE(err2);
+  EXPECT_EQ(err2->code, ErrorCode::Unreachable);
+  EXPECT_EQ(err2->text, "joint 3 limit");
+
+  StatusPayload st;
+  st.seq = 9;
+  st.state = CommandState::Finished;
+  st.reply = make_frame(MsgType::Done, 9, d);
+  const auto st2 = parse_status(encode_payload(st));
+  ASSERT_TRUE(st2);
+  ASSERT_TRUE(st2->reply);
+  EXPECT_EQ(*st2->reply, *st.reply);
+
+  const HelloAckPayload ack{1, 7, "pa10"};
+  const auto ack2 = parse_hello_ack(encode_payload(ack));
+  ASSERT_TRUE(ack2);
+  EXPECT_EQ(ack2->name, "pa10");
+  EXPECT_EQ(ack2->joints, 7);
+}
+
+TEST(SerialPayload, RejectsWhatAFrameCannotCarry) {
+  EXPECT_THROW(encode_payload(MovePayload{Vec3(NAN, 0, 0)}), std::invalid_argument);
+  EXPECT_THROW(encode_payload(MovePayload{Vec3(3e6, 0, 0)}), std::invalid_argument);
+  EXPECT_THROW(encode_payload(ErrorPayload{ErrorCode::Busy, Vec3::Zero(), std::string(33, 'x')}),
+               std::invalid_argument);
+  EXPECT_THROW(encode_payload(PositionPayload{Vec3::Zero(), false, false,
+                                              std::vector<double>(kMaxJoints + 1, 0)}),
+               std::invalid_argument);
+  // wrong sizes and values
+  Bytes b = encode_payload(MovePayload{});
+  EXPECT_FALSE(parse_move(std::span(b).first(b.size() - 1)));
+  b.push_back(0);
+  EXPECT_FALSE(parse_move(b));
+  b.pop_back();
+  b.back() = 7;  // no such mode
+  EXPECT_FALSE(parse_move(b));
+  EXPECT_FALSE(parse_hello({}));
+  EXPECT_FALSE(parse_status(Bytes{1, 0, 9, 0}));  // no such state
+}
+
+}  // namespace
+}  // namespace calfree::serial
