@@ -25,7 +25,8 @@ add_executable(calfree
   cli/common.cpp
   cli/cmd_plugins.cpp
   cli/cmd_check.cpp
-  cli/cmd_move.cpp)
+  cli/cmd_move.cpp
+  cli/cmd_reference.cpp)
 target_link_libraries(calfree PRIVATE calfree::engine CLI11::CLI11 spdlog::spdlog fmt::fmt
                       nlohmann_json::nlohmann_json)
 target_compile_definitions(calfree PRIVATE CALFREE_VERSION="${PROJECT_VERSION}")

@@ -44,5 +44,6 @@ nlohmann::json to_json(const Vec3& v);
 void add_plugins_command(CLI::App& app, Runner& runner);
 void add_check_command(CLI::App& app, Runner& runner);
 void add_move_command(CLI::App& app, Runner& runner);
+void add_reference_command(CLI::App& app, Runner& runner);
 
 }  // namespace calfree::cli

@@ -31,6 +31,7 @@ int main(int argc, char** argv) {
   cli::add_plugins_command(app, runner);
   cli::add_check_command(app, runner);
   cli::add_move_command(app, runner);
+  cli::add_reference_command(app, runner);
 
   try {
     app.parse(argc, argv);

@@ -35,3 +35,7 @@ target_compile_definitions(engine_test PRIVATE
 add_dependencies(engine_test calfree calfree_plugin_mock ${bad_targets})
 calfree_warnings(engine_test)
 gtest_discover_tests(engine_test DISCOVERY_TIMEOUT 60)
+
+# docs/config.md is generated from the schemas; this fails when the two drift apart
+add_test(NAME Docs.ConfigReferenceMatchesCode
+         COMMAND sh -c "$<TARGET_FILE:calfree> reference | diff -u ${PROJECT_SOURCE_DIR}/docs/config.md - && echo 'docs/config.md matches the code'")
