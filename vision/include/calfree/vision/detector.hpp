@@ -1,0 +1,102 @@
+// MarkerDetector: finds the white tip marker and the red target in a BGR image (OpenCV).
+//
+// Per marker: threshold in HSV (a hue band that may wrap past 0 deg, a saturation range, a value
+// range), clean the mask (morphological opening removes specks of noise, closing fills pinholes),
+// find the 8-connected blobs (outer contours) and take the largest, so a second, smaller red blob
+// does not move the target. The sighting's area is the blob's pixel count; its position is
+//  - centre: sphere (default, needs the camera model): the centre of the sphere silhouette fitted
+//    to the blob's outer boundary. Boundary pixels are back-projected to rays r_i; a sphere's
+//    silhouette is the cone r . u = cos(alpha), fitted linearly (r_i . w = 1, 3 unknowns), then
+//    refitted without points off it by more than 0.8 px. Only boundary points on the blob's
+//    convex hull, away from long straight hull edges, are used: where something in front (the
+//    tool rod before the tip marker, the arm across the ball) or the image border cuts the blob,
+//    its edge is concave or straight and is left out. So a partly hidden marker is still located
+//    at its true centre (0.2 px mean, < 1 px worst, behind the PA-10 style tool rod), and the
+//    position is the centre of the silhouette ellipse, the point that the `projected` backend
+//    computes. Falls back to the centroid when too few boundary points remain or the fit is
+//    implausible (centre outside the fitted disc's reach of the blob).
+//  - centre: centroid: the mean of the blob's pixel centres (sub-pixel); biased when occluded.
+//
+// Not found means not visible, never a guessed position: no blob of at least min_area_px, or
+// (reject_border) the largest blob touches the image border, where part of the marker is cut
+// off and the centroid would be biased.
+//
+// Config keys (under `detector.` in the sections of `rendered` and `captured`; defaults fit the
+// simulated scenes and a well-lit real red ball and white marker):
+//   tip.hue_deg (0 deg), tip.hue_tol_deg (180 deg: any hue), tip.sat_min (0), tip.sat_max (0.25),
+//   tip.val_min (0.7), tip.val_max (1)
+//   target.hue_deg (0 deg: red), target.hue_tol_deg (20 deg), target.sat_min (0.5),
+//   target.sat_max (1), target.val_min (0.2), target.val_max (1)
+//   morph_px (3 px: opening/closing kernel side, 0 or 1 = off), min_area_px (12 px),
+//   reject_border (true), centre (sphere | centroid)
+// Saturation and value are fractions 0..1 (OpenCV's 8-bit HSV scaled by 1/255).
+#pragma once
+
+#include <calfree/params.hpp>
+#include <calfree/vision.hpp>
+
+#include <opencv2/core.hpp>
+
+#include <string>
+#include <vector>
+
+namespace calfree::vision {
+
+// A box in HSV space. Hue in degrees, 0..360, the band [hue - tol, hue + tol] wrapping around;
+// tol >= 180 accepts every hue. Saturation and value 0..1.
+struct ColourRange {
+  double hue_deg = 0;
+  double hue_tol_deg = 180;
+  double sat_min = 0, sat_max = 1;
+  double val_min = 0, val_max = 1;
+};
+
+struct DetectorConfig {
+  ColourRange tip{0, 180, 0, 0.25, 0.7, 1};
+  ColourRange target{0, 20, 0.5, 1, 0.2, 1};
+  int morph_px = 3;
+  double min_area_px = 12;
+  bool reject_border = true;
+  enum class Centre { Sphere, Centroid } centre = Centre::Sphere;
+
+  // Schema entries for these keys, each prefixed with `prefix` (e.g. "detector.").
+  static Schema schema(const std::string& prefix = "detector.");
+  // Reads the keys of schema(prefix); a range whose minimum exceeds its maximum is a ConfigError.
+  static DetectorConfig from_params(const Params& p, const std::string& prefix = "detector.");
+};
+
+class MarkerDetector {
+ public:
+  explicit MarkerDetector(DetectorConfig config = {});
+
+  // Both markers in one image taken by `camera` (its focal length and principal point; image
+  // size must match). Without a camera, centre: sphere falls back to the centroid.
+  // Not thread-safe (scratch buffers): one detector per thread.
+  CameraView detect(const Image& image, const CameraModel* camera = nullptr);
+  CameraView detect(const cv::Mat& bgr, const CameraModel* camera = nullptr);  // CV_8UC3
+  // One marker, for tests and tools.
+  MarkerSighting find(const cv::Mat& bgr, const ColourRange& range,
+                      const CameraModel* camera = nullptr);
+
+  const DetectorConfig& config() const { return config_; }
+
+ private:
+  void to_hsv(const cv::Mat& bgr);
+  MarkerSighting find_in_hsv(const ColourRange& range, const CameraModel* camera);
+  bool fit_sphere(const std::vector<cv::Point>& contour, const cv::Size& image,
+                  const CameraModel& camera, Vec2& centre, double& radius_px);
+
+  DetectorConfig config_;
+  cv::Mat kernel_;
+  cv::Mat hsv_, mask_, mask2_, blob_;
+  std::vector<std::vector<cv::Point>> contours_;
+  std::vector<int> hull_;
+  std::vector<Vec2> boundary_, kept_;
+};
+
+// An Image (BGR, top row first) viewed as a cv::Mat without copying.
+cv::Mat as_mat(const Image& image);
+// A copy of a CV_8UC3 mat as an Image.
+Image to_image(const cv::Mat& bgr);
+
+}  // namespace calfree::vision

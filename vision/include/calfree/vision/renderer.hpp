@@ -1,0 +1,61 @@
+// SceneRenderer: draws a SimScene's visual shapes from one camera, offscreen, with OSMesa
+// (Mesa's software rasteriser; no display, no GPU).
+//
+// - One GL context per renderer object. render() makes it current in the calling thread and
+//   releases it before returning, so a renderer may move between threads (one at a time);
+//   separate renderers may render in separate threads at once.
+// - The image matches CameraModel::project exactly: pinhole with the principal point at
+//   (width/2, height/2), pixel (i, j) sampled at its centre (i + 0.5, j + 0.5), top row first.
+// - Simple shading: each shape's flat colour, lit by ambient light plus one point light at the
+//   camera (so a sphere shades symmetrically about its line of sight and its blob centroid is
+//   unbiased); no specular, no shadows, no anti-aliasing.
+// - All GL calls go through OSMesaGetProcAddress, so the renderer works even when another GL
+//   library (libGL, libOpenGL pulled in by a GUI toolkit) is loaded in the same process.
+// - LP_NUM_THREADS: llvmpipe reads it once, when the first context of the process is created.
+//   The first SceneRenderer sets it to "0" (rasterise in the calling thread) unless it is
+//   already set: parallelism comes from one renderer per worker thread, and small frames gain
+//   nothing from rasteriser threads (see bench/vision).
+#pragma once
+
+#include <calfree/camera.hpp>
+#include <calfree/scene.hpp>
+#include <calfree/vision.hpp>
+
+#include <memory>
+#include <vector>
+
+namespace calfree::vision {
+
+struct RenderOptions {
+  float ambient = 0.6f;  // ambient light, 0..1; the point light at the camera adds 1 - ambient
+  Eigen::Vector3f background{0.12f, 0.12f, 0.15f};  // clear colour, RGB 0..1
+  double near_mm = 5;                               // near clipping plane, mm
+  double far_mm = 20000;                            // far clipping plane, mm
+  int sphere_slices = 48;  // tessellation: slices around; spheres use slices/2 stacks
+};
+
+class SceneRenderer {
+ public:
+  // Creates the GL context. Throws BackendError when OSMesa cannot create one.
+  explicit SceneRenderer(RenderOptions options = {});
+  ~SceneRenderer();
+  SceneRenderer(const SceneRenderer&) = delete;
+  SceneRenderer& operator=(const SceneRenderer&) = delete;
+
+  // Renders `shapes` (world frame, mm) as seen by `camera`, whose mount frame is at
+  // `mount_in_world` (the camera itself is at mount_in_world * camera.mount). `out` becomes a
+  // camera.width x camera.height BGR image, top row first.
+  void render(const std::vector<VisualShape>& shapes, const CameraModel& camera,
+              const Pose& mount_in_world, Image& out);
+  // Same, for the scene's current shapes and mount pose.
+  void render(const SimScene& scene, const CameraModel& camera, Image& out);
+
+  const RenderOptions& options() const { return options_; }
+
+ private:
+  struct Impl;
+  RenderOptions options_;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace calfree::vision

@@ -1,0 +1,45 @@
+// projected: the two cameras as exact pinhole projections of the simulated scene; no image, no
+// detector. Fast and exact, for tests and fast pretraining.
+//
+// Each marker's position is the centre of its silhouette ellipse (vision/geometry.hpp), the
+// point a blob detector measures (off-axis it differs from the projection of the sphere's centre
+// by up to a few pixels). A marker is visible when
+//   - the whole sphere lies in front of the camera,
+//   - its whole silhouette lies inside the image (as the detector's reject_border), and
+//   - (occlusion: true) at least min_visible of it is not hidden by other shapes (sampled at its
+//     centre and 8 points round its outline; vision::visible_fraction). The tool rod in front
+//     of the tip marker hides a little of it; the detector's sphere fit still finds its centre.
+// area_px is 0 (vision.hpp). time_s is the robot's time.
+//
+// Config keys of `vision: {plugin: projected, ...}` (the cameras come from the `cameras`
+// section):
+//   occlusion (bool, true): markers hidden behind other shapes are not visible
+//   min_visible (number, 0.5): share of a marker that must be unhidden to count as visible
+//   near_mm (number, 5 mm): a marker closer to the camera than this is not visible
+#pragma once
+
+#include <calfree/params.hpp>
+#include <calfree/scene.hpp>
+#include <calfree/vision.hpp>
+
+namespace calfree {
+
+class ProjectedVision final : public Vision {
+ public:
+  static Schema schema();
+  // Throws ConfigError when the robot has no simulated scene.
+  ProjectedVision(const Params& params, const VisionContext& context);
+
+  Observation observe() override;
+
+ private:
+  CameraRig rig_;
+  Robot& robot_;
+  SimScene* scene_;
+  bool occlusion_;
+  double min_visible_;
+  double near_mm_;
+  std::vector<VisualShape> shapes_;
+};
+
+}  // namespace calfree

@@ -1,0 +1,64 @@
+#include "rendered_vision.hpp"
+
+#include <calfree/robot.hpp>
+
+namespace calfree {
+
+namespace {
+vision::RenderOptions render_options(const Params& p) {
+  vision::RenderOptions o;
+  o.ambient = static_cast<float>(p.number("render.ambient"));
+  const Vec3 bg = p.vec3("render.background_rgb");
+  if ((bg.array() < 0).any() || (bg.array() > 1).any())
+    p.fail("render.background_rgb", "each component must be within 0..1");
+  o.background = bg.cast<float>();
+  o.sphere_slices = static_cast<int>(p.integer("render.sphere_slices"));
+  return o;
+}
+
+SimScene* need_scene(Robot& robot) {
+  SimScene* s = robot.scene();
+  if (!s) throw ConfigError("vision 'rendered' needs a simulated robot; this robot has no scene");
+  return s;
+}
+}  // namespace
+
+Schema RenderedVision::schema() {
+  Schema s = vision::DetectorConfig::schema("detector.");
+  const vision::RenderOptions d;
+  s.push_back(param::number("render.ambient", d.ambient, "",
+                            "ambient light 0..1; a point light at the camera adds the rest", 0, 1));
+  s.push_back(param::vec3("render.background_rgb", d.background.cast<double>(), "",
+                          "clear colour, RGB 0..1"));
+  s.push_back(param::integer("render.sphere_slices", d.sphere_slices, "",
+                             "tessellation of spheres and cylinders (slices around)", 8, 256));
+  return s;
+}
+
+RenderedVision::RenderedVision(const Params& params, const VisionContext& context)
+    : rig_(context.rig),
+      robot_(context.robot),
+      scene_(need_scene(context.robot)),
+      detector_(vision::DetectorConfig::from_params(params, "detector.")),
+      renderer_(render_options(params)) {}
+
+Observation RenderedVision::observe() {
+  const std::vector<VisualShape> shapes = scene_->shapes();
+  const Pose mount = scene_->mount_pose();
+  Observation obs;
+  obs.time_s = robot_.state().time_s;
+  for (int c = 0; c < 2; ++c) {
+    renderer_.render(shapes, rig_.cameras[c], mount, images_[c]);
+    obs.cameras[c] = detector_.detect(images_[c], &rig_.cameras[c]);
+  }
+  have_images_ = true;
+  return obs;
+}
+
+bool RenderedVision::last_images(std::array<Image, 2>& out) const {
+  if (!have_images_) return false;
+  out = images_;
+  return true;
+}
+
+}  // namespace calfree

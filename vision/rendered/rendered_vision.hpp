@@ -1,0 +1,45 @@
+// rendered: renders the robot's simulated scene from both cameras offscreen with OSMesa (no
+// display), then finds the markers with the MarkerDetector, as a real camera pipeline would.
+//
+// The images (BGR, top row first) behind the last observation are available through
+// last_images() for recording (--save-frames) and the live view. One GL context per object
+// (vision::SceneRenderer), so separate RenderedVision objects may run in separate threads.
+// time_s is the robot's time.
+//
+// Config keys of `vision: {plugin: rendered, ...}` (the cameras come from the `cameras` section):
+//   detector.* : marker thresholds and cleanup (vision/detector.hpp; defaults fit the scene)
+//   render.ambient (number, 0.6): ambient light 0..1; a point light at the camera adds the rest
+//   render.background_rgb ([0.12, 0.12, 0.15]): clear colour, RGB 0..1
+//   render.sphere_slices (integer, 48): sphere and cylinder tessellation
+#pragma once
+
+#include <calfree/params.hpp>
+#include <calfree/scene.hpp>
+#include <calfree/vision.hpp>
+#include <calfree/vision/detector.hpp>
+#include <calfree/vision/renderer.hpp>
+
+#include <array>
+
+namespace calfree {
+
+class RenderedVision final : public Vision {
+ public:
+  static Schema schema();
+  // Throws ConfigError when the robot has no simulated scene, BackendError when OSMesa fails.
+  RenderedVision(const Params& params, const VisionContext& context);
+
+  Observation observe() override;
+  bool last_images(std::array<Image, 2>& out) const override;
+
+ private:
+  CameraRig rig_;
+  Robot& robot_;
+  SimScene* scene_;
+  vision::MarkerDetector detector_;
+  vision::SceneRenderer renderer_;
+  std::array<Image, 2> images_;
+  bool have_images_ = false;
+};
+
+}  // namespace calfree

@@ -1,0 +1,236 @@
+#include <calfree/vision/renderer.hpp>
+
+#include <GL/osmesa.h>
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <mutex>
+#include <string>
+
+namespace calfree::vision {
+namespace {
+
+// Every GL entry point the renderer uses, fetched from OSMesa itself (see the header).
+#define CALFREE_GL_FUNCS(X)                                                                     \
+  X(glBegin)                                                                                    \
+  X(glEnd)                                                                                      \
+  X(glNormal3d) X(glVertex3d) X(glViewport) X(glClearColor) X(glClear) X(glEnable) X(glDisable) \
+      X(glMatrixMode) X(glLoadIdentity) X(glLoadMatrixd) X(glFrustum) X(glLightfv)              \
+          X(glLightModelfv) X(glColorMaterial) X(glColor3f) X(glFinish) X(glShadeModel)         \
+              X(glGenLists) X(glNewList) X(glEndList) X(glCallList) X(glDeleteLists)            \
+                  X(glDepthFunc) X(glCullFace) X(glFrontFace) X(glGetError)
+
+struct Gl {
+#define CALFREE_GL_MEMBER(name) decltype(&::name) name = nullptr;
+  CALFREE_GL_FUNCS(CALFREE_GL_MEMBER)
+#undef CALFREE_GL_MEMBER
+};
+
+const Gl& gl() {
+  static const Gl table = [] {
+    Gl t;
+#define CALFREE_GL_LOAD(name)                                               \
+  t.name = reinterpret_cast<decltype(t.name)>(OSMesaGetProcAddress(#name)); \
+  if (!t.name) throw BackendError("OSMesa: no GL entry point " #name);
+    CALFREE_GL_FUNCS(CALFREE_GL_LOAD)
+#undef CALFREE_GL_LOAD
+    return t;
+  }();
+  return table;
+}
+
+// llvmpipe reads LP_NUM_THREADS once, at the first context; a user's own setting wins.
+void set_rasteriser_threads_once() {
+  static std::once_flag once;
+  std::call_once(once, [] { setenv("LP_NUM_THREADS", "0", /*overwrite=*/0); });
+}
+
+// A triangle soup with per-vertex normals, wound counter-clockwise seen from outside.
+struct Mesh {
+  std::vector<Vec3> pos, nrm;
+  void tri(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& na, const Vec3& nb,
+           const Vec3& nc, const Vec3& outward) {
+    const bool flip = (b - a).cross(c - a).dot(outward) < 0;
+    pos.insert(pos.end(), {a, flip ? c : b, flip ? b : c});
+    nrm.insert(nrm.end(), {na, flip ? nc : nb, flip ? nb : nc});
+  }
+  void quad(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d, const Vec3& n) {
+    tri(a, b, c, n, n, n, n);
+    tri(a, c, d, n, n, n, n);
+  }
+};
+
+// Unit sphere, radius 1.
+Mesh sphere_mesh(int slices) {
+  const int stacks = std::max(4, slices / 2);
+  auto at = [&](int i, int j) {
+    const double th = M_PI * i / stacks, ph = 2 * M_PI * j / slices;
+    return Vec3(std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th));
+  };
+  Mesh m;
+  for (int i = 0; i < stacks; ++i)
+    for (int j = 0; j < slices; ++j) {
+      const Vec3 a = at(i, j), b = at(i + 1, j), c = at(i + 1, j + 1), d = at(i, j + 1);
+      const Vec3 mid = (a + b + c + d).normalized();
+      if (i > 0) m.tri(a, b, d, a, b, d, mid);
+      if (i + 1 < stacks) m.tri(b, c, d, b, c, d, mid);
+    }
+  return m;
+}
+
+// Unit cylinder: radius 1 around z, z in [-0.5, 0.5], with caps.
+Mesh cylinder_mesh(int slices) {
+  Mesh m;
+  for (int j = 0; j < slices; ++j) {
+    const double p0 = 2 * M_PI * j / slices, p1 = 2 * M_PI * (j + 1) / slices;
+    const Vec3 r0(std::cos(p0), std::sin(p0), 0), r1(std::cos(p1), std::sin(p1), 0);
+    const Vec3 lo(0, 0, -0.5), hi(0, 0, 0.5);
+    const Vec3 mid = (r0 + r1).normalized();
+    m.tri(r0 + lo, r1 + lo, r1 + hi, r0, r1, r1, mid);
+    m.tri(r0 + lo, r1 + hi, r0 + hi, r0, r1, r0, mid);
+    m.tri(hi, r0 + hi, r1 + hi, Vec3::UnitZ(), Vec3::UnitZ(), Vec3::UnitZ(), Vec3::UnitZ());
+    m.tri(lo, r1 + lo, r0 + lo, -Vec3::UnitZ(), -Vec3::UnitZ(), -Vec3::UnitZ(), -Vec3::UnitZ());
+  }
+  return m;
+}
+
+// Unit cube, [-0.5, 0.5]^3.
+Mesh box_mesh() {
+  Mesh m;
+  for (int axis = 0; axis < 3; ++axis)
+    for (double s : {-1.0, 1.0}) {
+      Vec3 n = Vec3::Zero();
+      n[axis] = s;
+      const Vec3 u = Vec3::Unit((axis + 1) % 3), v = Vec3::Unit((axis + 2) % 3);
+      const Vec3 c = 0.5 * n;
+      m.quad(c + 0.5 * (-u - v), c + 0.5 * (u - v), c + 0.5 * (u + v), c + 0.5 * (-u + v), n);
+    }
+  return m;
+}
+
+}  // namespace
+
+struct SceneRenderer::Impl {
+  OSMesaContext ctx = nullptr;
+  std::vector<std::uint8_t> bgra;  // render target: OSMesa (llvmpipe) cannot write 3-byte BGR
+  unsigned lists = 0;              // sphere, cylinder, box display lists (per context)
+};
+
+SceneRenderer::SceneRenderer(RenderOptions options)
+    : options_(options), impl_(std::make_unique<Impl>()) {
+  set_rasteriser_threads_once();
+  gl();  // fail early if OSMesa lacks an entry point
+  impl_->ctx = OSMesaCreateContextExt(OSMESA_BGRA, 24, 0, 0, nullptr);
+  if (!impl_->ctx) throw BackendError("OSMesa: cannot create an offscreen GL context");
+}
+
+SceneRenderer::~SceneRenderer() {
+  if (impl_ && impl_->ctx) OSMesaDestroyContext(impl_->ctx);
+}
+
+void SceneRenderer::render(const SimScene& scene, const CameraModel& camera, Image& out) {
+  render(scene.shapes(), camera, scene.mount_pose(), out);
+}
+
+void SceneRenderer::render(const std::vector<VisualShape>& shapes, const CameraModel& camera,
+                           const Pose& mount_in_world, Image& out) {
+  const Gl& g = gl();
+  const int w = camera.width, h = camera.height;
+  out.width = w;
+  out.height = h;
+  out.bgr.resize(static_cast<std::size_t>(w) * h * 3);
+  impl_->bgra.resize(static_cast<std::size_t>(w) * h * 4);
+  if (!OSMesaMakeCurrent(impl_->ctx, impl_->bgra.data(), GL_UNSIGNED_BYTE, w, h))
+    throw BackendError("OSMesa: cannot make the context current for a " + std::to_string(w) + "x" +
+                       std::to_string(h) + " image");
+  OSMesaPixelStore(OSMESA_Y_UP, 0);  // row 0 is the top row
+
+  if (!impl_->lists) {
+    // Display lists are per context: compiled once, on first use, then replayed.
+    impl_->lists = g.glGenLists(3);
+    const Mesh meshes[3] = {sphere_mesh(options_.sphere_slices),
+                            cylinder_mesh(options_.sphere_slices), box_mesh()};
+    for (int i = 0; i < 3; ++i) {
+      g.glNewList(impl_->lists + i, GL_COMPILE);
+      g.glBegin(GL_TRIANGLES);
+      for (std::size_t k = 0; k < meshes[i].pos.size(); ++k) {
+        g.glNormal3d(meshes[i].nrm[k].x(), meshes[i].nrm[k].y(), meshes[i].nrm[k].z());
+        g.glVertex3d(meshes[i].pos[k].x(), meshes[i].pos[k].y(), meshes[i].pos[k].z());
+      }
+      g.glEnd();
+      g.glEndList();
+    }
+    g.glEnable(GL_DEPTH_TEST);
+    g.glDepthFunc(GL_LESS);
+    g.glEnable(GL_CULL_FACE);
+    g.glCullFace(GL_BACK);
+    g.glFrontFace(GL_CCW);
+    g.glEnable(GL_NORMALIZE);  // shapes are scaled non-uniformly
+    g.glShadeModel(GL_SMOOTH);
+    g.glEnable(GL_LIGHTING);
+    g.glEnable(GL_LIGHT0);
+    g.glEnable(GL_COLOR_MATERIAL);
+    g.glColorMaterial(GL_FRONT, GL_AMBIENT_AND_DIFFUSE);
+    const float amb = options_.ambient, dif = 1.0f - options_.ambient;
+    const float model_ambient[4] = {amb, amb, amb, 1};
+    const float none[4] = {0, 0, 0, 1};
+    const float diffuse[4] = {dif, dif, dif, 1};
+    g.glLightModelfv(GL_LIGHT_MODEL_AMBIENT, model_ambient);
+    g.glLightfv(GL_LIGHT0, GL_AMBIENT, none);
+    g.glLightfv(GL_LIGHT0, GL_DIFFUSE, diffuse);
+    g.glLightfv(GL_LIGHT0, GL_SPECULAR, none);
+  }
+
+  g.glViewport(0, 0, w, h);
+  const auto& bg = options_.background;
+  g.glClearColor(bg.x(), bg.y(), bg.z(), 1);
+  g.glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+
+  // Pinhole of CameraModel: principal point at the image centre, focal length f px.
+  const double f = camera.focal_px(), n = options_.near_mm;
+  g.glMatrixMode(GL_PROJECTION);
+  g.glLoadIdentity();
+  g.glFrustum(-0.5 * w * n / f, 0.5 * w * n / f, -0.5 * h * n / f, 0.5 * h * n / f, n,
+              options_.far_mm);
+
+  // GL's eye frame has y up and looks down -z; the camera frame has y down and looks down +z.
+  Pose flip = Pose::Identity();
+  flip.linear() = Eigen::Vector3d(1, -1, -1).asDiagonal();
+  const Pose view = flip * (mount_in_world * camera.mount).inverse();
+  g.glMatrixMode(GL_MODELVIEW);
+  g.glLoadIdentity();
+  const float light_at_eye[4] = {0, 0, 0, 1};
+  g.glLightfv(GL_LIGHT0, GL_POSITION, light_at_eye);
+
+  for (const VisualShape& s : shapes) {
+    Eigen::Affine3d m = view * s.pose;
+    unsigned list = impl_->lists;
+    switch (s.kind) {
+      case VisualShape::Kind::Sphere:
+        m.scale(Vec3::Constant(s.size.x()));
+        break;
+      case VisualShape::Kind::Cylinder:
+        m.scale(Vec3(s.size.x(), s.size.y(), s.size.z()));
+        list += 1;
+        break;
+      case VisualShape::Kind::Box:
+        m.scale(s.size);
+        list += 2;
+        break;
+    }
+    g.glLoadMatrixd(m.matrix().data());
+    g.glColor3f(s.rgb.x(), s.rgb.y(), s.rgb.z());
+    g.glCallList(list);
+  }
+  g.glFinish();  // the pixels land in the buffer here
+  const unsigned err = g.glGetError();
+  OSMesaMakeCurrent(nullptr, nullptr, 0, 0, 0);  // release: the next render may be elsewhere
+  if (err != GL_NO_ERROR) throw BackendError("OSMesa: GL error " + std::to_string(err));
+
+  cv::Mat src(h, w, CV_8UC4, impl_->bgra.data()), dst(h, w, CV_8UC3, out.bgr.data());
+  cv::cvtColor(src, dst, cv::COLOR_BGRA2BGR);
+}
+
+}  // namespace calfree::vision
