@@ -154,13 +154,11 @@ TEST(Database, NearestMatchesBruteForceOnRandomTables) {
         for (int window : {0, 1, 2, 3}) {
           const auto got = dut.nearest(query, window);
           const auto want = brute_nearest(keys, query, window);
-          ASSERT_EQ(got.has_value(), want.has_value())
-              << "fill " << fill << " window " << window;
+          ASSERT_EQ(got.has_value(), want.has_value()) << "fill " << fill << " window " << window;
           if (!got) continue;
           EXPECT_EQ(got->key, *want);
           const Vec3 d(got->key.ax - query.ax, got->key.ay - query.ay, got->key.bx - query.bx);
-          const double dist =
-              std::sqrt(d.squaredNorm() + std::pow(got->key.by - query.by, 2.0));
+          const double dist = std::sqrt(d.squaredNorm() + std::pow(got->key.by - query.by, 2.0));
           EXPECT_DOUBLE_EQ(got->distance, dist);
           EXPECT_EQ(got->cell.mean_mm, dut.find(got->key)->mean_mm);
         }

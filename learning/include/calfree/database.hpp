@@ -50,14 +50,17 @@ class Database {
   const Cell* find(const Key& key) const;
   // Nearest filled cell within the search area (the paper's Fig. 8): keys whose every index
   // differs by at most `window` from `key`. Nearest by Euclidean key distance; ties broken by
-  // key order, so the answer is deterministic. An exact hit returns distance 0.
+  // key order, so the answer is deterministic. An exact hit returns distance 0; window <= 0
+  // finds exact hits only.
   std::optional<Neighbour> nearest(const Key& key, int window) const;
 
-  // Adds one sample (running mean and spread).
+  // Adds one sample (running mean and spread). Key indices must lie in [-32768, 32767]
+  // (std::out_of_range otherwise; real keys are a few cells).
   void add(const Sample& sample, std::int64_t stamp);
-  // Merges another database, weighted by counts (means and spreads combine exactly).
+  // Merges another database, weighted by counts (means and spreads combine exactly). Throws
+  // std::invalid_argument when the grids differ.
   void merge(const Database& other);
-  // Replaces a cell wholesale (loading from disk).
+  // Replaces a cell wholesale (loading from disk). Same key range as add().
   void put(const Key& key, const Cell& cell);
 
   // Every cell, in key order.

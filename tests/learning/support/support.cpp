@@ -89,7 +89,7 @@ Observation AnalyticVision::observe() {
 Pose look_at(const Vec3& eye, const Vec3& at) {
   const Vec3 z = (at - eye).normalized();
   const Vec3 x = z.cross(Vec3::UnitZ()).normalized();  // image right
-  const Vec3 y = z.cross(x);                            // image down
+  const Vec3 y = z.cross(x);                           // image down
   Eigen::Matrix3d r;
   r.col(0) = x;
   r.col(1) = y;

@@ -1,0 +1,132 @@
+// DatabaseFile: the database on disk, an SQLite file (WAL mode).
+//
+// Layout (schema version 1):
+//   meta(key TEXT PRIMARY KEY, value TEXT)   application = "calfree", schema_version, grid_rows,
+//                                            grid_cols, fingerprint, plus free keys the engine
+//                                            sets (e.g. "episodes_done", "run_seed")
+//   cells(ax, ay, bx, by, dx, dy, dz, m2x, m2y, m2z, count, best_j, updated)
+//                                            one row per filled cell, primary key (ax, ay, bx, by)
+// and PRAGMA application_id = 0x43464442 ("CFDB"), so the file says what it is in its header.
+//
+// Safety rules:
+// - A file that is not a calfree database, is damaged, has another schema version, another grid
+//   or another fingerprint is refused with DatabaseRefused (one line: path, what, which) and is
+//   never written to.
+// - A new file appears atomically: it is built under a temporary name and renamed into place
+//   without replacing anything, so a path is either absent or a complete database.
+// - Every commit is one transaction (synchronous = FULL): a process killed at any moment leaves a
+//   file that opens and holds every batch committed before the kill, and no part of a later one.
+//
+// Thread rules: one DatabaseFile is used by one thread at a time. Several processes may open the
+// same file; SQLite serialises their writes (a writer waits up to 5 s for the lock).
+#pragma once
+
+#include <calfree/database.hpp>
+
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+struct sqlite3;
+
+namespace calfree {
+
+inline constexpr int kDatabaseSchemaVersion = 1;
+
+// Free-form meta values stored beside the cells, written in the same transaction as a batch.
+using MetaValues = std::map<std::string, std::string>;
+
+// The file was not opened (or not created) because it does not fit; nothing was written.
+class DatabaseRefused : public std::runtime_error {
+ public:
+  enum class Reason {
+    Missing,        // open_existing: no such file
+    Exists,         // create: the path is taken
+    NotCalfree,     // not an SQLite file, or SQLite without calfree's meta
+    Damaged,        // SQLite reports corruption (quick_check / integrity_check, malformed rows)
+    SchemaVersion,  // written by a calfree with another schema version
+    Grid,           // made for another grid size
+    Fingerprint     // made with another camera/robot config
+  };
+  DatabaseRefused(Reason reason, const std::string& message)
+      : std::runtime_error(message), reason_(reason) {}
+  Reason reason() const { return reason_; }
+
+ private:
+  Reason reason_;
+};
+const char* to_string(DatabaseRefused::Reason reason);
+
+class DatabaseFile {
+ public:
+  // Opens `path` for reading and writing, creating it when it does not exist. An existing file
+  // must be a calfree database of schema kDatabaseSchemaVersion made for `grid` with
+  // `fingerprint` (the engine's digest of the camera and robot config); otherwise
+  // DatabaseRefused. Other failures (permissions, disk) throw BackendError.
+  static DatabaseFile open(const std::string& path, GridSize grid, const std::string& fingerprint);
+  // Opens an existing calfree database read-only (stats, export, merge input), whatever its grid
+  // and fingerprint. Missing -> DatabaseRefused(Missing).
+  static DatabaseFile open_existing(const std::string& path);
+  // Creates a new database holding `initial` (may be null) and `meta`, atomically: the path
+  // appears complete or not at all. Refuses a taken path (DatabaseRefused(Exists)).
+  static DatabaseFile create(const std::string& path, GridSize grid, const std::string& fingerprint,
+                             const Database* initial = nullptr, const MetaValues& meta = {});
+
+  DatabaseFile(DatabaseFile&& other) noexcept;
+  DatabaseFile& operator=(DatabaseFile&& other) noexcept;
+  DatabaseFile(const DatabaseFile&) = delete;
+  DatabaseFile& operator=(const DatabaseFile&) = delete;
+  ~DatabaseFile();
+
+  const std::string& path() const { return path_; }
+  bool read_only() const { return read_only_; }
+  bool created() const { return created_; }  // this open() made the file
+  int schema_version() const { return schema_version_; }
+  GridSize grid() const { return grid_; }
+  const std::string& fingerprint() const { return fingerprint_; }
+
+  // Every stored cell, as an in-memory table. Malformed rows -> DatabaseRefused(Damaged).
+  Database load() const;
+  std::int64_t cell_count() const;
+
+  // One transaction: inserts or replaces `cells` and sets `meta`. Throws std::logic_error on a
+  // read-only file, std::invalid_argument for a reserved meta key (application, schema_version,
+  // grid_rows, grid_cols, fingerprint) or a cell with count < 1.
+  void commit_cells(const std::vector<std::pair<Key, Cell>>& cells, const MetaValues& meta = {});
+  // One transaction: the file then holds exactly the cells of `db` (same grid required) and the
+  // given meta values on top of the stored ones.
+  void commit_all(const Database& db, const MetaValues& meta = {});
+  // One transaction setting one meta value.
+  void set_meta(const std::string& key, const std::string& value);
+
+  std::optional<std::string> meta(const std::string& key) const;
+  // The free meta values (without the reserved ones).
+  MetaValues meta() const;
+
+  // PRAGMA integrity_check over the whole file (quick_check runs at every open). Throws
+  // DatabaseRefused(Damaged) with SQLite's first complaint.
+  void check_integrity() const;
+
+ private:
+  DatabaseFile(std::string path, sqlite3* db, bool read_only);
+  static DatabaseFile connect(const std::string& path, bool read_only);
+  static DatabaseFile open_file(const std::string& path);
+  void make_writable();
+  void read_meta();
+  void write_cells(const std::vector<std::pair<Key, Cell>>& cells);
+  void write_meta(const MetaValues& meta);
+
+  std::string path_;
+  sqlite3* db_ = nullptr;
+  bool read_only_ = true;
+  bool created_ = false;
+  int schema_version_ = 0;
+  GridSize grid_;
+  std::string fingerprint_;
+};
+
+}  // namespace calfree

@@ -1,0 +1,94 @@
+// Distance optimisation by simultaneous perturbation: the paper's recursion, eq. (2)-(4), run on
+// the arm through the Environment (the only way it observes and moves).
+//
+// One iteration t, from the tip position w_t with the measured J(w_t):
+//   draw s_t in {+1, -1}^3 (each element from one bit of the episode Rng),
+//   move by c s_t and observe J(w_t + c s_t),
+//   move by q_t = -alpha (J(w_t + c s_t) - J(w_t)) / c * s_t - c s_t       (eq. 4)
+//   (the last term undoes the perturbation, so the tip lands on w_{t+1} = w_t + dw_t, eq. 2-3),
+//   observe J(w_{t+1}).
+// It stops when J < stop_J (converged) or after max_iterations iterations.
+//
+// Units: the tip moves in mm and J is in px, so c is in mm and alpha in mm^2/px: the gradient
+// estimate (J+ - J)/c is px/mm and alpha times it is a step in mm. The paper gives c = 30 and
+// alpha = 2.0 without units; its arm is commanded in mm, so configs/paper.yaml reads them as
+// c = 30 mm and alpha = 2.0 mm^2/px. (The paper's end condition J < 500 is in its image
+// processor's units, which were finer than our pixels; our stop_J is in px of the configured
+// camera resolution.)
+//
+// Options beyond the paper, each off unless set:
+// - decay: Spall's gains a_k = alpha / (k + 1 + A)^0.602 and c_k = c / (k + 1)^0.101, k the
+//   number of updates made so far (alpha and c are then Spall's a and c).
+// - max_step_mm: the update dw_t (eq. 3) is shortened to at most this length, direction kept.
+// - on_lost: when the target leaves a camera's view (the observation is not complete) or a move
+//   does not go as commanded (clamped, unreachable, ...), `return` moves back to the last
+//   position where both cameras saw it and draws a new perturbation (at most max_lost times);
+//   `stop` ends the run there.
+#pragma once
+
+#include <calfree/environment.hpp>
+#include <calfree/types.hpp>
+
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace calfree {
+
+struct SpsaOptions {
+  double c_mm = 30;          // perturbation c, mm
+  double alpha = 2.0;        // gain alpha, mm^2/px
+  double stop_J_px = 6;      // converged when J < stop_J, px
+  int max_iterations = 100;  // iterations (each: a perturbation move and an update move)
+  bool decay = false;        // Spall's decaying gains
+  double decay_A = 10;       // Spall's stability constant A (about 10 % of the iterations)
+  double max_step_mm = 0;    // largest update |dw_t|, mm; 0: no limit
+  enum class OnLost { Return, Stop } on_lost = OnLost::Return;
+  int max_lost = 20;  // lost-target returns per run before it gives up
+};
+
+// Spall's exponents.
+inline constexpr double kSpsaAlphaExponent = 0.602;
+inline constexpr double kSpsaGammaExponent = 0.101;
+
+// The gains of update k (0-based): (c_k, alpha_k). Constant unless options.decay.
+struct SpsaGains {
+  double c_mm;
+  double alpha;
+};
+SpsaGains spsa_gains(const SpsaOptions& options, int k);
+
+// s in {+1, -1}^3 from one draw of rng: bit i of the draw gives element i. (mt19937_64 is exactly
+// specified, so the sequence is the same on every platform, unlike std::bernoulli_distribution.)
+Vec3 draw_sign_vector(Rng& rng);
+
+struct SpsaIteration {
+  Vec3 s = Vec3::Zero();  // sign vector
+  double c_mm = 0, alpha = 0;
+  double J = 0;                                                   // J(w_t), px
+  double J_perturbed = std::numeric_limits<double>::quiet_NaN();  // J(w_t + c s_t), px
+  double J_next = std::numeric_limits<double>::quiet_NaN();       // J(w_{t+1}), px
+  Vec3 step_mm = Vec3::Zero();                                    // dw_t after the max_step limit
+  bool lost = false;  // the perturbed or updated view was incomplete (or the move failed)
+};
+
+struct SpsaResult {
+  bool converged = false;
+  double final_J = std::numeric_limits<double>::quiet_NaN();  // J at the end, px
+  int iterations = 0;   // iterations started (lost ones included)
+  int updates = 0;      // iterations that reached w_{t+1}
+  int lost = 0;         // returns to the last good position
+  std::string message;  // why it stopped without converging
+  std::vector<SpsaIteration> log;
+};
+
+// Runs the recursion from the current position. Precondition: env.last() is a complete view
+// taken at the current position (the caller observed there). Throws only EpisodeStopped (from
+// env: budget spent, robot fault). A target lost with on_lost = stop, or more than max_lost
+// times, ends the run unconverged with a message.
+SpsaResult run_spsa(Environment& env, Rng& rng, const SpsaOptions& options);
+
+// Which cameras miss a marker in `view`, e.g. "camera A" or "cameras A and B"; empty if complete.
+std::string missing_cameras(const View& view);
+
+}  // namespace calfree

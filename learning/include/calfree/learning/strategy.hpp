@@ -1,0 +1,56 @@
+// The episode logic of the three learner plugins (paper section IV-B, Fig. 7):
+//
+// - spsa:           SPSA from the start position (pattern cold); stores the converged deviation.
+// - neighbour_spsa: a datum for the start key -> move by it (pattern hit); done if J < stop_J,
+//                   else refine by SPSA. Else a datum in the search area (every key index within
+//                   search_window cells) -> move by the nearest one's deviation, then SPSA
+//                   (pattern neighbour). Else SPSA from the start (pattern cold). After a
+//                   converged episode the deviation from the start to the goal is stored under
+//                   the start key. A hit that needs no refinement leaves the database as it is
+//                   (the paper: "Then the database does not modified") unless learn_hits.
+// - database_only:  an exact hit or the nearest datum in the search area, one move, then one
+//                   observation; no exploration, no learning. Nothing found: pattern miss, no
+//                   move. The real-time mode.
+//
+// learn_visited (spsa, neighbour_spsa; beyond the paper): every position visited on the way to a
+// converged goal where both cameras saw the target also yields a sample for its own key: the
+// deviation from that position to the goal.
+//
+// Learners return samples; they never write the database. Every move and observation goes
+// through the Environment.
+#pragma once
+
+#include <calfree/database.hpp>
+#include <calfree/environment.hpp>
+#include <calfree/learner.hpp>
+#include <calfree/learning/spsa.hpp>
+#include <calfree/params.hpp>
+
+namespace calfree {
+
+enum class Strategy { Spsa, NeighbourSpsa, DatabaseOnly };
+
+struct LearnerOptions {
+  double stop_J_px = 6;   // the episode succeeded when J < stop_J, px
+  int search_window = 2;  // search area: key indices within this many cells; 0 = exact only
+  bool learn_visited = false;
+  bool learn_hits = false;
+  SpsaOptions spsa;  // spsa.stop_J_px is stop_J_px
+};
+
+// Tuned defaults for the simulated arms (see docs in the schema): used by the schemas below.
+LearnerOptions default_learner_options();
+
+// The config keys of `learner: {plugin: <strategy>, ...}` for one strategy:
+//   stop_J (px), search_window (cells; not spsa), max_iterations, learn_visited (not
+//   database_only), learn_hits (neighbour_spsa), spsa.c_mm, spsa.alpha, spsa.decay,
+//   spsa.decay_A, spsa.max_step_mm, spsa.on_lost, spsa.max_lost (not database_only).
+Schema learner_schema(Strategy strategy);
+// Reads the keys of learner_schema(strategy) from validated params.
+LearnerOptions learner_options(const Params& params, Strategy strategy);
+
+// Runs one episode from the current pose. Throws only EpisodeStopped (from env).
+EpisodeResult run_episode(Strategy strategy, const LearnerOptions& options, Environment& env,
+                          const Database& db, Rng& rng);
+
+}  // namespace calfree

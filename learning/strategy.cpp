@@ -1,0 +1,203 @@
+#include <calfree/learning/strategy.hpp>
+
+#include <cmath>
+#include <limits>
+#include <string>
+
+namespace calfree {
+
+namespace {
+
+std::string key_text(const Key& k) {
+  return "(" + std::to_string(k.ax) + ", " + std::to_string(k.ay) + ", " + std::to_string(k.bx) +
+         ", " + std::to_string(k.by) + ")";
+}
+
+// The samples a converged episode yields: the start (always), and with learn_visited every
+// other position seen completely since trace index `first`, once per position.
+std::vector<Sample> collect_samples(const Environment& env, std::size_t first, const Key& start_key,
+                                    const Vec3& start_tip, const Vec3& goal_tip, double final_J,
+                                    bool learn_visited) {
+  std::vector<Sample> out;
+  out.push_back(Sample{start_key, goal_tip - start_tip, final_J});
+  if (!learn_visited) return out;
+  std::vector<Vec3> used{start_tip};
+  const auto& trace = env.trace();
+  for (std::size_t i = first; i < trace.size(); ++i) {
+    const TraceStep& t = trace[i];
+    if (!t.complete) continue;
+    bool seen = false;
+    for (const Vec3& p : used) seen = seen || (p - t.tip_mm).norm() < 1e-6;
+    if (seen) continue;
+    used.push_back(t.tip_mm);
+    out.push_back(Sample{t.key, goal_tip - t.tip_mm, final_J});
+  }
+  return out;
+}
+
+}  // namespace
+
+LearnerOptions default_learner_options() {
+  LearnerOptions o;
+  o.stop_J_px = 6;
+  o.search_window = 2;
+  o.learn_visited = false;
+  o.learn_hits = false;
+  o.spsa.c_mm = 30;
+  o.spsa.alpha = 2.0;
+  o.spsa.max_iterations = 100;
+  o.spsa.decay = false;
+  o.spsa.decay_A = 10;
+  o.spsa.max_step_mm = 0;
+  o.spsa.on_lost = SpsaOptions::OnLost::Return;
+  o.spsa.max_lost = 20;
+  o.spsa.stop_J_px = o.stop_J_px;
+  return o;
+}
+
+Schema learner_schema(Strategy strategy) {
+  const LearnerOptions d = default_learner_options();
+  Schema s;
+  s.push_back(param::number("stop_J", d.stop_J_px, "px",
+                            "end condition: the episode succeeded when J = d1 + d2 < stop_J", 0,
+                            1e6));
+  if (strategy != Strategy::Spsa)
+    s.push_back(param::integer("search_window", d.search_window, "cells",
+                               "search area around the key: every index within this many cells "
+                               "(the paper's Fig. 8); 0 = exact hits only",
+                               0, 50));
+  if (strategy == Strategy::DatabaseOnly) return s;
+  s.push_back(param::integer("max_iterations", d.spsa.max_iterations, "",
+                             "SPSA iteration budget of an episode (each: perturbation + update)", 1,
+                             1e6));
+  s.push_back(param::flag("learn_visited", d.learn_visited,
+                          "every position visited on the way to a converged goal also yields a "
+                          "sample for its own key (beyond the paper)"));
+  if (strategy == Strategy::NeighbourSpsa)
+    s.push_back(param::flag("learn_hits", d.learn_hits,
+                            "also store a sample when a database hit reached the target without "
+                            "refinement (the paper leaves the database unchanged then)"));
+  s.push_back(param::number("spsa.c_mm", d.spsa.c_mm, "mm",
+                            "perturbation c of eq. (3)-(4) (the paper: c = 30)", 1e-3, 1e4));
+  s.push_back(param::number("spsa.alpha", d.spsa.alpha, "mm^2/px",
+                            "gain alpha of eq. (3)-(4) (the paper: alpha = 2.0)", 1e-6, 1e6));
+  s.push_back(param::flag("spsa.decay", d.spsa.decay,
+                          "Spall's decaying gains alpha_k = alpha/(k+1+A)^0.602, "
+                          "c_k = c/(k+1)^0.101 (off: the paper's constant gains)"));
+  s.push_back(param::number("spsa.decay_A", d.spsa.decay_A, "",
+                            "Spall's stability constant A (with spsa.decay)", 0, 1e6));
+  s.push_back(param::number("spsa.max_step_mm", d.spsa.max_step_mm, "mm",
+                            "largest update |dw_t| of one iteration; 0 = no limit", 0, 1e5));
+  s.push_back(param::text("spsa.on_lost", "return",
+                          "target lost from a camera during a step: return to the last position "
+                          "where both cameras saw it and draw a new perturbation, or stop",
+                          {"return", "stop"}));
+  s.push_back(param::integer("spsa.max_lost", d.spsa.max_lost, "",
+                             "returns after a lost target per episode before it gives up", 0, 1e6));
+  return s;
+}
+
+LearnerOptions learner_options(const Params& p, Strategy strategy) {
+  LearnerOptions o = default_learner_options();
+  o.stop_J_px = p.number("stop_J");
+  o.spsa.stop_J_px = o.stop_J_px;
+  if (strategy != Strategy::Spsa) o.search_window = static_cast<int>(p.integer("search_window"));
+  if (strategy == Strategy::DatabaseOnly) return o;
+  o.spsa.max_iterations = static_cast<int>(p.integer("max_iterations"));
+  o.learn_visited = p.flag("learn_visited");
+  if (strategy == Strategy::NeighbourSpsa) o.learn_hits = p.flag("learn_hits");
+  o.spsa.c_mm = p.number("spsa.c_mm");
+  o.spsa.alpha = p.number("spsa.alpha");
+  o.spsa.decay = p.flag("spsa.decay");
+  o.spsa.decay_A = p.number("spsa.decay_A");
+  o.spsa.max_step_mm = p.number("spsa.max_step_mm");
+  o.spsa.on_lost =
+      p.text("spsa.on_lost") == "stop" ? SpsaOptions::OnLost::Stop : SpsaOptions::OnLost::Return;
+  o.spsa.max_lost = static_cast<int>(p.integer("spsa.max_lost"));
+  return o;
+}
+
+EpisodeResult run_episode(Strategy strategy, const LearnerOptions& o, Environment& env,
+                          const Database& db, Rng& rng) {
+  EpisodeResult res;
+  const int moves0 = env.moves(), observations0 = env.observations();
+  const std::size_t first = env.trace().size();
+  auto finish = [&](EpisodeResult& r, const Vec3& start_tip) {
+    r.moves = env.moves() - moves0;
+    r.observations = env.observations() - observations0;
+    r.deviation_mm = env.tip_mm() - start_tip;
+    r.final_J = env.last().complete ? env.last().J : std::numeric_limits<double>::quiet_NaN();
+    r.tip_error_mm = env.true_error_mm().value_or(std::numeric_limits<double>::quiet_NaN());
+  };
+
+  const Vec3 start_tip = env.tip_mm();
+  const View& start = env.observe("start");
+  res.pattern = strategy == Strategy::DatabaseOnly ? Pattern::Miss : Pattern::Cold;
+  if (!start.complete) {
+    res.message = "target not seen by " + missing_cameras(start) + " at the start";
+    finish(res, start_tip);
+    return res;
+  }
+  const Key start_key = start.key;
+
+  // the database's answer for the start key (spsa never asks)
+  std::optional<Neighbour> datum;
+  if (strategy != Strategy::Spsa) datum = db.nearest(start_key, o.search_window);
+
+  if (strategy == Strategy::DatabaseOnly) {
+    if (!datum) {
+      res.message = "no datum for key " + key_text(start_key) + " within " +
+                    std::to_string(o.search_window) + " cells";
+      finish(res, start_tip);
+      return res;
+    }
+    res.pattern = datum->distance == 0 ? Pattern::Hit : Pattern::Neighbour;
+    env.move_by(datum->cell.mean_mm);
+    const View& v = env.observe(datum->distance == 0 ? "database" : "neighbour");
+    res.success = v.complete && v.J < o.stop_J_px;
+    if (!v.complete)
+      res.message = "target not seen by " + missing_cameras(v) + " after the move";
+    else if (!res.success)
+      res.message = "J = " + std::to_string(v.J) + " px after the database move";
+    finish(res, start_tip);
+    return res;
+  }
+
+  bool refined = true;  // false: a hit reached the goal with no SPSA
+  if (datum) {
+    const bool hit = datum->distance == 0;
+    res.pattern = hit ? Pattern::Hit : Pattern::Neighbour;
+    env.move_by(datum->cell.mean_mm);
+    const View& v = env.observe(hit ? "database" : "neighbour");
+    if (!v.complete) {
+      // the datum led out of view: back to the start, where both cameras saw the target
+      env.move_by(start_tip - env.tip_mm());
+      const View& back = env.observe("return");
+      if (!back.complete) {
+        res.message = "target not seen by " + missing_cameras(back) + " after returning";
+        finish(res, start_tip);
+        return res;
+      }
+    } else if (hit && v.J < o.stop_J_px) {
+      refined = false;
+    }
+  }
+
+  SpsaResult sr;
+  if (refined) {
+    SpsaOptions so = o.spsa;
+    so.stop_J_px = o.stop_J_px;
+    sr = run_spsa(env, rng, so);
+    res.success = sr.converged;
+    res.message = sr.message;
+  } else {
+    res.success = true;
+  }
+  finish(res, start_tip);
+  if (res.success && (refined || o.learn_hits))
+    res.samples = collect_samples(env, first, start_key, start_tip, env.tip_mm(), res.final_J,
+                                  o.learn_visited);
+  return res;
+}
+
+}  // namespace calfree
