@@ -1,0 +1,74 @@
+// captured: two real cameras (or recordings of them) through OpenCV's VideoCapture, with the
+// same MarkerDetector as `rendered`.
+//
+// Each of the two sources (camera A, camera B) is one of
+//   - a device index, "0": a V4L2 camera (asked for the rig's resolution),
+//   - a URL, "http://host:port/stream": an MJPEG stream over HTTP as IP cameras serve (FFmpeg),
+//   - an image-sequence pattern, "frames/a_%06d.png" (printf style, first index found from 0),
+//   - a video file, "run.avi".
+// Relative paths resolve against the folder of the config file.
+//
+// Fresh frames: live sources (devices, URLs) buffer frames; before each observation the
+// backend drains them (grabs until a grab had to wait at least drain_wait_s for the camera, at
+// most drain_max_frames) so the frame is the newest. Files and image sequences advance one
+// frame per observation, so a recording replays frame by frame.
+//
+// Failures: a source that cannot be opened, or that delivers frames of another size than its
+// camera in the rig, gives a BackendError naming the source. A live source that stops
+// delivering is reopened up to reopen_attempts times (reopen_delay_s apart) before the
+// BackendError; a file or sequence that ends gives one at once. time_s is seconds since the
+// sources were opened.
+//
+// Config keys of `vision: {plugin: captured, ...}` (the cameras come from the `cameras` section):
+//   sources (["0", "1"]): camera A's and camera B's source, as above
+//   reopen_attempts (integer, 3): reopenings of a dropped live source before the run fails
+//   reopen_delay_s (number, 0.5 s): wait before each reopening
+//   timeout_s (number, 5 s): longest wait to open a URL or for one frame (FFmpeg sources;
+//     V4L2 devices use the driver's own wait)
+//   drain (auto | always | never, auto): drop buffered frames; auto = devices and URLs only
+//   drain_wait_s (number, 0.004 s): a grab slower than this delivered a new frame
+//   drain_max_frames (integer, 30): most frames dropped per observation
+//   detector.* : marker thresholds and cleanup (vision/detector.hpp)
+#pragma once
+
+#include <calfree/params.hpp>
+#include <calfree/vision.hpp>
+#include <calfree/vision/detector.hpp>
+
+#include <array>
+#include <chrono>
+#include <memory>
+#include <string>
+
+namespace calfree {
+
+class CapturedVision final : public Vision {
+ public:
+  static Schema schema();
+  // Opens both sources. ConfigError for a malformed `sources`, BackendError for a source that
+  // cannot be opened.
+  CapturedVision(const Params& params, const VisionContext& context);
+  ~CapturedVision() override;
+
+  Observation observe() override;
+  bool last_images(std::array<Image, 2>& out) const override;
+
+ private:
+  struct Source;
+  void open(Source& s);
+  bool grab(Source& s);
+  void fail(const Source& s, const std::string& what) const;
+
+  CameraRig rig_;
+  vision::MarkerDetector detector_;
+  std::array<std::unique_ptr<Source>, 2> sources_;
+  int reopen_attempts_;
+  double reopen_delay_s_, timeout_s_, drain_wait_s_;
+  int drain_max_frames_;
+  std::string drain_;
+  std::chrono::steady_clock::time_point start_;
+  std::array<Image, 2> images_;
+  bool have_images_ = false;
+};
+
+}  // namespace calfree
