@@ -159,7 +159,7 @@ double bounding_radius(const VisualShape& s) {
 
 double visible_fraction(const std::vector<VisualShape>& shapes,
                         const std::vector<std::size_t>& ignore, const Vec3& eye, const Vec3& centre,
-                        double radius, int rim_points) {
+                        double radius, int rim_points, double rim) {
   const Vec3 to_c = centre - eye;
   const double dist = to_c.norm();
   if (dist <= radius) return 0.0;  // the camera is inside the marker
@@ -179,7 +179,7 @@ double visible_fraction(const std::vector<VisualShape>& shapes,
     near.push_back(i);
   }
   if (near.empty()) return 1.0;
-  // sample points: the centre and points on the silhouette's tangent circle, 0.9 of the way out
+  // sample points: the centre and points on the silhouette's tangent circle, `rim` of the way out
   const Vec3 back = -axis;
   const Vec3 q = centre + back * (radius * radius / dist);
   const double rho = radius * std::sqrt(1.0 - radius * radius / (dist * dist));
@@ -189,7 +189,7 @@ double visible_fraction(const std::vector<VisualShape>& shapes,
   for (int k = 0; k < n; ++k) {
     const double ph = 2 * M_PI * k / rim_points;
     const Vec3 p =
-        k == rim_points ? centre : Vec3(q + 0.9 * rho * (std::cos(ph) * e1 + std::sin(ph) * e2));
+        k == rim_points ? centre : Vec3(q + rim * rho * (std::cos(ph) * e1 + std::sin(ph) * e2));
     const Vec3 dir = (p - eye).normalized();
     const auto entry = sphere_hit(eye, dir, centre, radius);
     const double limit = entry ? *entry : (p - eye).norm();

@@ -13,14 +13,15 @@ namespace calfree::vision {
 namespace {
 
 // Every GL entry point the renderer uses, fetched from OSMesa itself (see the header).
-#define CALFREE_GL_FUNCS(X)                                                                       \
-  X(glBegin)                                                                                      \
-  X(glEnd)                                                                                        \
-  X(glNormal3d)                                                                                   \
-  X(glVertex3d) X(glViewport) X(glClearColor) X(glClear) X(glEnable) X(glDisable) X(glMatrixMode) \
-      X(glLoadIdentity) X(glLoadMatrixd) X(glFrustum) X(glLightfv) X(glLightModelfv)              \
-          X(glColorMaterial) X(glColor3f) X(glFinish) X(glShadeModel) X(glGenLists) X(glNewList)  \
-              X(glEndList) X(glCallList) X(glDeleteLists) X(glDepthFunc) X(glCullFace)            \
+#define CALFREE_GL_FUNCS(X)                                                                      \
+  X(glBegin)                                                                                     \
+  X(glEnd)                                                                                       \
+  X(glNormal3d)                                                                                  \
+  X(glVertex3d)                                                                                  \
+  X(glViewport) X(glClearColor) X(glClear) X(glEnable) X(glDisable) X(glMatrixMode)              \
+      X(glLoadIdentity) X(glLoadMatrixd) X(glFrustum) X(glLightfv) X(glLightModelfv)             \
+          X(glColorMaterial) X(glColor3f) X(glFinish) X(glShadeModel) X(glGenLists) X(glNewList) \
+              X(glEndList) X(glCallList) X(glDeleteLists) X(glDepthFunc) X(glCullFace)           \
                   X(glFrontFace) X(glGetError)
 
 struct Gl {

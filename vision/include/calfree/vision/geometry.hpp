@@ -46,13 +46,13 @@ bool segment_blocked(const std::vector<VisualShape>& shapes, std::size_t skip, c
                      const Vec3& point, double stop_short_mm);
 
 // Fraction (0..1) of a sphere marker that the camera at `eye` sees past the other shapes: the
-// share of sample rays (to its centre and to `rim_points` points 0.9 of the way out to its
+// share of sample rays (to its centre and to `rim_points` points `rim` of the way out to its
 // silhouette) that reach the sphere before any shape not listed in `ignore` (list the marker's
 // own index there). Shapes whose bounding sphere lies outside the marker's view cone are skipped
 // without casting rays, so the test is cheap in a scene with many shapes.
 double visible_fraction(const std::vector<VisualShape>& shapes,
                         const std::vector<std::size_t>& ignore, const Vec3& eye, const Vec3& centre,
-                        double radius, int rim_points = 8);
+                        double radius, int rim_points = 8, double rim = 0.9);
 
 // The first shape with role `role`, or nullptr.
 const VisualShape* find_role(const std::vector<VisualShape>& shapes, const char* role);

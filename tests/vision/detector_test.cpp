@@ -1,0 +1,185 @@
+// The marker detector on synthetic images (known sub-pixel discs) and on rendered images (known
+// geometry): positions, absent markers, a second red blob, noise, partial occlusion, borders.
+#include <gtest/gtest.h>
+#include <calfree/vision/detector.hpp>
+#include <calfree/vision/geometry.hpp>
+#include <calfree/vision/renderer.hpp>
+
+#include <opencv2/imgproc.hpp>
+
+#include "support.hpp"
+
+#include <random>
+
+namespace calfree::vision {
+namespace {
+
+const cv::Scalar kBackground(38, 30, 30), kRed(13, 13, 230), kWhite(250, 250, 250),
+    kGrey(120, 110, 110);
+
+cv::Mat canvas() { return cv::Mat(240, 320, CV_8UC3, kBackground); }
+
+// A filled disc centred at continuous pixel coordinates `c` (pixel (i, j) centred at
+// (i + 0.5, j + 0.5)), drawn with 8 fractional bits.
+void disc(cv::Mat& m, const Vec2& c, double r, const cv::Scalar& colour) {
+  const double s = 256;
+  cv::circle(m, cv::Point(cvRound((c.x() - 0.5) * s), cvRound((c.y() - 0.5) * s)), cvRound(r * s),
+             colour, cv::FILLED, cv::LINE_8, 8);
+}
+
+TEST(Detector, FindsSubPixelPositions) {
+  MarkerDetector dut;
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (int i = 0; i < 50; ++i) {
+    cv::Mat m = canvas();
+    const Vec2 tip(60 + 200 * u(rng), 40 + 160 * u(rng));
+    const Vec2 target(tip.x() > 160 ? 40 + 60 * u(rng) : 220 + 60 * u(rng), 30 + 180 * u(rng));
+    const double rt = 5 + 6 * u(rng), rg = 6 + 12 * u(rng);
+    disc(m, tip, rt, kWhite);
+    disc(m, target, rg, kRed);
+    const CameraView v = dut.detect(m);  // no camera: centroids
+    ASSERT_TRUE(v.tip.visible && v.target.visible) << i;
+    EXPECT_LT((v.tip.px - tip).norm(), 0.25) << i;
+    EXPECT_LT((v.target.px - target).norm(), 0.25) << i;
+    EXPECT_NEAR(v.target.area_px, M_PI * rg * rg, 0.15 * M_PI * rg * rg) << i;
+  }
+}
+
+TEST(Detector, AbsentTargetIsNotVisible) {
+  MarkerDetector dut;
+  cv::Mat m = canvas();
+  disc(m, {100, 100}, 8, kWhite);
+  disc(m, {200, 100}, 12, kGrey);  // grey is not red, and not white
+  const CameraView v = dut.detect(m);
+  EXPECT_TRUE(v.tip.visible);
+  EXPECT_FALSE(v.target.visible);
+  EXPECT_FALSE(dut.detect(canvas()).tip.visible);
+  // a blob below min_area_px is nothing, not a guess
+  cv::Mat speck = canvas();
+  cv::rectangle(speck, cv::Rect(50, 50, 3, 3), kRed, cv::FILLED);
+  EXPECT_FALSE(dut.detect(speck).target.visible);
+}
+
+TEST(Detector, SecondSmallerRedBlobDoesNotMoveTheTarget) {
+  MarkerDetector dut;
+  cv::Mat m = canvas();
+  const Vec2 target(210.3, 140.7);
+  disc(m, target, 14, kRed);
+  disc(m, {80.5, 60.5}, 9, kRed);  // a smaller red thing elsewhere
+  disc(m, {120.2, 180.9}, 7, kWhite);
+  const CameraView v = dut.detect(m);
+  ASSERT_TRUE(v.target.visible);
+  EXPECT_LT((v.target.px - target).norm(), 0.25);
+}
+
+TEST(Detector, NoiseDoesNotFoolIt) {
+  MarkerDetector dut;
+  cv::Mat m = canvas();
+  const Vec2 tip(150.4, 100.2), target(240.8, 150.3);
+  disc(m, tip, 9, kWhite);
+  disc(m, target, 13, kRed);
+  // Gaussian sensor noise, sigma 12 grey levels, and salt-and-pepper specks in red and white
+  cv::Mat noise(m.size(), CV_16SC3);
+  cv::theRNG().state = 42;
+  cv::randn(noise, 0, 12);
+  cv::Mat noisy;
+  m.convertTo(noisy, CV_16SC3);
+  noisy += noise;
+  noisy.convertTo(m, CV_8UC3);
+  std::mt19937_64 rng(5);
+  std::uniform_int_distribution<int> ux(0, 319), uy(0, 239);
+  for (int i = 0; i < 300; ++i)
+    m.at<cv::Vec3b>(uy(rng), ux(rng)) = i % 2 ? cv::Vec3b(13, 13, 230) : cv::Vec3b(255, 255, 255);
+  const CameraView v = dut.detect(m);
+  ASSERT_TRUE(v.tip.visible && v.target.visible);
+  EXPECT_LT((v.tip.px - tip).norm(), 0.5);
+  EXPECT_LT((v.target.px - target).norm(), 0.5);
+}
+
+TEST(Detector, BlobTouchingTheBorderIsNotVisible) {
+  MarkerDetector dut;
+  cv::Mat m = canvas();
+  disc(m, {5, 120}, 12, kRed);  // cut off by the left border
+  EXPECT_FALSE(dut.detect(m).target.visible);
+  DetectorConfig keep;
+  keep.reject_border = false;
+  MarkerDetector lenient(keep);
+  EXPECT_TRUE(lenient.detect(m).target.visible);
+}
+
+TEST(Detector, HueBandWrapsAndCanBeMoved) {
+  cv::Mat m = canvas();
+  disc(m, {100, 100}, 10, cv::Scalar(60, 40, 220));  // red leaning to magenta: hue ~ 354 deg
+  disc(m, {200, 100}, 10, cv::Scalar(40, 200, 40));  // green
+  MarkerDetector red;
+  EXPECT_LT((red.detect(m).target.px - Vec2(100, 100)).norm(), 0.3);
+  DetectorConfig g;
+  g.target.hue_deg = 120;  // a green ball instead
+  MarkerDetector green(g);
+  EXPECT_LT((green.detect(m).target.px - Vec2(200, 100)).norm(), 0.3);
+}
+
+// Partial occlusion: a bar across the ball. The centroid shifts to the visible part; the
+// sphere fit finds the true centre.
+TEST(Detector, PartialOcclusionKeepsTheCentreWithSphereFit) {
+  CameraModel cam;  // 320 x 240
+  const Vec2 target(200.3, 110.6);
+  const double r = 16;
+  cv::Mat m = canvas();
+  disc(m, target, r, kRed);
+  cv::rectangle(m, cv::Point(150, 112), cv::Point(260, 124), kGrey, cv::FILLED);
+  disc(m, {90, 150}, 8, kWhite);
+  MarkerDetector dut;
+  const CameraView fit = dut.detect(m, &cam);
+  ASSERT_TRUE(fit.target.visible);
+  EXPECT_LT((fit.target.px - target).norm(), 0.6);
+  DetectorConfig c;
+  c.centre = DetectorConfig::Centre::Centroid;
+  MarkerDetector centroid(c);
+  const CameraView plain = centroid.detect(m, &cam);
+  ASSERT_TRUE(plain.target.visible);
+  EXPECT_GT((plain.target.px - target).norm(), 2.0) << "the centroid is biased by the bar";
+}
+
+TEST(Detector, ConfigFromParamsAndErrors) {
+  const Schema schema = DetectorConfig::schema("detector.");
+  const DetectorConfig d = DetectorConfig::from_params(test::make_params(schema, "vision"));
+  EXPECT_EQ(d.target.hue_tol_deg, DetectorConfig{}.target.hue_tol_deg);
+  EXPECT_EQ(d.morph_px, 3);
+  EXPECT_EQ(d.centre, DetectorConfig::Centre::Sphere);
+  const auto bad = test::make_params(
+      schema, "vision", {{"detector.target.sat_min", 0.9}, {"detector.target.sat_max", 0.5}});
+  try {
+    DetectorConfig::from_params(bad);
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("vision.detector.target.sat_min: is above"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+// On rendered images the detector finds the silhouette centres that project_sphere computes.
+TEST(Detector, OnRenderedImagesMatchesGeometry) {
+  test::SceneRobot robot({450, 0, 600}, {700, 60, 650});
+  const CameraRig rig = test::standard_rig();
+  SceneRenderer renderer;
+  MarkerDetector dut;
+  Image img;
+  for (int c = 0; c < 2; ++c) {
+    renderer.render(robot, rig.cameras[c], img);
+    const CameraView v = dut.detect(img, &rig.cameras[c]);
+    const auto tip =
+        project_sphere(rig.cameras[c], robot.mount_pose(), robot.tip_marker(), robot.marker_radius);
+    const auto target =
+        project_sphere(rig.cameras[c], robot.mount_pose(), robot.target(), robot.target_radius);
+    ASSERT_TRUE(v.tip.visible && v.target.visible);
+    EXPECT_LT((v.tip.px - tip->centre).norm(), 1.0);  // behind the tool rod
+    EXPECT_LT((v.target.px - target->centre).norm(), 0.5);
+    EXPECT_NEAR(v.target.area_px, target->area_px, 0.1 * target->area_px);
+  }
+}
+
+}  // namespace
+}  // namespace calfree::vision
