@@ -32,3 +32,4 @@ target_link_libraries(calfree PRIVATE calfree::engine CLI11::CLI11 spdlog::spdlo
 target_compile_definitions(calfree PRIVATE CALFREE_VERSION="${PROJECT_VERSION}")
 calfree_warnings(calfree)
 install(TARGETS calfree RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+include(${CMAKE_CURRENT_SOURCE_DIR}/plot.cmake)
