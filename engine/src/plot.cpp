@@ -73,6 +73,16 @@ constexpr Rgb kViridis[] = {{68, 1, 84},    {71, 45, 123},  {59, 82, 139},
                             {44, 114, 142}, {33, 144, 140}, {39, 173, 129},
                             {93, 200, 99},  {170, 220, 50}, {253, 231, 37}};
 
+// User text is literal: '#' starts PLplot's escape sequences, "##" is a plain '#'.
+std::string literal(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    out += c;
+    if (c == '#') out += '#';
+  }
+  return out;
+}
+
 // ---- ticks ------------------------------------------------------------------------------
 
 struct Ticks {
@@ -188,8 +198,12 @@ class Figure {
     char_px_ = std::clamp(sub * 0.03, 10.0, 24.0);
     pl_->schr(char_px_ * kMmPerPx, 1.0);
     line_width_ = std::max(1.5, char_px_ / 8.0);
+    pl_->slabelfunc(label_func, &tick_format_);
     check();
   }
+
+  // How the linear axes drawn next label their ticks.
+  void tick_format(const Ticks& x, const Ticks& y) { tick_format_ = {x, y}; }
 
   plstream& pl() { return *pl_; }
   double char_mm() const { return char_px_ * kMmPerPx; }
@@ -222,6 +236,7 @@ class Figure {
   double char_px_ = 12, line_width_ = 1.5;
   PLINT errcode_ = 0;
   char errmsg_[1024] = {};
+  LabelData tick_format_;
   std::vector<unsigned char> rgb_;
   std::unique_ptr<plstream> pl_;  // last: ends before the buffers it writes to go away
 };
@@ -381,27 +396,25 @@ struct Frame {
     pl.col0(kInk);
     if (!xlabel.empty()) {
       pl.schr(0, fit(xlabel, 1.0, vp_w + 4 * ch));
-      pl.mtex("b", 3.1, 0.5, 0.5, xlabel.c_str());
+      pl.mtex("b", 3.1, 0.5, 0.5, literal(xlabel).c_str());
     }
     if (!ylabel.empty()) {
       pl.schr(0, fit(ylabel, 1.0, vp_h + 2 * ch));
-      pl.mtex("l", ylabel_disp(), 0.5, 0.5, ylabel.c_str());
+      pl.mtex("l", ylabel_disp(), 0.5, 0.5, literal(ylabel).c_str());
     }
     if (!title.empty()) {
       // centred over the plot: the nearer subpage edge limits it
       pl.schr(0, fit(title, 1.15, 0.96 * (vp_w + 2 * std::min(m.left, m.right))));
-      pl.mtex("t", 1.3, 0.5, 0.5, title.c_str());
+      pl.mtex("t", 1.3, 0.5, 0.5, literal(title).c_str());
     }
     pl.schr(0, 1.0);
   }
 };
 
 // Grid, frame, ticks and numeric labels for the current window.
-void axes(Figure& f, const Range& x, const Range& y, const Ticks& xt, const Ticks& yt, bool log_y,
-          LabelData& ld) {
+void axes(Figure& f, const Ticks& xt, const Ticks& yt, bool log_y) {
   plstream& pl = f.pl();
-  ld.x = xt, ld.y = yt;
-  pl.slabelfunc(label_func, &ld);
+  f.tick_format(xt, yt);
   pl.width(std::max(1.0, f.line_width() * 0.5));
   pl.col0(kGrid);
   if (log_y)
@@ -414,7 +427,6 @@ void axes(Figure& f, const Range& x, const Range& y, const Ticks& xt, const Tick
     pl.box("bcnsto", xt.step, 0, "bcnstvl", 0, 0);
   else
     pl.box("bcnsto", xt.step, 0, "bcnstvo", yt.step, 0);
-  (void)x, (void)y;
 }
 
 void draw_panel(Figure& f, const Panel& p) {
@@ -477,8 +489,7 @@ void draw_panel(Figure& f, const Panel& p) {
   pl.wind(xr.lo, xr.hi, yr.lo, yr.hi);
   f.check();
 
-  LabelData ld;
-  axes(f, xr, yr, xt, yt, p.log_y, ld);
+  axes(f, xt, yt, p.log_y);
 
   for (const auto& d : drawn) {
     pl.col0(d.color);
@@ -508,6 +519,8 @@ void draw_panel(Figure& f, const Panel& p) {
   std::vector<PLINT> opts, text_colors, colors, styles, numbers, box_colors, box_patterns;
   std::vector<PLFLT> widths, scales, box_scales, box_widths;
   std::vector<const char*> texts, symbols;
+  std::vector<std::string> escaped;
+  escaped.reserve(drawn.size());  // no reallocation: texts points into it
   double widest = 0;
   for (const auto& d : drawn) {
     if (d.s->label.empty()) continue;
@@ -516,7 +529,7 @@ void draw_panel(Figure& f, const Panel& p) {
                    : st == Series::Style::Points ? PL_LEGEND_SYMBOL
                                                  : PL_LEGEND_LINE | PL_LEGEND_SYMBOL);
     text_colors.push_back(kInk);
-    texts.push_back(d.s->label.c_str());
+    texts.push_back(escaped.emplace_back(literal(d.s->label)).c_str());
     colors.push_back(d.color);
     styles.push_back(1);
     widths.push_back(f.line_width());
@@ -659,9 +672,7 @@ void write_heatmap_png(const std::string& path, const Heatmap& map, int width, i
       for (int i = 1; i < cols; ++i) pl.join(x.lo + i * map.dx, y.lo, x.lo + i * map.dx, y.hi);
       for (int j = 1; j < rows; ++j) pl.join(x.lo, y.lo + j * map.dy, x.hi, y.lo + j * map.dy);
     }
-    LabelData ld;
-    ld.x = xt, ld.y = yt;
-    pl.slabelfunc(label_func, &ld);
+    f.tick_format(xt, yt);
     pl.col0(kInk);
     pl.width(std::max(1.0, f.line_width() * 0.6));
     pl.box("bcnsto", xt.step, 0, "bcnstvo", yt.step, 0);
@@ -682,13 +693,13 @@ void write_heatmap_png(const std::string& path, const Heatmap& map, int width, i
       pl.col1((k + 0.5) / 256.0);
       pl.fill(4, xs, ys);
     }
-    ld.y = ct;
+    f.tick_format(xt, ct);
     pl.col0(kInk);
     pl.box("bc", 0, 0, "bcmtvo", ct.step, 0);
     if (!map.colorbar_label.empty()) {
       const double fits = (h + 2 * ch) / (text_width(map.colorbar_label) * ch);
       pl.schr(0, std::clamp(fits, 0.5, 1.0));
-      pl.mtex("r", cb_label_disp, 0.5, 0.5, map.colorbar_label.c_str());
+      pl.mtex("r", cb_label_disp, 0.5, 0.5, literal(map.colorbar_label).c_str());
       pl.schr(0, 1.0);
     }
     png = f.finish();

@@ -5,6 +5,8 @@
 // state, so calls are serialised by a mutex: any thread may draw at any time. PLplot prints
 // nothing; its errors become exceptions.
 //
+// All text (titles, labels, legend entries) is literal UTF-8.
+//
 // Colours come from the Okabe-Ito palette (colour-blind safe); `Series::color` picks one of its
 // entries by index (see kPalette), -1 takes the next one not used yet in the panel.
 #pragma once
