@@ -75,7 +75,9 @@ SerialPort::SerialPort(const std::string& path, int baud) : path_(path) {
   ::cfmakeraw(&t);
   t.c_cflag |= CLOCAL | CREAD;  // ignore modem lines, enable the receiver
   t.c_cflag &= ~static_cast<tcflag_t>(CSTOPB | CRTSCTS);
-  t.c_cc[VMIN] = 0;  // reads never block: poll() does the waiting
+  // VMIN 1 with O_NONBLOCK: an empty line reads EAGAIN, and 0 means end of file (hang-up);
+  // with VMIN 0 both would read 0. poll() does the waiting.
+  t.c_cc[VMIN] = 1;
   t.c_cc[VTIME] = 0;
   ::cfsetispeed(&t, speed);
   ::cfsetospeed(&t, speed);
@@ -116,7 +118,9 @@ SerialPort::ReadResult SerialPort::read(std::vector<std::uint8_t>& out, double t
     }
     if (n < 0 && errno == EINTR) continue;
     if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) break;
-    // n == 0 (end of file) or EIO/ENXIO: the other side is gone
+    // a terminal reads 0 once drained (whatever VMIN says); 0 at once after poll() said
+    // readable is end of file, EIO/ENXIO is a vanished device: the other side is gone
+    if (n == 0 && got) break;
     close_fd();
     return got ? ReadResult::Data : ReadResult::Closed;
   }

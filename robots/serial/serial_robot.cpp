@@ -163,7 +163,7 @@ SerialRobot::Outcome SerialRobot::transact(MsgType type, std::vector<std::uint8_
   bool acked = false;  // a motion command was confirmed running (Busy or status InProgress)
   int attempts = 0;
   for (;;) {
-    LinkEvent ev = wait_event(acked ? final_deadline : reply_deadline);
+    LinkEvent ev = wait_event(std::min(reply_deadline, final_deadline));
     switch (ev.kind) {
       case LinkEvent::Kind::Frame:
         garbage_run_ = 0;
@@ -174,6 +174,7 @@ SerialRobot::Outcome SerialRobot::transact(MsgType type, std::vector<std::uint8_
         }
         if (ev.frame.type == MsgType::Busy) {
           acked = true;
+          reply_deadline = Clock::now() + span_s(opt_.timeout_s);  // first check of the move
           continue;
         }
         return Outcome{true, std::move(ev.frame), {}};
@@ -187,24 +188,28 @@ SerialRobot::Outcome SerialRobot::transact(MsgType type, std::vector<std::uint8_
       case LinkEvent::Kind::Closed:
         return fail(std::string("line lost waiting for ") + name);
       case LinkEvent::Kind::Timeout:
-        if (acked)
+        if (Clock::now() >= final_deadline)
           return fail(std::string(name) + " not done within move_timeout_s = " +
                       std::to_string(opt_.move_timeout_s) + " s");
-        ++stats_.timeouts;
+        if (!acked) ++stats_.timeouts;
         break;
       case LinkEvent::Kind::Corrupt:
         ++stats_.corrupt_frames;
         break;
     }
-    // the reply was lost or corrupted: recover without ever executing the command twice
-    if (++attempts > opt_.retries)
+    // the reply was lost or corrupted, or a running move is due for a check: recover
+    // without ever executing the command twice. A check of a move the device confirmed
+    // running costs no attempt: the device is alive.
+    const bool check_only = acked && ev.kind == LinkEvent::Kind::Timeout;
+    if (!check_only && ++attempts > opt_.retries)
       return fail(std::string("no valid reply to ") + name + " after " + std::to_string(attempts) +
                   " attempts (" + std::to_string(stats_.timeouts) + " timeouts, " +
                   std::to_string(stats_.corrupt_frames) + " corrupted frames)");
     if (motion) {
       // ask what became of it: running, finished (with its reply), or never received
       ++stats_.status_queries;
-      spdlog::warn("serial: reply to {} #{} lost; asking the device", name, cmd.seq);
+      if (!check_only)
+        spdlog::warn("serial: reply to {} #{} lost; asking the device", name, cmd.seq);
       const Outcome st = transact(MsgType::GetStatus, encode_payload(StatusQuery{cmd.seq}), false);
       if (!st.ok || st.reply.type == MsgType::Fault) return st;
       const auto s = parse_status(st.reply.payload);
@@ -213,6 +218,7 @@ SerialRobot::Outcome SerialRobot::transact(MsgType type, std::vector<std::uint8_
       if (s->state == CommandState::Finished) return Outcome{true, *s->reply, {}};
       if (s->state == CommandState::InProgress) {
         acked = true;
+        reply_deadline = Clock::now() + span_s(opt_.timeout_s);  // next check
         continue;
       }
       // Unknown: the command never arrived; sending it again is safe (same seq)

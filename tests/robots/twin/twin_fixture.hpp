@@ -30,8 +30,9 @@ inline const Vec3 kHome{450, 0, 600};
 // A mock robot behind a SerialDevice on a pty; the driver opens link.path().
 struct Twin {
   explicit Twin(twin::DeviceFaults faults = {}, std::string link_path = {})
-      : robot(make_mock()), link(std::move(link_path)), device(*robot, link.release_master(),
-                                                               options(faults)) {
+      : robot(make_mock()),
+        link(std::move(link_path)),
+        device(*robot, link.release_master(), options(faults)) {
     device.start();
   }
   static twin::DeviceOptions options(twin::DeviceFaults faults) {

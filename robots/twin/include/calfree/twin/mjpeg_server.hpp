@@ -1,0 +1,86 @@
+// MjpegServer: network cameras for the twin. Serves camera images as MJPEG over HTTP
+// (multipart/x-mixed-replace), the format IP cameras speak and cv::VideoCapture reads through
+// CAP_FFMPEG:
+//   GET /camera/N.mjpg   the stream of camera N (0-based)
+//   GET /camera/N.jpg    one JPEG, the newest frame
+//   POST /target?x=..&y=..&z=..   moves the target ball (mm), when a target handler is set
+//   GET /                a short text index
+//
+// One producer thread calls the frame source for every camera at `fps` and encodes each image
+// once; every client gets the newest encoded frame, so the frame source is called from that one
+// thread only (an OSMesa renderer can keep its context there) and clients cost no renders.
+// Binds to 127.0.0.1 unless told otherwise, and logs where it listens.
+#pragma once
+
+#include <calfree/types.hpp>
+
+#include <opencv2/core.hpp>
+
+#include <atomic>
+#include <condition_variable>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace httplib {
+class Server;
+}
+
+namespace calfree::twin {
+
+struct MjpegOptions {
+  std::string host = "127.0.0.1";  // bind address; anything but loopback is logged as a warning
+  int port = 0;                    // 0: any free port (see MjpegServer::port())
+  int cameras = 2;
+  double fps = 25;        // frames produced per second per camera
+  int jpeg_quality = 85;  // 0..100
+};
+
+class MjpegServer {
+ public:
+  // The image of camera `index` now: 8-bit BGR (or grey). An empty Mat skips this frame.
+  using FrameSource = std::function<cv::Mat(int index)>;
+  // Moves the target ball; false if the position is refused.
+  using TargetHandler = std::function<bool(const Vec3& position_mm)>;
+
+  // Binds and starts serving. Throws BackendError if the address cannot be bound.
+  MjpegServer(FrameSource source, MjpegOptions options = {}, TargetHandler target = {});
+  ~MjpegServer();  // stops and joins
+  MjpegServer(const MjpegServer&) = delete;
+  MjpegServer& operator=(const MjpegServer&) = delete;
+
+  void stop();
+  int port() const { return port_; }
+  const std::string& host() const { return opt_.host; }
+  // "http://127.0.0.1:PORT/camera/N.mjpg"
+  std::string stream_url(int index) const;
+  std::string snapshot_url(int index) const;
+  std::uint64_t frames_produced() const { return produced_.load(); }
+  std::uint64_t frames_sent() const { return sent_.load(); }
+
+ private:
+  struct Slot {
+    std::shared_ptr<const std::vector<std::uint8_t>> jpeg;
+    std::uint64_t serial = 0;
+  };
+  void produce(std::stop_token st);
+  // Waits for a frame of camera `index` newer than `after`; nullptr when stopping.
+  std::shared_ptr<const std::vector<std::uint8_t>> wait_frame(int index, std::uint64_t& after);
+
+  FrameSource source_;
+  MjpegOptions opt_;
+  TargetHandler target_;
+  std::unique_ptr<httplib::Server> server_;
+  int port_ = 0;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::vector<Slot> slots_;
+  std::atomic<bool> stopping_{false};
+  std::atomic<std::uint64_t> produced_{0}, sent_{0};
+  std::jthread producer_, listener_;
+};
+
+}  // namespace calfree::twin

@@ -1,0 +1,111 @@
+// SerialDevice: the device side of the calfree serial protocol (docs/serial-protocol.md),
+// serving any calfree::Robot on a file descriptor (the master side of a pseudo-terminal, or a
+// real serial port). `calfree twin` puts the simulated robot of a config behind it, so the
+// `serial` robot plugin drives the simulation exactly as it would drive the arm.
+//
+// Exactly once: the final reply of every motion command (relative move, absolute move, home)
+// is cached by sequence number (the last 64 commands); a motion command whose sequence number
+// is cached is not executed again, its cached reply is sent instead. A status query returns
+// the cached reply of the command asked about, or "unknown" if it never arrived.
+//
+// Fault injection (DeviceFaults) makes the device misbehave on purpose for tests. "Final
+// replies" are every reply except the handshake ack and the Busy acks of motion commands;
+// "motion commands" count fresh ones only (not retransmissions), after the handshake.
+#pragma once
+
+#include <calfree/robot.hpp>
+#include <calfree/serial/protocol.hpp>
+
+#include <atomic>
+#include <cstdint>
+#include <deque>
+#include <mutex>
+#include <random>
+#include <string>
+#include <thread>
+
+namespace calfree::twin {
+
+struct DeviceFaults {
+  int drop_every = 0;        // drop every Nth final reply (0: never)
+  int corrupt_every = 0;     // flip one bit (never in the length byte) of every Nth final reply
+  int garbage_every = 0;     // send 16 noise bytes before every Nth final reply
+  double delay_s = 0;        // hold every reply this long before sending it
+  int stall_after = 0;       // serve N motion commands, then ignore everything (0: never)
+  int disconnect_after = 0;  // serve N motion commands; on the next, ack it and hang up
+  int fault_after = 0;       // serve N motion commands; from the next on, latch a drive fault
+  bool any() const {
+    return drop_every || corrupt_every || garbage_every || delay_s > 0 || stall_after ||
+           disconnect_after || fault_after;
+  }
+};
+
+struct DeviceOptions {
+  std::string name = "calfree twin";  // sent in the handshake ack (up to 32 bytes)
+  DeviceFaults faults;
+  bool realtime = true;      // let robot time pass with the wall clock (advance()) between commands
+  double max_step_s = 0.05;  // longest advance() per tick of the serving loop
+  bool ack_motion = true;    // send Busy when a motion command is accepted
+  std::uint64_t seed = 1;    // of the noise bytes
+};
+
+class SerialDevice {
+ public:
+  struct Counters {
+    std::uint64_t frames = 0;              // valid frames received
+    std::uint64_t bad_frames = 0;          // corrupted or oversized frames received (ignored)
+    std::uint64_t motion_commands = 0;     // fresh motion commands received
+    std::uint64_t executed_moves = 0;      // motion commands that reached the robot
+    std::uint64_t retransmits_served = 0;  // motion commands answered from the cache
+    std::uint64_t final_replies = 0;
+    std::uint64_t dropped = 0, corrupted = 0;
+  };
+
+  // Serves `robot` on `fd`, which it takes over (closes it when done or on a hang-up). The
+  // robot must outlive the device; lock robot_mutex() to touch it while the device runs.
+  SerialDevice(Robot& robot, int fd, DeviceOptions options = {});
+  ~SerialDevice();
+  SerialDevice(const SerialDevice&) = delete;
+  SerialDevice& operator=(const SerialDevice&) = delete;
+
+  // Serves in a background thread until stop(), the destructor, or a hang-up.
+  void start();
+  void stop();
+  // Serves in the calling thread for `timeout_s`; false once the line is gone.
+  bool serve_for(double timeout_s);
+
+  std::mutex& robot_mutex() { return robot_mu_; }
+  bool connected() const { return fd_.load() >= 0; }
+  bool faulted() const { return fault_latched_; }
+  Counters counters() const;
+
+ private:
+  void handle(const serial::Frame& f);
+  void handle_motion(const serial::Frame& f);
+  serial::Frame execute_motion(const serial::Frame& f);
+  void send_raw(const serial::Frame& f);
+  void send_final(const serial::Frame& f);
+  void write_bytes(std::span<const std::uint8_t> b);
+  const serial::Frame* cached(std::uint16_t seq) const;
+  serial::Frame fault_reply(std::uint16_t seq, serial::FaultCode code, const std::string& text);
+  void hang_up();
+  void tick_time();
+
+  Robot& robot_;
+  std::atomic<int> fd_;
+  DeviceOptions opt_;
+  std::mutex robot_mu_;
+  mutable std::mutex counters_mu_;
+  Counters counters_;
+  serial::FrameParser parser_;
+  std::deque<std::pair<std::uint16_t, serial::Frame>> cache_;
+  bool session_ = false;
+  bool stalled_ = false;
+  std::atomic<bool> fault_latched_{false};
+  std::string fault_text_;
+  std::mt19937_64 rng_;
+  std::chrono::steady_clock::time_point last_tick_;
+  std::jthread thread_;
+};
+
+}  // namespace calfree::twin

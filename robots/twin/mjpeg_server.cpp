@@ -1,0 +1,190 @@
+#include <calfree/twin/mjpeg_server.hpp>
+
+#include <httplib.h>
+#include <spdlog/spdlog.h>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include <chrono>
+#include <cmath>
+
+namespace calfree::twin {
+namespace {
+
+constexpr const char* kBoundary = "calfreeframe";
+
+bool is_loopback(const std::string& host) {
+  return host == "127.0.0.1" || host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
+}
+
+}  // namespace
+
+MjpegServer::MjpegServer(FrameSource source, MjpegOptions options, TargetHandler target)
+    : source_(std::move(source)),
+      opt_(std::move(options)),
+      target_(std::move(target)),
+      server_(std::make_unique<httplib::Server>()),
+      slots_(static_cast<std::size_t>(std::max(opt_.cameras, 0))) {
+  if (opt_.cameras < 1) throw std::invalid_argument("mjpeg: cameras must be at least 1");
+  if (!(opt_.fps > 0)) throw std::invalid_argument("mjpeg: fps must be positive");
+  auto& svr = *server_;
+
+  svr.Get(R"(/camera/(\d+)\.mjpg)", [this](const httplib::Request& req, httplib::Response& res) {
+    const int index = std::stoi(req.matches[1]);
+    if (index >= opt_.cameras) {
+      res.status = 404;
+      return;
+    }
+    auto last = std::make_shared<std::uint64_t>(0);
+    res.set_header("Cache-Control", "no-cache, no-store");
+    res.set_chunked_content_provider(
+        std::string("multipart/x-mixed-replace; boundary=") + kBoundary,
+        [this, index, last](std::size_t, httplib::DataSink& sink) {
+          const auto jpeg = wait_frame(index, *last);
+          if (!jpeg) {
+            sink.done();
+            return false;
+          }
+          const std::string head =
+              std::string("--") + kBoundary +
+              "\r\nContent-Type: image/jpeg\r\nContent-Length: " + std::to_string(jpeg->size()) +
+              "\r\n\r\n";
+          if (!sink.write(head.data(), head.size()) ||
+              !sink.write(reinterpret_cast<const char*>(jpeg->data()), jpeg->size()) ||
+              !sink.write("\r\n", 2))
+            return false;  // the client went away
+          ++sent_;
+          return true;
+        });
+  });
+  svr.Get(R"(/camera/(\d+)\.jpg)", [this](const httplib::Request& req, httplib::Response& res) {
+    const int index = std::stoi(req.matches[1]);
+    if (index >= opt_.cameras) {
+      res.status = 404;
+      return;
+    }
+    std::uint64_t after = 0;
+    const auto jpeg = wait_frame(index, after);
+    if (!jpeg) {
+      res.status = 503;
+      return;
+    }
+    res.set_content(reinterpret_cast<const char*>(jpeg->data()), jpeg->size(), "image/jpeg");
+    ++sent_;
+  });
+  svr.Post("/target", [this](const httplib::Request& req, httplib::Response& res) {
+    if (!target_) {
+      res.status = 404;
+      res.set_content("no target handler\n", "text/plain");
+      return;
+    }
+    Vec3 p;
+    const char* keys[] = {"x", "y", "z"};
+    for (int i = 0; i < 3; ++i) {
+      if (!req.has_param(keys[i])) {
+        res.status = 400;
+        res.set_content("need x, y and z in mm\n", "text/plain");
+        return;
+      }
+      try {
+        p[i] = std::stod(req.get_param_value(keys[i]));
+      } catch (const std::exception&) {
+        p[i] = NAN;
+      }
+    }
+    if (!p.allFinite() || !target_(p)) {
+      res.status = 422;
+      res.set_content("target refused\n", "text/plain");
+      return;
+    }
+    res.set_content("ok\n", "text/plain");
+  });
+  svr.Get("/", [this](const httplib::Request&, httplib::Response& res) {
+    std::string s = "calfree twin cameras\n";
+    for (int i = 0; i < opt_.cameras; ++i) s += stream_url(i) + "\n";
+    res.set_content(s, "text/plain");
+  });
+
+  port_ = opt_.port == 0 ? svr.bind_to_any_port(opt_.host)
+                         : (svr.bind_to_port(opt_.host, opt_.port) ? opt_.port : -1);
+  if (port_ <= 0)
+    throw BackendError("mjpeg: cannot bind " + opt_.host + ":" + std::to_string(opt_.port));
+  if (is_loopback(opt_.host))
+    spdlog::info("twin: cameras on http://{}:{}/camera/N.mjpg (loopback only)", opt_.host, port_);
+  else
+    spdlog::warn(
+        "twin: cameras on http://{}:{}/camera/N.mjpg: NOT loopback, reachable from the "
+        "network",
+        opt_.host, port_);
+  producer_ = std::jthread([this](std::stop_token st) { produce(st); });
+  listener_ = std::jthread([this](std::stop_token) { server_->listen_after_bind(); });
+  // httplib's stop() does nothing before listen has begun: wait for it, so stop() always works
+  for (int i = 0; i < 5000 && !server_->is_running(); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+}
+
+MjpegServer::~MjpegServer() { stop(); }
+
+void MjpegServer::stop() {
+  if (stopping_.exchange(true)) return;
+  { std::lock_guard lock(mu_); }
+  cv_.notify_all();
+  server_->stop();
+  if (listener_.joinable()) listener_.join();
+  producer_.request_stop();
+  if (producer_.joinable()) producer_.join();
+}
+
+std::string MjpegServer::stream_url(int index) const {
+  return "http://" + opt_.host + ":" + std::to_string(port_) + "/camera/" + std::to_string(index) +
+         ".mjpg";
+}
+
+std::string MjpegServer::snapshot_url(int index) const {
+  return "http://" + opt_.host + ":" + std::to_string(port_) + "/camera/" + std::to_string(index) +
+         ".jpg";
+}
+
+void MjpegServer::produce(std::stop_token st) {
+  using clock = std::chrono::steady_clock;
+  const auto period =
+      std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(1.0 / opt_.fps));
+  auto next = clock::now();
+  const std::vector<int> params{cv::IMWRITE_JPEG_QUALITY, std::clamp(opt_.jpeg_quality, 0, 100)};
+  while (!st.stop_requested() && !stopping_) {
+    for (int i = 0; i < opt_.cameras; ++i) {
+      cv::Mat img;
+      try {
+        img = source_(i);
+      } catch (const std::exception& e) {
+        spdlog::error("twin: camera {} frame source failed: {}", i, e.what());
+      }
+      if (img.empty()) continue;
+      auto jpeg = std::make_shared<std::vector<std::uint8_t>>();
+      if (!cv::imencode(".jpg", img, *jpeg, params)) continue;
+      {
+        std::lock_guard lock(mu_);
+        slots_[static_cast<std::size_t>(i)].jpeg = std::move(jpeg);
+        ++slots_[static_cast<std::size_t>(i)].serial;
+      }
+      ++produced_;
+    }
+    cv_.notify_all();
+    next += period;
+    const auto now = clock::now();
+    if (next < now) next = now;  // a slow source: do not try to catch up
+    std::this_thread::sleep_until(next);
+  }
+}
+
+std::shared_ptr<const std::vector<std::uint8_t>> MjpegServer::wait_frame(int index,
+                                                                         std::uint64_t& after) {
+  std::unique_lock lock(mu_);
+  Slot& s = slots_[static_cast<std::size_t>(index)];
+  while (!stopping_ && s.serial <= after) cv_.wait_for(lock, std::chrono::milliseconds(200));
+  if (stopping_) return nullptr;
+  after = s.serial;
+  return s.jpeg;
+}
+
+}  // namespace calfree::twin

@@ -1,0 +1,107 @@
+// The MJPEG server with synthetic frames, read back by OpenCV's FFmpeg backend the way the
+// captured vision backend reads network cameras.
+#include <calfree/twin/mjpeg_server.hpp>
+
+#include <gtest/gtest.h>
+#include <httplib.h>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include <atomic>
+
+namespace calfree::twin {
+namespace {
+
+// Camera 0 is red, camera 1 blue, each with a white dot that moves frame by frame.
+cv::Mat synthetic(int index, int frame) {
+  cv::Mat img(240, 320, CV_8UC3, index == 0 ? cv::Scalar(30, 30, 200) : cv::Scalar(200, 30, 30));
+  cv::circle(img, {40 + (frame * 7) % 240, 120}, 12, cv::Scalar(255, 255, 255), cv::FILLED);
+  return img;
+}
+
+MjpegServer::FrameSource source(std::atomic<int>& frames) {
+  return [&frames](int index) {
+    if (index == 0) ++frames;
+    return synthetic(index, frames.load());
+  };
+}
+
+TEST(TwinMjpeg, BindsToLoopbackByDefault) {
+  std::atomic<int> frames{0};
+  MjpegServer server(source(frames));
+  EXPECT_EQ(server.host(), "127.0.0.1");
+  EXPECT_GT(server.port(), 0);
+  EXPECT_EQ(server.stream_url(1),
+            "http://127.0.0.1:" + std::to_string(server.port()) + "/camera/1.mjpg");
+}
+
+TEST(TwinMjpeg, VideoCaptureReadsBothStreams) {
+  std::atomic<int> frames{0};
+  MjpegOptions o;
+  o.fps = 50;
+  MjpegServer server(source(frames), o);
+  for (int cam = 0; cam < 2; ++cam) {
+    cv::VideoCapture cap(server.stream_url(cam), cv::CAP_FFMPEG);
+    ASSERT_TRUE(cap.isOpened()) << server.stream_url(cam);
+    cv::Mat a, b;
+    ASSERT_TRUE(cap.read(a));
+    for (int i = 0; i < 3; ++i) ASSERT_TRUE(cap.read(b));
+    ASSERT_EQ(a.size(), cv::Size(320, 240));
+    ASSERT_EQ(a.type(), CV_8UC3);
+    const cv::Scalar m = cv::mean(a);  // BGR
+    if (cam == 0)
+      EXPECT_GT(m[2], m[0] + 100) << "camera 0 should be red";
+    else
+      EXPECT_GT(m[0], m[2] + 100) << "camera 1 should be blue";
+    EXPECT_GT(cv::norm(a, b, cv::NORM_L1), 0.0) << "the stream should move on";
+  }
+  EXPECT_GT(server.frames_sent(), 0u);
+}
+
+TEST(TwinMjpeg, SnapshotTargetAndErrors) {
+  std::atomic<int> frames{0};
+  Vec3 target = Vec3::Zero();
+  MjpegServer server(source(frames), {}, [&](const Vec3& p) {
+    target = p;
+    return p.z() > 0;
+  });
+  httplib::Client client("127.0.0.1", server.port());
+  auto res = client.Get("/camera/1.jpg");
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 200);
+  EXPECT_EQ(res->get_header_value("Content-Type"), "image/jpeg");
+  const std::vector<std::uint8_t> bytes(res->body.begin(), res->body.end());
+  const cv::Mat img = cv::imdecode(bytes, cv::IMREAD_COLOR);
+  EXPECT_EQ(img.size(), cv::Size(320, 240));
+
+  res = client.Get("/camera/7.mjpg");
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 404);
+
+  res = client.Post("/target?x=700&y=-20.5&z=600", "", "text/plain");
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 200);
+  EXPECT_TRUE(target.isApprox(Vec3(700, -20.5, 600)));
+  res = client.Post("/target?x=700&y=0&z=-1", "", "text/plain");
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 422);
+  res = client.Post("/target?x=1", "", "text/plain");
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 400);
+}
+
+TEST(TwinMjpeg, StopsWithAClientStillStreaming) {
+  std::atomic<int> frames{0};
+  auto server = std::make_unique<MjpegServer>(source(frames));
+  cv::VideoCapture cap(server->stream_url(0), cv::CAP_FFMPEG);
+  ASSERT_TRUE(cap.isOpened());
+  cv::Mat img;
+  ASSERT_TRUE(cap.read(img));
+  server.reset();  // must not hang
+  SUCCEED();
+}
+
+}  // namespace
+}  // namespace calfree::twin
