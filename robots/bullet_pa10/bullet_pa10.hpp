@@ -1,0 +1,171 @@
+// bullet_pa10: a simulated Mitsubishi PA-10 (or any serial URDF arm of revolute joints) in
+// Bullet, whose tip moves by commanded displacements in the base frame while the tool holds its
+// home orientation, as the paper's servo driver does.
+//
+// The URDF is read with urdfdom and built into a btMultiBody (revolute joints with limits,
+// masses, inertias, collision shapes). move_by() solves damped-least-squares IK (Eigen), then
+// follows a quintic joint trajectory within the velocity limits: through btMultiBodyJointMotor
+// in `dynamics: full`, by setting the joints directly in `dynamics: kinematic` (fast, for
+// pretraining; same results up to the settle tolerance). Before a move runs, its joint path is
+// checked for collisions (arm against table and floor, and against itself) at steps of
+// `collision.step_mm`; a move that would collide stops at the last free pose and reports
+// Collision. In full mode the physics contacts are watched as well. World frame = robot base
+// frame; all positions in the interface are mm.
+//
+// Config keys of `robot: {plugin: bullet_pa10, ...}` (defaults in brackets; the schema() doc
+// strings are the reference, docs/config.md is generated from them):
+//   model [pa10_7c]            URDF path (relative to the config file) or bundled name
+//                              pa10_7c | pa10_6c (<prefix>/share/calfree/models)
+//   tip_link [tip]             URDF link whose origin is the tip (the marker centre)
+//   mount_link [camera_mount]  URDF link whose origin is the camera mount frame origin
+//   home_deg [[]]              joint angles at home, deg; [] = the model's own home
+//                              (pa10_7c: tip (450, 0, 600) mm, tool along +x; zeros otherwise)
+//   dynamics [full]            full | kinematic
+//   time_step_s [0.002]        fixed simulation step, s
+//   gravity_m_s2 [9.81]        gravity along -z, m/s^2
+//   solver_iterations [30]     Bullet constraint solver iterations per step
+//   motor.position_gain [0.2]  joint motor kp (fraction of the position error removed per step)
+//   motor.velocity_gain [1]    joint motor kd
+//   speed_fraction [0.5]       fraction of each joint's velocity limit trajectories use
+//   accel_rad_s2 [4]           joint acceleration bound of trajectories, rad/s^2
+//   settle.tip_mm [0.2]        settled: tip within this of the goal, mm
+//   settle.speed_mm_s [2]      ... and slower than this, mm/s
+//   settle.timeout_s [2]       time allowed after the trajectory's end to settle, s
+//   workspace.min_mm [400, -350, 330], workspace.max_mm [1050, 350, 900]: tip box, mm
+//   max_move_mm [300]          largest single move_by, mm
+//   out_of_box [clamp]         clamp | refuse: a move leaving the box (or longer than
+//                              max_move_mm) is cut to it (Clamped) or not made (Unreachable)
+//   ik.max_iterations [100], ik.tolerance_mm [0.01], ik.orientation_tolerance_deg [0.01],
+//   ik.orientation_weight_mm [200] (mm one radian weighs), ik.damping_mm [10],
+//   ik.posture_gain [0.2], ik.limit_margin_deg [1], ik.hold_orientation [true]
+//   collision.self [true], collision.world [true], collision.step_mm [10],
+//   collision.margin_mm [1], collision.tolerance_mm [0]
+//   table.enabled [true], table.min_mm [350, -600, 0], table.max_mm [1150, 600, 250]
+//   target.position_mm [700, 0, 600], target.radius_mm [20],
+//   target.motion [fixed] (fixed | sine | circle), target.amplitude_mm [0, 100, 0] (sine),
+//   target.circle_radius_mm [100] (circle in the y-z plane), target.period_s [4],
+//   target.region_min_mm [500, -250, 400], target.region_max_mm [950, 250, 800] (sampling)
+#pragma once
+
+#include "chain.hpp"
+#include "ik.hpp"
+
+#include <calfree/params.hpp>
+#include <calfree/robot.hpp>
+#include <calfree/scene.hpp>
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace calfree::bullet_pa10 {
+
+class CollisionChecker;
+class PhysicsWorld;
+
+enum class Dynamics { Full, Kinematic };
+enum class TargetMotion { Fixed, Sine, Circle };
+
+class BulletPa10 final : public Robot, public SimScene {
+ public:
+  static Schema schema();
+  explicit BulletPa10(const Params& p);
+  ~BulletPa10() override;
+
+  RobotState state() override;
+  void advance(double dt_s) override;
+  MoveResult home() override;
+  void stop() override;
+  SimScene* scene() override { return this; }
+
+  // SimScene
+  std::vector<VisualShape> shapes() const override;
+  Pose mount_pose() const override;
+  Vec3 tip_marker() const override;
+  Vec3 target() const override { return target_now_; }
+  double target_radius_mm() const override { return target_radius_mm_; }
+  // Places the ball; a moving target restarts its motion from there.
+  void set_target(const Vec3& position_mm) override;
+
+  // Target control beyond SimScene (pretraining and tracking).
+  Vec3 sample_target(Rng& rng) const;  // uniform in target.region_min_mm .. region_max_mm
+  void set_target_motion(TargetMotion motion, const Vec3& amplitude_mm, double circle_radius_mm,
+                         double period_s);
+
+  // Introspection, for tests, benchmarks and reports.
+  const Chain& chain() const { return chain_; }
+  Dynamics dynamics() const { return dynamics_; }
+  const Eigen::VectorXd& joints() const { return q_; }
+  const Eigen::VectorXd& home_joints() const { return q_home_; }
+  // Angle between the tool's current orientation and its home orientation, rad.
+  double orientation_drift_rad() const;
+  // Status of the streamed goal: Reached while travelling or arrived, Unreachable when IK had
+  // no exact solution (the arm goes to the nearest it found), Collision when it stopped.
+  MoveStatus stream_status() const { return stream_status_; }
+  const std::string& stream_message() const { return stream_message_; }
+
+ protected:
+  MoveResult do_move_by(const Vec3& delta_mm) override;
+  void do_set_goal(const Vec3& tip_mm) override;
+
+ private:
+  MoveResult move_to(const Vec3& goal_m, MoveStatus ok_status, std::string note);
+  MoveResult run_joints(const Eigen::VectorXd& q_goal, const Vec3& goal_m, MoveStatus ok_status,
+                        std::string note, int ik_iterations);
+  bool step_once();  // one time step of the world with the current commands; false on fault
+  void update_target();
+  Vec3 tip_m(const Eigen::VectorXd& q) const;
+  bool inside_box(const Vec3& p_mm) const;
+  Vec3 clamp_box(const Vec3& p_mm) const;
+  double sweep_m(const Eigen::VectorXd& a, const Eigen::VectorXd& b) const;
+  std::string describe(const std::vector<std::pair<int, int>>& pairs) const;
+  MoveResult fault_result() const;
+  void stream_step();
+
+  Chain chain_;
+  Dynamics dynamics_;
+  double dt_;
+  IkOptions ik_options_;
+  std::unique_ptr<Ik> ik_;
+  std::unique_ptr<CollisionChecker> checker_;
+  std::unique_ptr<PhysicsWorld> physics_;
+
+  Eigen::VectorXd q_home_, q_, qd_, vmax_;
+  Pose tip_home_ = Pose::Identity();
+  Eigen::Matrix3d mount_home_rot_ = Eigen::Matrix3d::Identity();
+  double speed_fraction_, accel_;
+  double settle_tip_m_, settle_speed_m_s_, settle_timeout_s_;
+  Vec3 box_min_mm_, box_max_mm_;
+  double max_move_mm_;
+  bool refuse_;
+  double collision_step_m_;
+  bool check_collisions_;
+
+  // streaming
+  bool streaming_ = false;
+  bool stream_ik_pending_ = false;
+  Vec3 stream_goal_m_ = Vec3::Zero();
+  Eigen::VectorXd stream_q_goal_, q_cmd_, v_cmd_, q_free_;
+  double stream_sweep_m_ = 0;
+  std::vector<std::pair<int, int>> stream_before_;
+  MoveStatus stream_status_ = MoveStatus::Reached;
+  std::string stream_message_;
+
+  double time_s_ = 0;
+  double pending_s_ = 0;  // robot time requested by advance() not yet stepped
+  std::string fault_;
+
+  // table and target
+  bool table_;
+  Vec3 table_min_mm_, table_max_mm_;
+  Vec3 target_origin_mm_, target_now_;
+  double target_radius_mm_;
+  double target_t0_ = 0;
+  TargetMotion motion_ = TargetMotion::Fixed;
+  Vec3 amplitude_mm_;
+  double circle_radius_mm_, period_s_;
+  Vec3 region_min_mm_, region_max_mm_;
+};
+
+}  // namespace calfree::bullet_pa10
