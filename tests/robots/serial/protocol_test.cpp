@@ -38,14 +38,16 @@ TEST(SerialCrc, CheckValueOfCcittFalse) {
 }
 
 TEST(SerialFrame, WorkedExampleOfTheDocs) {
-  // docs/serial-protocol.md: move_rel #7 by (10, -5, 2.5) mm
-  const Bytes b = encode(move_frame());
-  EXPECT_EQ(to_hex(b),
-            "a5 0d 07 00 02 10 27 00 00 78 ec ff ff c4 09 00 00 00 " + to_hex(Bytes{b[18], b[19]}));
-  EXPECT_EQ(b.size(), kHeaderSize + 13 + kCrcSize);
-  const std::uint16_t crc = crc16(std::span(b).subspan(1, b.size() - 3));
-  EXPECT_EQ(b[18], crc & 0xFF);
-  EXPECT_EQ(b[19], crc >> 8);
+  // docs/serial-protocol.md: move_rel #7 by (10, -5, 2.5) mm, its busy ack and its done reply
+  EXPECT_EQ(to_hex(encode(move_frame())),
+            "a5 0d 07 00 02 10 27 00 00 78 ec ff ff c4 09 00 00 00 39 a6");
+  EXPECT_EQ(to_hex(encode(make_frame(MsgType::Busy, 7))), "a5 00 07 00 84 5c d0");
+  const Vec3 tip(460, -5, 602.5);
+  EXPECT_EQ(to_hex(encode(make_frame(MsgType::Done, 7, DonePayload{tip, tip}))),
+            "a5 19 07 00 82 e0 04 07 00 78 ec ff ff 84 31 09 00 e0 04 07 00 78 ec ff ff 84 31 09 "
+            "00 00 9e 3d");
+  EXPECT_EQ(to_hex(encode(make_frame(MsgType::Hello, 1, HelloPayload{}))),
+            "a5 02 01 00 01 01 00 00 2b");
 }
 
 TEST(SerialFrame, EncodeDecodeRoundTrip) {
