@@ -39,18 +39,18 @@ std::vector<Sample> collect_samples(const Environment& env, std::size_t first, c
 
 LearnerOptions default_learner_options() {
   LearnerOptions o;
-  o.stop_J_px = 6;
+  o.stop_J_px = 50;
   o.search_window = 2;
   o.learn_visited = false;
   o.learn_hits = false;
-  o.spsa.c_mm = 30;
-  o.spsa.alpha = 2.0;
+  o.spsa.c_mm = 7;
+  o.spsa.alpha = 200;
   o.spsa.max_iterations = 100;
   o.spsa.decay = false;
   o.spsa.decay_A = 10;
-  o.spsa.max_step_mm = 0;
+  o.spsa.max_step_mm = 30;
   o.spsa.on_lost = SpsaOptions::OnLost::Return;
-  o.spsa.max_lost = 20;
+  o.spsa.max_lost = 40;
   o.spsa.stop_J_px = o.stop_J_px;
   return o;
 }

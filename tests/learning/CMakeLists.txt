@@ -23,4 +23,4 @@ calfree_learning_test(spsa_test LINK calfree::learning calfree_learning_test_sup
 calfree_learning_test(strategy_test
   LINK calfree::learning calfree_spsa_impl calfree_neighbour_spsa_impl calfree_database_only_impl
        calfree_learning_test_support
-  PLUGINS mock spsa neighbour_spsa database_only)
+  PLUGINS mock projected spsa neighbour_spsa database_only)

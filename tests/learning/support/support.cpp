@@ -53,6 +53,14 @@ std::unique_ptr<Robot> make_robot(const std::string& plugin,
   return std::unique_ptr<Robot>(mf.make_robot(params_from(mf.schema(), "robot", overrides)));
 }
 
+std::unique_ptr<Vision> make_vision(const std::string& plugin, const VisionContext& context,
+                                    const std::map<std::string, ParamValue>& overrides) {
+  const PluginManifest& mf = load_plugin(plugin);
+  if (mf.kind != PluginKind::Vision) throw std::runtime_error(plugin + " is not a vision");
+  return std::unique_ptr<Vision>(
+      mf.make_vision(params_from(mf.schema(), "vision", overrides), context));
+}
+
 std::unique_ptr<Learner> make_learner(const std::string& plugin,
                                       const std::map<std::string, ParamValue>& overrides) {
   const PluginManifest& mf = load_plugin(plugin);
@@ -112,29 +120,6 @@ CameraRig test_rig() {
   }
   rig.grid = GridSize{13, 20};
   return rig;
-}
-
-SceneProjector::SceneProjector(Robot& robot, const CameraRig& rig)
-    : robot_(robot), scene_(*robot.scene()), rig_(rig) {}
-
-Observation SceneProjector::observe() {
-  Observation o;
-  const Pose mount = scene_.mount_pose();
-  for (int i = 0; i < 2; ++i) {
-    const CameraModel& cam = rig_.cameras[i];
-    auto sight = [&](const Vec3& p) {
-      MarkerSighting s;
-      if (auto px = cam.project(mount, p); px && cam.in_image(*px)) {
-        s.visible = true;
-        s.px = *px;
-      }
-      return s;
-    };
-    o.cameras[i].tip = sight(scene_.tip_marker());
-    o.cameras[i].target = sight(scene_.target());
-  }
-  o.time_s = robot_.state().time_s;
-  return o;
 }
 
 }  // namespace calfree::test

@@ -1,6 +1,6 @@
 // Test support for tests/learning (and the figures program in bench/learning): parameters from a
 // schema, plugin loading through dlopen, an analytic point robot and vision (J is a known
-// function of the tip position), and a test-only projecting vision for a robot's SimScene.
+// function of the tip position), and the camera rig of the learner tests.
 #pragma once
 
 #include <calfree/camera.hpp>
@@ -26,6 +26,9 @@ Params params_from(const Schema& schema, const std::string& section,
 const PluginManifest& load_plugin(const std::string& name);
 std::unique_ptr<Robot> make_robot(const std::string& plugin,
                                   const std::map<std::string, ParamValue>& overrides = {});
+// A vision plugin for `context` (e.g. "projected" on the mock robot's scene).
+std::unique_ptr<Vision> make_vision(const std::string& plugin, const VisionContext& context,
+                                    const std::map<std::string, ParamValue>& overrides = {});
 std::unique_ptr<Learner> make_learner(const std::string& plugin,
                                       const std::map<std::string, ParamValue>& overrides = {});
 
@@ -68,18 +71,5 @@ class AnalyticVision final : public Vision {
 CameraRig test_rig();
 // A camera at `eye` (mount frame) looking at `at`, image x right, y down, z forward; world up +z.
 Pose look_at(const Vec3& eye, const Vec3& at);
-
-// Test-only stand-in for vision/projected: projects the scene's tip marker and target centres
-// through CameraModel::project; a marker is visible when it projects inside the image.
-class SceneProjector final : public Vision {
- public:
-  SceneProjector(Robot& robot, const CameraRig& rig);
-  Observation observe() override;
-
- private:
-  Robot& robot_;
-  SimScene& scene_;
-  CameraRig rig_;
-};
 
 }  // namespace calfree::test

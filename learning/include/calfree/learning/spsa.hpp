@@ -44,7 +44,7 @@ struct SpsaOptions {
   double decay_A = 10;       // Spall's stability constant A (about 10 % of the iterations)
   double max_step_mm = 0;    // largest update |dw_t|, mm; 0: no limit
   enum class OnLost { Return, Stop } on_lost = OnLost::Return;
-  int max_lost = 20;  // lost-target returns per run before it gives up
+  int max_lost = 40;  // lost-target returns per run before it gives up
 };
 
 // Spall's exponents.

@@ -1,0 +1,325 @@
+// The three learner strategies on the mock robot with the projected vision (both loaded as the
+// real plugins), on the learner test rig: each movement pattern reached on purpose and
+// classified right, the samples each returns, the real-time mode, and learning over episodes.
+#include <calfree/learning/strategy.hpp>
+
+#include "database_only_learner.hpp"
+#include "neighbour_spsa_learner.hpp"
+#include "spsa_learner.hpp"
+#include "support.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace calfree {
+namespace {
+
+class StrategyTest : public ::testing::Test {
+ protected:
+  StrategyTest()
+      : rig_(test::test_rig()),
+        robot_(test::make_robot("mock")),
+        vision_(test::make_vision("projected", VisionContext{rig_, *robot_})) {}
+
+  // One episode from home toward `target`.
+  EpisodeResult run(Learner& learner, const Database& db, const Vec3& target,
+                    std::uint64_t seed = 1) {
+    robot_->home();
+    robot_->scene()->set_target(target);
+    env_ = std::make_unique<Environment>(*robot_, *vision_, rig_);
+    Rng rng(seed);
+    return learner.run(*env_, db, rng);
+  }
+  // The key the cameras see from home for `target`.
+  Key start_key(const Vec3& target) {
+    robot_->home();
+    robot_->scene()->set_target(target);
+    Environment env(*robot_, *vision_, rig_);
+    const View& v = env.observe();
+    EXPECT_TRUE(v.complete);
+    return v.key;
+  }
+  // A database holding the deviation a cold episode learned for `target`.
+  Database learned(const Vec3& target, Vec3* deviation = nullptr) {
+    SpsaLearner cold(default_learner_options());
+    const EpisodeResult r = run(cold, Database{}, target);
+    EXPECT_TRUE(r.success) << r.message;
+    EXPECT_EQ(r.samples.size(), 1u);
+    Database db;
+    for (const Sample& s : r.samples) db.add(s, 1);
+    if (deviation) *deviation = r.deviation_mm;
+    return db;
+  }
+
+  CameraRig rig_;
+  std::unique_ptr<Robot> robot_;
+  std::unique_ptr<Vision> vision_;
+  std::unique_ptr<Environment> env_;
+  const Vec3 target_{700, 50, 650};
+};
+
+TEST_F(StrategyTest, PluginsLoadWithTheirSchemas) {
+  for (const char* name : {"spsa", "neighbour_spsa", "database_only"}) {
+    const PluginManifest& mf = test::load_plugin(name);
+    EXPECT_EQ(mf.kind, PluginKind::Learner);
+    const Schema schema = mf.schema();
+    bool has_stop = false, has_alpha = false, has_window = false;
+    for (const ParamSpec& s : schema) {
+      EXPECT_FALSE(s.doc.empty()) << name << "." << s.key;
+      EXPECT_TRUE(s.fallback.has_value()) << name << "." << s.key;
+      has_stop = has_stop || (s.key == "stop_J" && s.unit == "px");
+      has_alpha = has_alpha || (s.key == "spsa.alpha" && s.unit == "mm^2/px");
+      has_window = has_window || (s.key == "search_window" && s.unit == "cells");
+    }
+    EXPECT_TRUE(has_stop) << name;
+    EXPECT_EQ(has_alpha, std::string(name) != "database_only") << name;
+    EXPECT_EQ(has_window, std::string(name) != "spsa") << name;
+    EXPECT_NE(test::make_learner(name), nullptr);
+  }
+  // keys reach the options
+  const Params p = test::params_from(NeighbourSpsaLearner::schema(), "learner",
+                                     {{"stop_J", 12.5},
+                                      {"search_window", std::int64_t{3}},
+                                      {"spsa.on_lost", std::string("stop")},
+                                      {"spsa.decay", true},
+                                      {"learn_visited", true}});
+  const LearnerOptions o = NeighbourSpsaLearner(p).options();
+  EXPECT_EQ(o.stop_J_px, 12.5);
+  EXPECT_EQ(o.spsa.stop_J_px, 12.5);
+  EXPECT_EQ(o.search_window, 3);
+  EXPECT_EQ(o.spsa.on_lost, SpsaOptions::OnLost::Stop);
+  EXPECT_TRUE(o.spsa.decay);
+  EXPECT_TRUE(o.learn_visited);
+}
+
+TEST_F(StrategyTest, ColdWhenTheDatabaseIsEmpty) {
+  const Key key = start_key(target_);
+  auto learner = test::make_learner("neighbour_spsa");
+  const EpisodeResult r = run(*learner, Database{}, target_);
+  EXPECT_EQ(r.pattern, Pattern::Cold);
+  ASSERT_TRUE(r.success) << r.message;
+  EXPECT_LT(r.final_J, 50);
+  EXPECT_LT(r.tip_error_mm, 50);  // touching the ball (radius 20 mm) with the marker (10 mm)
+  EXPECT_EQ(r.moves, env_->moves());
+  EXPECT_EQ(r.observations, env_->observations());
+  EXPECT_GT(r.moves, 2);
+  ASSERT_EQ(r.samples.size(), 1u);
+  EXPECT_EQ(r.samples[0].key, key);
+  EXPECT_EQ(r.samples[0].deviation_mm, r.deviation_mm);
+  EXPECT_EQ(r.samples[0].final_J, r.final_J);
+  EXPECT_LT((r.deviation_mm - (env_->tip_mm() - Vec3(450, 0, 600))).norm(), 1e-9);
+  EXPECT_EQ(env_->trace().front().action, "start");
+}
+
+TEST_F(StrategyTest, HitMovesOnceAndLeavesTheDatabaseAlone) {
+  Vec3 deviation;
+  const Database db = learned(target_, &deviation);
+  auto learner = test::make_learner("neighbour_spsa");
+  const EpisodeResult r = run(*learner, db, target_);
+  EXPECT_EQ(r.pattern, Pattern::Hit);
+  EXPECT_TRUE(r.success) << r.message;
+  EXPECT_EQ(r.moves, 1);
+  EXPECT_EQ(r.observations, 2);
+  EXPECT_LT((r.deviation_mm - deviation).norm(), 1e-9);
+  EXPECT_TRUE(r.samples.empty());  // "Then the database does not modified"
+  EXPECT_EQ(env_->trace().back().action, "database");
+  // learn_hits stores it anyway
+  auto storing = test::make_learner("neighbour_spsa", {{"learn_hits", true}});
+  const EpisodeResult s = run(*storing, db, target_);
+  EXPECT_EQ(s.pattern, Pattern::Hit);
+  EXPECT_EQ(s.samples.size(), 1u);
+}
+
+TEST_F(StrategyTest, HitThatMissesIsRefinedBySpsaAndStored) {
+  Vec3 deviation;
+  Database db = learned(target_, &deviation);
+  const Key key = start_key(target_);
+  Cell off = *db.find(key);
+  off.mean_mm -= Vec3(60, 0, 40);  // a poor datum
+  db.put(key, off);
+  auto learner = test::make_learner("neighbour_spsa");
+  const EpisodeResult r = run(*learner, db, target_);
+  EXPECT_EQ(r.pattern, Pattern::Hit);
+  ASSERT_TRUE(r.success) << r.message;
+  EXPECT_GT(r.moves, 1);
+  ASSERT_EQ(r.samples.size(), 1u);
+  EXPECT_EQ(r.samples[0].key, key);
+  EXPECT_EQ(r.samples[0].deviation_mm, r.deviation_mm);
+  EXPECT_EQ(env_->trace()[1].action, "database");
+}
+
+TEST_F(StrategyTest, NeighbourMovesByTheNearbyDatumThenRefines) {
+  Vec3 deviation;
+  const Database exact = learned(target_, &deviation);
+  const Key key = start_key(target_);
+  Database db;
+  Key near = key;
+  near.ax += 1;
+  near.by -= 1;
+  Cell c = *exact.find(key);
+  c.mean_mm += Vec3(0, 25, 0);
+  db.put(near, c);
+  auto learner = test::make_learner("neighbour_spsa");
+  const EpisodeResult r = run(*learner, db, target_);
+  EXPECT_EQ(r.pattern, Pattern::Neighbour);
+  ASSERT_TRUE(r.success) << r.message;
+  ASSERT_GE(env_->trace().size(), 2u);
+  EXPECT_EQ(env_->trace()[1].action, "neighbour");
+  EXPECT_LT((env_->trace()[1].tip_mm - (Vec3(450, 0, 600) + c.mean_mm)).norm(), 1e-9);
+  ASSERT_EQ(r.samples.size(), 1u);
+  EXPECT_EQ(r.samples[0].key, key);  // stored under the start key, not the neighbour's
+  // outside the search area it is cold
+  auto narrow = test::make_learner("neighbour_spsa", {{"search_window", std::int64_t{0}}});
+  EXPECT_EQ(run(*narrow, db, target_).pattern, Pattern::Cold);
+}
+
+TEST_F(StrategyTest, SpsaIgnoresTheDatabase) {
+  const Database db = learned(target_);
+  auto learner = test::make_learner("spsa");
+  const EpisodeResult r = run(*learner, db, target_);
+  EXPECT_EQ(r.pattern, Pattern::Cold);
+  EXPECT_TRUE(r.success) << r.message;
+  EXPECT_GT(r.moves, 1);
+  EXPECT_EQ(r.samples.size(), 1u);
+}
+
+TEST_F(StrategyTest, DatabaseOnlyHitNeighbourAndMiss) {
+  Vec3 deviation;
+  const Database db = learned(target_, &deviation);
+  auto learner = test::make_learner("database_only");
+  EpisodeResult r = run(*learner, db, target_);
+  EXPECT_EQ(r.pattern, Pattern::Hit);
+  EXPECT_TRUE(r.success) << r.message;
+  EXPECT_EQ(r.moves, 1);
+  EXPECT_EQ(r.observations, 2);
+  EXPECT_TRUE(r.samples.empty());
+  // a datum one cell away: one move by it, whatever J it leaves
+  const Key key = start_key(target_);
+  Database shifted;
+  Key near = key;
+  near.bx -= 1;
+  shifted.put(near, *db.find(key));
+  r = run(*learner, shifted, target_);
+  EXPECT_EQ(r.pattern, Pattern::Neighbour);
+  EXPECT_EQ(r.moves, 1);
+  EXPECT_TRUE(r.samples.empty());
+  // nothing near: a miss, no move
+  Database far;
+  Key away = key;
+  away.ax += 5;
+  far.put(away, *db.find(key));
+  r = run(*learner, far, target_);
+  EXPECT_EQ(r.pattern, Pattern::Miss);
+  EXPECT_FALSE(r.success);
+  EXPECT_EQ(r.moves, 0);
+  EXPECT_EQ(r.observations, 1);
+  EXPECT_NE(r.message.find("no datum for key"), std::string::npos) << r.message;
+  r = run(*learner, Database{}, target_);
+  EXPECT_EQ(r.pattern, Pattern::Miss);
+}
+
+TEST_F(StrategyTest, LearnVisitedYieldsASamplePerVisitedPosition) {
+  auto learner = test::make_learner("spsa", {{"learn_visited", true}});
+  const EpisodeResult r = run(*learner, Database{}, target_);
+  ASSERT_TRUE(r.success) << r.message;
+  ASSERT_GT(r.samples.size(), 3u);
+  const Vec3 goal = env_->tip_mm();
+  EXPECT_EQ(r.samples[0].key, env_->trace().front().key);
+  EXPECT_EQ(r.samples[0].deviation_mm, r.deviation_mm);
+  // every sample: a position seen completely on the way, its key, the move from it to the goal
+  std::size_t complete = 0;
+  for (const TraceStep& t : env_->trace()) complete += t.complete;
+  EXPECT_LE(r.samples.size(), complete);
+  for (const Sample& s : r.samples) {
+    bool found = false;
+    for (const TraceStep& t : env_->trace())
+      found = found ||
+              (t.complete && t.key == s.key && (goal - t.tip_mm - s.deviation_mm).norm() < 1e-9);
+    EXPECT_TRUE(found) << "sample for key (" << s.key.ax << ", " << s.key.ay << ", " << s.key.bx
+                       << ", " << s.key.by << ")";
+  }
+}
+
+TEST_F(StrategyTest, TargetOutOfViewAtTheStart) {
+  const Vec3 behind(300, 0, 600);  // behind the tip, beside the cameras' backs
+  for (const char* name : {"spsa", "neighbour_spsa", "database_only"}) {
+    auto learner = test::make_learner(name);
+    const EpisodeResult r = run(*learner, Database{}, behind);
+    EXPECT_FALSE(r.success) << name;
+    EXPECT_EQ(r.moves, 0) << name;
+    EXPECT_TRUE(r.samples.empty()) << name;
+    EXPECT_NE(r.message.find("at the start"), std::string::npos) << r.message;
+    EXPECT_EQ(r.pattern, std::string(name) == "database_only" ? Pattern::Miss : Pattern::Cold);
+  }
+}
+
+TEST_F(StrategyTest, SameSeedSameEpisode) {
+  auto learner = test::make_learner("neighbour_spsa");
+  const EpisodeResult a = run(*learner, Database{}, target_, 77);
+  const auto trace_a = env_->trace();
+  const EpisodeResult b = run(*learner, Database{}, target_, 77);
+  EXPECT_EQ(a.moves, b.moves);
+  EXPECT_EQ(a.deviation_mm, b.deviation_mm);
+  EXPECT_EQ(a.final_J, b.final_J);
+  ASSERT_EQ(trace_a.size(), env_->trace().size());
+  for (std::size_t i = 0; i < trace_a.size(); ++i)
+    EXPECT_EQ(trace_a[i].tip_mm, env_->trace()[i].tip_mm);
+  const EpisodeResult c = run(*learner, Database{}, target_, 78);
+  EXPECT_NE(a.deviation_mm, c.deviation_mm);
+}
+
+// Integration: the strategies reach seeded targets; learning turns cold episodes into hits, and
+// the learned table then drives the real-time mode alone.
+TEST_F(StrategyTest, LearningOverEpisodesTurnsColdIntoHits) {
+  // six targets of six different keys (a cell averages every target in it: those with a key
+  // of their own are hit exactly by their datum on the exact mock)
+  std::vector<Vec3> targets;
+  std::vector<Key> keys;
+  Rng rng(episode_seed(5, 0));
+  std::uniform_real_distribution<double> x(650, 850), y(-120, 120), z(500, 700);
+  while (targets.size() < 6) {
+    const double tx = x(rng), ty = y(rng), tz = z(rng);
+    const Key k = start_key(Vec3(tx, ty, tz));
+    if (std::find(keys.begin(), keys.end(), k) != keys.end()) continue;
+    keys.push_back(k);
+    targets.emplace_back(tx, ty, tz);
+  }
+  auto learner = test::make_learner("neighbour_spsa");
+  Database db;
+  int episode = 0, cold_ok = 0;
+  for (int round = 0; round < 2; ++round)
+    for (const Vec3& t : targets) {
+      const EpisodeResult r = run(*learner, db, t, episode_seed(9, episode));
+      ++episode;
+      for (const Sample& s : r.samples) db.add(s, episode);
+      if (round == 0) {
+        EXPECT_NE(r.pattern, Pattern::Hit);
+        cold_ok += r.success;
+      } else {
+        EXPECT_EQ(r.pattern, Pattern::Hit);  // the mock is exact: the datum is right
+        EXPECT_TRUE(r.success) << r.message;
+        EXPECT_EQ(r.moves, 1);
+      }
+    }
+  EXPECT_EQ(cold_ok, 6);
+  auto realtime = test::make_learner("database_only");
+  for (const Vec3& t : targets) {
+    const EpisodeResult r = run(*realtime, db, t);
+    EXPECT_EQ(r.pattern, Pattern::Hit);
+    EXPECT_TRUE(r.success) << r.message;
+    EXPECT_LT(r.tip_error_mm, 50);
+  }
+  // spsa alone on fresh targets
+  auto spsa = test::make_learner("spsa");
+  int ok = 0;
+  for (int i = 0; i < 8; ++i) {
+    const double tx = x(rng), ty = y(rng), tz = z(rng);
+    ok += run(*spsa, Database{}, Vec3(tx, ty, tz), episode_seed(11, i)).success;
+  }
+  EXPECT_GE(ok, 7);
+}
+
+}  // namespace
+}  // namespace calfree
