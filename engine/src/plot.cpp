@@ -29,6 +29,31 @@ std::mutex& plplot_mutex() {
   return m;
 }
 
+// The C++ binding ends the whole library (plend: drivers unloaded, fonts freed) when its last
+// stream goes. Reloading the Cairo driver for every figure costs time and leaks fontconfig
+// state each time, so one idle stream lives as long as the process: never destroyed on purpose,
+// and held here so leak checkers see it.
+[[gnu::used]] plstream* g_keeper = nullptr;
+
+// Called under the mutex before each figure.
+void prepare_plplot() {
+  static bool has_device = false;
+  if (!has_device) {
+    // without its device plinit would ask on stdin for another one
+    const char* menus[512];
+    const char* names[512];
+    const char** menus_p = menus;
+    const char** names_p = names;
+    int n = 512;
+    plgDevs(&menus_p, &names_p, &n);
+    for (int i = 0; i < n; ++i) has_device = has_device || std::strcmp(names[i], "memcairo") == 0;
+    if (!has_device)
+      throw std::runtime_error(
+          "PLplot has no \"memcairo\" device (Debian package plplot-driver-cairo)");
+  }
+  if (g_keeper == nullptr) g_keeper = new plstream();
+}
+
 // cmap0 slots
 constexpr PLINT kWhite = 0, kInk = 1, kGrid = 2, kFrame = 3, kMuted = 4, kLegendBg = 5,
                 kSeries0 = 6;
@@ -164,6 +189,7 @@ class Figure {
  public:
   Figure(int width, int height, int nx, int ny)
       : width_(width), height_(height), rgb_(static_cast<std::size_t>(width) * height * 3, 255) {
+    prepare_plplot();
     pl_ = std::make_unique<plstream>();
     // PLplot aborts report here instead of on stderr
     pl_->sError(&errcode_, errmsg_);
@@ -214,9 +240,9 @@ class Figure {
   void check() {
     if (errcode_ != 0) {
       std::string msg = errmsg_;
-      while (!msg.empty() && (msg.back() == '\n' || msg.front() == '\n'))
-        msg.erase(msg.back() == '\n' ? msg.size() - 1 : 0, 1);
-      throw std::runtime_error("PLplot: " + msg);
+      const auto a = msg.find_first_not_of(" \n"), b = msg.find_last_not_of(" \n");
+      throw std::runtime_error("PLplot: " +
+                               (a == std::string::npos ? "error" : msg.substr(a, b - a + 1)));
     }
   }
 
@@ -241,7 +267,8 @@ class Figure {
   std::unique_ptr<plstream> pl_;  // last: ends before the buffers it writes to go away
 };
 
-// Opened before drawing so an unwritable path fails fast.
+// Opened before drawing so an unwritable path fails fast; removed again unless the figure got
+// written completely.
 class OutFile {
  public:
   explicit OutFile(const std::string& path) : path_(path) {
@@ -249,11 +276,19 @@ class OutFile {
     out_.open(path, std::ios::binary | std::ios::trunc);
     if (!out_) fail();
   }
+  OutFile(const OutFile&) = delete;
+  OutFile& operator=(const OutFile&) = delete;
+  ~OutFile() {
+    if (done_) return;
+    out_.close();
+    std::remove(path_.c_str());
+  }
   void write(const std::vector<uchar>& bytes) {
     out_.write(reinterpret_cast<const char*>(bytes.data()),
                static_cast<std::streamsize>(bytes.size()));
     out_.close();
     if (!out_) fail();
+    done_ = true;
   }
 
  private:
@@ -264,6 +299,7 @@ class OutFile {
   }
   std::string path_;
   std::ofstream out_;
+  bool done_ = false;
 };
 
 void check_size(int width, int height) {
