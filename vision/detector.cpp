@@ -207,36 +207,55 @@ bool MarkerDetector::fit_sphere(const std::vector<cv::Point>& contour, const cv:
 
   // rays through the boundary points; a sphere's silhouette is the cone r . w = 1
   const double f = camera.focal_px(), cx = 0.5 * camera.width, cy = 0.5 * camera.height;
-  auto ray = [&](const Vec2& p) {
-    return Vec3((p.x() - cx) / f, (p.y() - cy) / f, 1).normalized();
+  const int m = static_cast<int>(boundary_.size());
+  if (m < 6) return false;
+  rays_.resize(m, 3);
+  for (int i = 0; i < m; ++i)
+    rays_.row(i) =
+        Vec3((boundary_[i].x() - cx) / f, (boundary_[i].y() - cy) / f, 1).normalized().transpose();
+  // distance of ray i from the cone w, in pixels (small-angle form of f (angle - alpha))
+  auto residual = [&](const Vec3& w, int i) {
+    const double wn = w.norm(), cos_a = 1.0 / wn, sin_a = std::sqrt(1.0 - cos_a * cos_a);
+    return f * (cos_a - rays_.row(i).dot(w) / wn) / sin_a;
   };
-  std::vector<Vec2>* pts = &boundary_;
-  for (int pass = 0; pass < 2; ++pass) {
-    const int m = static_cast<int>(pts->size());
-    if (m < 6) return false;
-    Eigen::MatrixX3d a(m, 3);
-    for (int i = 0; i < m; ++i) a.row(i) = ray((*pts)[i]).transpose();
-    const Vec3 w = a.colPivHouseholderQr().solve(Eigen::VectorXd::Ones(m));
-    const double wn = w.norm();
-    if (!std::isfinite(wn) || wn <= 1.0) return false;
-    const Vec3 u = w / wn;
-    const double cos_a = 1.0 / wn, sin_a = std::sqrt(1.0 - cos_a * cos_a);
-    const double den = u.z() * u.z() - sin_a * sin_a;
-    if (den <= 1e-9) return false;  // silhouette is not an ellipse
-    // centre of the silhouette ellipse (geometry.hpp: project_sphere with C = u, r = sin a)
-    centre = Vec2(cx + f * u.x() * u.z() / den, cy + f * u.y() * u.z() / den);
-    radius_px = f * std::tan(std::acos(cos_a));
-    if (pass == 0) {
-      const double alpha = std::acos(cos_a);
-      kept_.clear();
-      for (int i = 0; i < m; ++i) {
-        const double ang = std::acos(std::min(1.0, a.row(i).dot(u)));
-        if (std::abs(ang - alpha) * f < 0.8) kept_.push_back((*pts)[i]);
-      }
-      if (static_cast<int>(kept_.size()) < 6) return true;  // keep the first fit
-      pts = &kept_;
-    }
+  auto valid = [](const Vec3& w) { return w.allFinite() && w.norm() > 1.0; };
+  constexpr double kInlierPx = 0.7;
+
+  // RANSAC over deterministic, spread-out triples (i, i + m/3, i + 2m/3): something touching the
+  // marker in the image (another red blob, a bright part of the tool) adds boundary points off
+  // the marker's cone; the model most points agree with is the marker
+  Vec3 best = Vec3::Zero();
+  int best_count = 0;
+  const int step = std::max(1, m / 3 / 24);
+  for (int i = 0; i < m / 3; i += step) {
+    Eigen::Matrix3d tri;
+    tri << rays_.row(i), rays_.row(i + m / 3), rays_.row(i + 2 * m / 3);
+    const Vec3 w = tri.partialPivLu().solve(Vec3::Ones());
+    if (!valid(w)) continue;
+    int count = 0;
+    for (int k = 0; k < m; ++k) count += std::abs(residual(w, k)) < kInlierPx;
+    if (count > best_count) best_count = count, best = w;
   }
+  if (best_count < 6) return false;
+  // least squares on the inliers, twice (the inlier set settles)
+  for (int pass = 0; pass < 2; ++pass) {
+    inliers_.clear();
+    for (int k = 0; k < m; ++k)
+      if (std::abs(residual(best, k)) < kInlierPx) inliers_.push_back(k);
+    if (inliers_.size() < 6) break;
+    Eigen::MatrixX3d a(inliers_.size(), 3);
+    for (std::size_t k = 0; k < inliers_.size(); ++k) a.row(k) = rays_.row(inliers_[k]);
+    const Vec3 w = a.colPivHouseholderQr().solve(Eigen::VectorXd::Ones(a.rows()));
+    if (!valid(w)) break;
+    best = w;
+  }
+  const Vec3 u = best.normalized();
+  const double cos_a = 1.0 / best.norm(), sin_a = std::sqrt(1.0 - cos_a * cos_a);
+  const double den = u.z() * u.z() - sin_a * sin_a;
+  if (den <= 1e-9) return false;  // the silhouette is not an ellipse
+  // centre of the silhouette ellipse (geometry.hpp: project_sphere with C = u, r = sin a)
+  centre = Vec2(cx + f * u.x() * u.z() / den, cy + f * u.y() * u.z() / den);
+  radius_px = f * sin_a / cos_a;
   return true;
 }
 

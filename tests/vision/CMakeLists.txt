@@ -2,7 +2,7 @@
 # and each backend in its own folder (rendered/, projected/, captured/).
 add_library(calfree_vision_test_support STATIC support/support.cpp)
 target_include_directories(calfree_vision_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
-target_link_libraries(calfree_vision_test_support PUBLIC calfree_vision)
+target_link_libraries(calfree_vision_test_support PUBLIC calfree_vision PRIVATE opencv_imgcodecs)
 calfree_warnings(calfree_vision_test_support)
 
 # calfree_vision_test(NAME [LINK targets...]): tests/vision/.../NAME.cpp -> vision_NAME

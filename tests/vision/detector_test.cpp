@@ -73,6 +73,20 @@ TEST(Detector, SecondSmallerRedBlobDoesNotMoveTheTarget) {
   EXPECT_LT((v.target.px - target).norm(), 0.25);
 }
 
+// Touching in the image, the two red blobs merge into one; the sphere fit still keeps to the
+// larger ball's outline.
+TEST(Detector, TouchingSmallerRedBlobDoesNotMoveTheTarget) {
+  CameraModel cam;
+  cv::Mat m = canvas();
+  const Vec2 target(180.4, 120.3);
+  disc(m, target, 12, kRed);
+  disc(m, target + Vec2(-16.5, 2), 5, kRed);
+  MarkerDetector dut;
+  const CameraView v = dut.detect(m, &cam);
+  ASSERT_TRUE(v.target.visible);
+  EXPECT_LT((v.target.px - target).norm(), 0.4);
+}
+
 TEST(Detector, NoiseDoesNotFoolIt) {
   MarkerDetector dut;
   cv::Mat m = canvas();

@@ -9,9 +9,9 @@
 
 #include "support.hpp"
 
+#include <unistd.h>
 #include <filesystem>
 #include <fstream>
-#include <unistd.h>
 
 namespace calfree::vision {
 namespace {

@@ -1,9 +1,14 @@
 #include "support.hpp"
 
+#include <calfree/vision/detector.hpp>
 #include <calfree/vision/geometry.hpp>
+
+#include <opencv2/imgcodecs.hpp>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <random>
 
 namespace calfree::test {
@@ -133,6 +138,15 @@ void compare_once(Vision& rendered, Vision& projected, const SimScene& scene, co
     a.max_target_px = std::max(a.max_target_px, dg);
     a.sum_tip_px += dt;
     a.sum_target_px += dg;
+    if (std::getenv("CALFREE_AGREEMENT_DUMP") && (dt > 1 || dg > 1)) {
+      std::array<Image, 2> im;
+      rendered.last_images(im);
+      const std::string f = "/tmp/agreement_" + std::to_string(a.samples) + "_" + "AB"[c] + ".png";
+      cv::imwrite(f, vision::as_mat(im[c]));
+      std::printf("dump %s: tip %.2f target %.2f px; target r %.1f,%.1f p %.1f,%.1f\n", f.c_str(),
+                  dt, dg, r.cameras[c].target.px.x(), r.cameras[c].target.px.y(),
+                  p.cameras[c].target.px.x(), p.cameras[c].target.px.y());
+    }
   }
 }
 

@@ -6,8 +6,9 @@
 // does not move the target. The sighting's area is the blob's pixel count; its position is
 //  - centre: sphere (default, needs the camera model): the centre of the sphere silhouette fitted
 //    to the blob's outer boundary. Boundary pixels are back-projected to rays r_i; a sphere's
-//    silhouette is the cone r . u = cos(alpha), fitted linearly (r_i . w = 1, 3 unknowns), then
-//    refitted without points off it by more than 0.8 px. Only boundary points on the blob's
+//    silhouette is the cone r . u = cos(alpha), linear in w = u / cos(alpha) (r_i . w = 1):
+//    RANSAC over 3-point solutions picks the cone most points lie on (within 0.7 px), least
+//    squares refines it on those. Only boundary points on the blob's
 //    convex hull, away from long straight hull edges, are used: where something in front (the
 //    tool rod before the tip marker, the arm across the ball) or the image border cuts the blob,
 //    its edge is concave or straight and is left out. So a partly hidden marker is still located
@@ -91,7 +92,9 @@ class MarkerDetector {
   cv::Mat hsv_, mask_, mask2_, blob_;
   std::vector<std::vector<cv::Point>> contours_;
   std::vector<int> hull_;
-  std::vector<Vec2> boundary_, kept_;
+  std::vector<Vec2> boundary_;
+  Eigen::MatrixX3d rays_;
+  std::vector<int> inliers_;
 };
 
 // An Image (BGR, top row first) viewed as a cv::Mat without copying.

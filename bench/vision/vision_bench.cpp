@@ -1,0 +1,127 @@
+// Vision benchmarks. Run:
+//   build/bin/vision_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+// and read the _median rows. OpenCV is held to one thread (cv::setNumThreads(1)), as inside the
+// engine's TBB workers; OSMesa rasterises in the calling thread (LP_NUM_THREADS=0, the
+// renderer's default unless the variable is set).
+#include <benchmark/benchmark.h>
+#include <calfree/robot.hpp>
+#include <calfree/scene.hpp>
+#include <calfree/vision/detector.hpp>
+#include <calfree/vision/geometry.hpp>
+#include <calfree/vision/renderer.hpp>
+
+#include <opencv2/core.hpp>
+
+#include "projected_vision.hpp"
+#include "rendered_vision.hpp"
+
+namespace calfree {
+namespace {
+
+// The PA-10-like tool (plate, rod, white marker) and the red ball, as in the tests.
+class BenchRobot : public Robot, public SimScene {
+ public:
+  RobotState state() override { return {}; }
+  void advance(double) override {}
+  MoveResult home() override { return {}; }
+  void stop() override {}
+  SimScene* scene() override { return this; }
+  std::vector<VisualShape> shapes() const override {
+    std::vector<VisualShape> out(4);
+    out[0].kind = VisualShape::Kind::Box;
+    out[0].size = Vec3(10, 60, 60);
+    out[0].pose = Pose(Eigen::Translation3d(tip_ - Vec3(110, 0, 0)));
+    out[0].rgb = {0.35f, 0.35f, 0.4f};
+    out[1].kind = VisualShape::Kind::Cylinder;
+    out[1].size = Vec3(6, 6, 100);
+    out[1].pose = Pose(Eigen::Translation3d(tip_ - Vec3(55, 0, 0)) *
+                       Eigen::AngleAxisd(M_PI / 2, Vec3::UnitY()));
+    out[1].rgb = {0.3f, 0.3f, 0.3f};
+    out[2].kind = VisualShape::Kind::Sphere;
+    out[2].size = Vec3::Constant(10);
+    out[2].pose = Pose(Eigen::Translation3d(tip_));
+    out[2].rgb = {1, 1, 1};
+    out[2].role = "tip_marker";
+    out[3].kind = VisualShape::Kind::Sphere;
+    out[3].size = Vec3::Constant(20);
+    out[3].pose = Pose(Eigen::Translation3d(target_));
+    out[3].rgb = {0.9f, 0.05f, 0.05f};
+    out[3].role = "target";
+    return out;
+  }
+  Pose mount_pose() const override { return Pose(Eigen::Translation3d(tip_)); }
+  Vec3 tip_marker() const override { return tip_; }
+  Vec3 target() const override { return target_; }
+  double target_radius_mm() const override { return 20; }
+  void set_target(const Vec3& p) override { target_ = p; }
+
+ protected:
+  MoveResult do_move_by(const Vec3&) override { return {}; }
+  void do_set_goal(const Vec3&) override {}
+
+ private:
+  Vec3 tip_{450, 0, 600}, target_{700, 60, 650};
+};
+
+CameraRig rig() {
+  CameraRig r;  // 320 x 240, 60 deg
+  r.cameras[0].mount = vision::look_at({-200, 100, 80}, {200, 0, 0});
+  r.cameras[1].mount = vision::look_at({-200, -100, 80}, {200, 0, 0});
+  return r;
+}
+
+Params defaults(const Schema& schema) {
+  Params p("vision");
+  for (const ParamSpec& s : schema)
+    if (s.fallback) p.set(s.key, {*s.fallback, "default", ""});
+  return p;
+}
+
+void BM_RenderedObserve(benchmark::State& state) {
+  cv::setNumThreads(1);
+  BenchRobot robot;
+  const CameraRig r = rig();
+  RenderedVision dut(defaults(RenderedVision::schema()), {r, robot});
+  for (auto _ : state) benchmark::DoNotOptimize(dut.observe());
+}
+BENCHMARK(BM_RenderedObserve)->Unit(benchmark::kMillisecond);
+
+void BM_ProjectedObserve(benchmark::State& state) {
+  BenchRobot robot;
+  const CameraRig r = rig();
+  ProjectedVision dut(defaults(ProjectedVision::schema()), {r, robot});
+  for (auto _ : state) benchmark::DoNotOptimize(dut.observe());
+}
+BENCHMARK(BM_ProjectedObserve)->Unit(benchmark::kMicrosecond);
+
+// The detector alone, per 320 x 240 image (both markers); arg 0 = sphere fit, 1 = centroid.
+void BM_Detector(benchmark::State& state) {
+  cv::setNumThreads(1);
+  BenchRobot robot;
+  const CameraRig r = rig();
+  vision::SceneRenderer renderer;
+  Image img;
+  renderer.render(robot, r.cameras[0], img);
+  vision::DetectorConfig c;
+  if (state.range(0)) c.centre = vision::DetectorConfig::Centre::Centroid;
+  vision::MarkerDetector dut(c);
+  for (auto _ : state) benchmark::DoNotOptimize(dut.detect(img, &r.cameras[0]));
+}
+BENCHMARK(BM_Detector)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+
+// Rendering alone: one 320 x 240 frame per iteration, each thread with its own renderer (GL
+// context). items_per_second is frames per second over all threads.
+void BM_RenderFrames(benchmark::State& state) {
+  BenchRobot robot;
+  const CameraRig r = rig();
+  vision::SceneRenderer renderer;
+  Image img;
+  for (auto _ : state) renderer.render(robot, r.cameras[0], img);
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_RenderFrames)->Threads(1)->Threads(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace calfree
+
+BENCHMARK_MAIN();

@@ -1,0 +1,2 @@
+calfree_vision_test(captured_test
+  LINK calfree_captured_impl calfree_rendered_impl opencv_imgcodecs opencv_videoio Threads::Threads)

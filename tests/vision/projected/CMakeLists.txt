@@ -1,0 +1,1 @@
+calfree_vision_test(projected_test LINK calfree_projected_impl)

@@ -1,0 +1,85 @@
+// The projected backend: errors, exact positions, visibility (out of view, occluded), time.
+#include <gtest/gtest.h>
+#include <calfree/vision/geometry.hpp>
+
+#include "projected_vision.hpp"
+#include "support.hpp"
+
+namespace calfree {
+namespace {
+
+Params defaults(std::map<std::string, ParamValue> o = {}) {
+  return test::make_params(ProjectedVision::schema(), "vision", o);
+}
+
+TEST(Projected, NeedsASimulatedRobot) {
+  test::NoSceneRobot robot;
+  const CameraRig rig = test::standard_rig();
+  try {
+    ProjectedVision dut(defaults(), {rig, robot});
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_STREQ(e.what(), "vision 'projected' needs a simulated robot; this robot has no scene");
+  }
+}
+
+TEST(Projected, PositionsAreSilhouetteCentres) {
+  test::SceneRobot robot({450, 0, 600}, {700, 60, 650});
+  robot.advance(4.5);
+  const CameraRig rig = test::standard_rig();
+  ProjectedVision dut(defaults(), {rig, robot});
+  const Observation obs = dut.observe();
+  ASSERT_TRUE(obs.complete());
+  EXPECT_DOUBLE_EQ(obs.time_s, 4.5);
+  for (int c = 0; c < 2; ++c) {
+    const auto tip = vision::project_sphere(rig.cameras[c], robot.mount_pose(), robot.tip_marker(),
+                                            robot.marker_radius);
+    const auto target = vision::project_sphere(rig.cameras[c], robot.mount_pose(), robot.target(),
+                                               robot.target_radius);
+    EXPECT_EQ(obs.cameras[c].tip.px, tip->centre);
+    EXPECT_EQ(obs.cameras[c].target.px, target->centre);
+    EXPECT_EQ(obs.cameras[c].target.area_px, 0);
+  }
+  // the tip marker rides with the cameras: it stays put in the images when the arm moves
+  robot.set_tip({500, 50, 650});
+  const Observation moved = dut.observe();
+  EXPECT_NEAR((moved.cameras[0].tip.px - obs.cameras[0].tip.px).norm(), 0, 1e-9);
+  EXPECT_GT((moved.cameras[0].target.px - obs.cameras[0].target.px).norm(), 5);
+}
+
+TEST(Projected, OutOfViewAndBehindTheCameraAreNotVisible) {
+  test::SceneRobot robot({450, 0, 600}, {450, 0, 300});
+  const CameraRig rig = test::standard_rig();
+  ProjectedVision dut(defaults(), {rig, robot});
+  EXPECT_FALSE(dut.observe().cameras[0].target.visible);
+  robot.set_target({100, 0, 650});  // behind the cameras
+  EXPECT_FALSE(dut.observe().cameras[1].target.visible);
+  // partly out of the image counts as not visible (as the detector's reject_border)
+  const CameraModel& a = rig.cameras[0];
+  robot.set_target({700, 0, 600});
+  for (double z = 600; z < 2000; z += 5) {
+    robot.set_target({700, 0, z});
+    const auto s = vision::project_sphere(a, robot.mount_pose(), robot.target(), 20);
+    if (s && s->min.y() < 0 && s->centre.y() > 0) {
+      EXPECT_FALSE(dut.observe().cameras[0].target.visible) << z;
+      return;
+    }
+  }
+  FAIL() << "no pose found with the ball on the top border";
+}
+
+TEST(Projected, OccludedMarkersAreNotVisibleUnlessOcclusionIsOff) {
+  test::SceneRobot robot({450, 0, 600}, {800, 0, 600});
+  robot.extra.push_back(test::box({650, 0, 600}, {10, 800, 800}, {0.5f, 0.5f, 0.5f}));
+  const CameraRig rig = test::standard_rig();
+  ProjectedVision dut(defaults(), {rig, robot});
+  const Observation obs = dut.observe();
+  EXPECT_TRUE(obs.cameras[0].tip.visible) << "the tool rod hides only part of the tip marker";
+  EXPECT_FALSE(obs.cameras[0].target.visible);
+  EXPECT_FALSE(obs.cameras[1].target.visible);
+  ProjectedVision see_through(defaults({{"occlusion", false}}), {rig, robot});
+  EXPECT_TRUE(see_through.observe().complete());
+}
+
+}  // namespace
+}  // namespace calfree

@@ -1,0 +1,2 @@
+calfree_vision_test(rendered_test LINK calfree_rendered_impl calfree_projected_impl)
+calfree_vision_test(agreement_test LINK calfree_rendered_impl calfree_projected_impl)
