@@ -702,7 +702,8 @@ void write_heatmap_png(const std::string& path, const Heatmap& map, int width, i
     // cell borders, where cells are big enough to show them
     PLFLT vx0, vx1, vy0, vy1;
     pl.gvpd(vx0, vx1, vy0, vy1);
-    if (!empty && (vx1 - vx0) * f.width() / cols >= 6 && (vy1 - vy0) * f.height() / rows >= 6) {
+    if (map.cols > 0 && map.rows > 0 && (vx1 - vx0) * f.width() / cols >= 6 &&
+        (vy1 - vy0) * f.height() / rows >= 6) {
       pl.col0(kGrid);
       pl.width(1.0);
       for (int i = 1; i < cols; ++i) pl.join(x.lo + i * map.dx, y.lo, x.lo + i * map.dx, y.hi);
@@ -719,24 +720,27 @@ void write_heatmap_png(const std::string& path, const Heatmap& map, int width, i
     frame.draw(f, w, h, margins);
     f.check();
 
-    // colour bar: 256 slices of the colour map over [vmin, vmax]
-    const double bx0 = vx1 + gap * ch / sw, bx1 = bx0 + bar * ch / sw;
-    pl.vpor(bx0, bx1, vy0, vy1);  // the subpage is the page here
-    pl.wind(0, 1, vmin, vmax);
-    for (int k = 0; k < 256; ++k) {
-      const double a = vmin + (vmax - vmin) * k / 256.0, b = vmin + (vmax - vmin) * (k + 1) / 256.0;
-      const PLFLT xs[4] = {0, 1, 1, 0}, ys[4] = {a, a, b, b};
-      pl.col1((k + 0.5) / 256.0);
-      pl.fill(4, xs, ys);
-    }
-    f.tick_format(xt, ct);
-    pl.col0(kInk);
-    pl.box("bc", 0, 0, "bcmtvo", ct.step, 0);
-    if (!map.colorbar_label.empty()) {
-      const double fits = (h + 2 * ch) / (text_width(map.colorbar_label) * ch);
-      pl.schr(0, std::clamp(fits, 0.5, 1.0));
-      pl.mtex("r", cb_label_disp, 0.5, 0.5, literal(map.colorbar_label).c_str());
-      pl.schr(0, 1.0);
+    // colour bar: 256 slices of the colour map over [vmin, vmax]; none without data
+    if (!empty) {
+      const double bx0 = vx1 + gap * ch / sw, bx1 = bx0 + bar * ch / sw;
+      pl.vpor(bx0, bx1, vy0, vy1);  // the subpage is the page here
+      pl.wind(0, 1, vmin, vmax);
+      for (int k = 0; k < 256; ++k) {
+        const double a = vmin + (vmax - vmin) * k / 256.0,
+                     b = vmin + (vmax - vmin) * (k + 1) / 256.0;
+        const PLFLT xs[4] = {0, 1, 1, 0}, ys[4] = {a, a, b, b};
+        pl.col1((k + 0.5) / 256.0);
+        pl.fill(4, xs, ys);
+      }
+      f.tick_format(xt, ct);
+      pl.col0(kInk);
+      pl.box("bc", 0, 0, "bcmtvo", ct.step, 0);
+      if (!map.colorbar_label.empty()) {
+        const double fits = (h + 2 * ch) / (text_width(map.colorbar_label) * ch);
+        pl.schr(0, std::clamp(fits, 0.5, 1.0));
+        pl.mtex("r", cb_label_disp, 0.5, 0.5, literal(map.colorbar_label).c_str());
+        pl.schr(0, 1.0);
+      }
     }
     png = f.finish();
   }

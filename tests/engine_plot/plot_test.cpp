@@ -276,9 +276,11 @@ TEST(Heatmap, AllEmptyMapStillRenders) {
   const cv::Mat img = read(path);
   EXPECT_EQ(img.cols, 400);
   EXPECT_GT(find(img, {120, 120, 120}, 30).count, 30);  // "no data"
+  EXPECT_EQ(find(img, {68, 1, 84}, 8).count, 0);        // and no colour bar
   Heatmap none;
-  calfree::plot::write_heatmap_png(path, none, 300, 300);
-  EXPECT_EQ(read(path).rows, 300);
+  const auto path0 = tmp("heatmap_none.png");
+  calfree::plot::write_heatmap_png(path0, none, 300, 300);
+  EXPECT_EQ(read(path0).rows, 300);
 }
 
 TEST(Plot, TwoThreadsDrawAtOnce) {
