@@ -13,11 +13,18 @@ add_library(calfree_engine STATIC
   src/loader.cpp
   src/sections.cpp
   src/setup.cpp
+  src/episode.cpp
+  src/progress.cpp
+  src/pretrain.cpp
+  src/track.cpp
+  src/report.cpp
   "${embedded}")
 add_library(calfree::engine ALIAS calfree_engine)
 target_include_directories(calfree_engine PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
-target_link_libraries(calfree_engine PUBLIC calfree::sdk yaml-cpp ${CMAKE_DL_LIBS})
+target_link_libraries(calfree_engine PUBLIC calfree::sdk calfree::database_file yaml-cpp
+                      TBB::tbb spdlog::spdlog fmt::fmt ${OpenCV_LIBS} ${CMAKE_DL_LIBS}
+                      PRIVATE calfree::plot)
 calfree_warnings(calfree_engine)
 
 add_executable(calfree
@@ -26,7 +33,8 @@ add_executable(calfree
   cli/cmd_plugins.cpp
   cli/cmd_check.cpp
   cli/cmd_move.cpp
-  cli/cmd_reference.cpp)
+  cli/cmd_reference.cpp
+  cli/cmd_jobs.cpp)
 target_link_libraries(calfree PRIVATE calfree::engine CLI11::CLI11 spdlog::spdlog fmt::fmt
                       nlohmann_json::nlohmann_json)
 target_compile_definitions(calfree PRIVATE CALFREE_VERSION="${PROJECT_VERSION}")

@@ -53,8 +53,7 @@ void add_move_command(CLI::App& app, Runner& runner) {
       } else {
         std::printf("%s: tip (%.2f, %.2f, %.2f) -> (%.2f, %.2f, %.2f) mm%s%s\n",
                     to_string(r.status), before.x(), before.y(), before.z(), r.tip_mm.x(),
-                    r.tip_mm.y(), r.tip_mm.z(), r.message.empty() ? "" : ": ",
-                    r.message.c_str());
+                    r.tip_mm.y(), r.tip_mm.z(), r.message.empty() ? "" : ": ", r.message.c_str());
       }
       return r.ok() ? 0 : 1;
     };

@@ -61,11 +61,12 @@ std::string config_reference(const engine::PluginRegistry& registry) {
      << "`robot`, `vision` and `learner` each name a plugin (`plugin: NAME`); the other keys of\n"
      << "the section are that plugin's.\n\n";
   for (const auto* p : registry.list()) {
-    os << "### " << to_string(p->kind) << ": `" << p->name << "`\n\n"
-       << p->description << ".\n\n";
+    os << "### " << to_string(p->kind) << ": `" << p->name << "`\n\n" << p->description << ".\n\n";
     const Schema schema = p->schema();
-    if (schema.empty()) os << "No keys.\n\n";
-    else os << table(schema) << "\n";
+    if (schema.empty())
+      os << "No keys.\n\n";
+    else
+      os << table(schema) << "\n";
   }
   return os.str();
 }

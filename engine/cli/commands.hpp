@@ -45,5 +45,8 @@ void add_plugins_command(CLI::App& app, Runner& runner);
 void add_check_command(CLI::App& app, Runner& runner);
 void add_move_command(CLI::App& app, Runner& runner);
 void add_reference_command(CLI::App& app, Runner& runner);
+void add_pretrain_command(CLI::App& app, Runner& runner);
+void add_eval_command(CLI::App& app, Runner& runner);
+void add_track_command(CLI::App& app, Runner& runner);
 
 }  // namespace calfree::cli

@@ -32,6 +32,9 @@ int main(int argc, char** argv) {
   cli::add_check_command(app, runner);
   cli::add_move_command(app, runner);
   cli::add_reference_command(app, runner);
+  cli::add_pretrain_command(app, runner);
+  cli::add_eval_command(app, runner);
+  cli::add_track_command(app, runner);
 
   try {
     app.parse(argc, argv);

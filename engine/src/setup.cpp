@@ -119,7 +119,6 @@ std::unique_ptr<Robot> Setup::make_robot() const {
   return robot;
 }
 
-
 Session Setup::make_session() const {
   Session s;
   plugin("vision");

@@ -1,0 +1,223 @@
+// calfree pretrain | eval | track: the jobs of the main workflow (engine/runs.hpp).
+#include "commands.hpp"
+
+#include <calfree/engine/report.hpp>
+#include <calfree/engine/runs.hpp>
+
+#include <spdlog/spdlog.h>
+
+#include <csignal>
+#include <cstdio>
+
+namespace calfree::cli {
+namespace {
+
+std::atomic<bool> g_stop{false};
+extern "C" void on_stop_signal(int) { g_stop.store(true); }
+
+nlohmann::json finite(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+
+std::string report_dir(const engine::Setup& setup, const std::string& flag) {
+  return flag.empty() ? setup.params("report").text("dir") : flag;
+}
+
+}  // namespace
+
+void add_pretrain_command(CLI::App& app, Runner& runner) {
+  struct Options {
+    ConfigOptions config;
+    engine::PretrainOptions run;
+    std::int64_t episodes = 0, seed = -1;
+    int threads = -1;
+    bool json = false;
+    std::string report;
+    bool no_report = false;
+  };
+  auto o = std::make_shared<Options>();
+  auto* cmd =
+      app.add_subcommand("pretrain",
+                         "Fill the database from simulated episodes on every core (reproducible, "
+                         "interruptible with Ctrl-C, resumable)");
+  add_config_options(*cmd, o->config);
+  cmd->add_option("-n,--episodes", o->episodes, "episodes to run (default: pretrain.episodes)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("-t,--threads", o->threads,
+                  "worker threads, 0 = every core (default: pretrain.threads)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--seed", o->seed, "run seed (default: pretrain.seed)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--db", o->run.db_path, "database file (default: database.path)");
+  cmd->add_flag("--resume", o->run.resume,
+                "finish the interrupted run recorded in the database (same seed and episodes)");
+  cmd->add_flag("--json", o->json,
+                "print {episodes, cells, wall_s, episodes_per_s, hit, neighbour, cold, failed}");
+  cmd->add_option("--report", o->report, "folder for figures and traces (default: report.dir)");
+  cmd->add_flag("--no-report", o->no_report, "write no figures");
+  cmd->callback([&runner, o] {
+    runner = [o] {
+      auto setup = load_setup(o->config);
+      if (o->episodes > 0) o->run.episodes = o->episodes;
+      if (o->threads >= 0) o->run.threads = o->threads;
+      if (o->seed >= 0) o->run.seed = static_cast<std::uint64_t>(o->seed);
+      o->run.quiet = false;
+      std::signal(SIGINT, on_stop_signal);
+      std::signal(SIGTERM, on_stop_signal);
+      const auto s = engine::pretrain(*setup, o->run, g_stop);
+      std::signal(SIGINT, SIG_DFL);
+      std::signal(SIGTERM, SIG_DFL);
+      if (!o->no_report) {
+        const std::string path = engine::database_path(*setup, o->run.db_path);
+        const Database db = DatabaseFile::open_existing(path).load();
+        for (const auto& f : engine::write_pretrain_report(report_dir(*setup, o->report), s, db))
+          spdlog::info("wrote {}", f);
+      }
+      if (o->json) {
+        print_json({{"episodes", s.episodes},
+                    {"episodes_done", s.done},
+                    {"cells", s.cells},
+                    {"wall_s", s.wall_s},
+                    {"episodes_per_s", s.episodes_per_s},
+                    {"threads", s.threads},
+                    {"hit", s.hit},
+                    {"neighbour", s.neighbour},
+                    {"cold", s.cold},
+                    {"failed", s.failed},
+                    {"interrupted", s.interrupted}});
+      } else {
+        std::printf(
+            "pretrain: %lld episodes in %.1f s (%.1f/s, %d threads): %lld cells; hit %lld, "
+            "neighbour %lld, cold %lld, failed %lld%s\n",
+            static_cast<long long>(s.episodes), s.wall_s, s.episodes_per_s, s.threads,
+            static_cast<long long>(s.cells), static_cast<long long>(s.hit),
+            static_cast<long long>(s.neighbour), static_cast<long long>(s.cold),
+            static_cast<long long>(s.failed),
+            s.interrupted ? " (interrupted: continue with --resume)" : "");
+      }
+      return s.interrupted ? 130 : 0;
+    };
+  });
+}
+
+void add_eval_command(CLI::App& app, Runner& runner) {
+  struct Options {
+    ConfigOptions config;
+    engine::EvalOptions run;
+    std::int64_t targets = 0, seed = -1;
+    int threads = -1;
+    bool json = false;
+  };
+  auto o = std::make_shared<Options>();
+  auto* cmd = app.add_subcommand(
+      "eval", "Rate a database on held-out targets: database_only from the home pose");
+  add_config_options(*cmd, o->config);
+  cmd->add_option("--db", o->run.db_path, "database file (default: database.path)");
+  cmd->add_option("-n,--targets", o->targets, "held-out targets (default: eval.targets)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--seed", o->seed, "seed of the targets (default: eval.seed)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("-t,--threads", o->threads, "worker threads, 0 = every core")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_flag("--json", o->json, "print the report as JSON");
+  cmd->callback([&runner, o] {
+    runner = [o] {
+      auto setup = load_setup(o->config);
+      if (o->targets > 0) o->run.targets = o->targets;
+      if (o->seed >= 0) o->run.seed = static_cast<std::uint64_t>(o->seed);
+      if (o->threads >= 0) o->run.threads = o->threads;
+      const std::string path = engine::database_path(*setup, o->run.db_path);
+      auto file = DatabaseFile::open_existing(path);
+      if (file.grid().rows != setup->rig().grid.rows ||
+          file.grid().cols != setup->rig().grid.cols || file.fingerprint() != setup->fingerprint())
+        engine::open_database(*setup, path);  // raises the precise refusal
+      const Database db = file.load();
+      const auto s = engine::evaluate(*setup, db, o->run);
+      if (o->json) {
+        nlohmann::json regions = nlohmann::json::array();
+        for (const auto& r : s.regions)
+          regions.push_back({{"region", r.name},
+                             {"targets", r.n},
+                             {"hit_rate", r.hit_rate},
+                             {"neighbour_rate", r.neighbour_rate},
+                             {"miss_rate", r.miss_rate},
+                             {"mean_tip_error_mm", finite(r.mean_tip_error_mm)}});
+        print_json({{"targets", s.n},
+                    {"hit_rate", s.hit_rate},
+                    {"neighbour_rate", s.neighbour_rate},
+                    {"miss_rate", s.miss_rate},
+                    {"mean_final_J", finite(s.mean_final_J)},
+                    {"mean_tip_error_mm", finite(s.mean_tip_error_mm)},
+                    {"p95_tip_error_mm", finite(s.p95_tip_error_mm)},
+                    {"mean_moves", s.mean_moves},
+                    {"failed", s.failed},
+                    {"regions", regions}});
+      } else {
+        std::printf(
+            "eval: %lld held-out targets: hit %.1f%%, neighbour %.1f%%, miss %.1f%%; "
+            "final J %.1f px; tip error mean %.1f mm, p95 %.1f mm; %.2f moves\n",
+            static_cast<long long>(s.n), 100 * s.hit_rate, 100 * s.neighbour_rate,
+            100 * s.miss_rate, s.mean_final_J, s.mean_tip_error_mm, s.p95_tip_error_mm,
+            s.mean_moves);
+        for (const auto& r : s.regions)
+          std::printf(
+              "  %-16s %4lld targets: hit %5.1f%%  neighbour %5.1f%%  miss %5.1f%%  "
+              "error %.1f mm\n",
+              r.name.c_str(), static_cast<long long>(r.n), 100 * r.hit_rate, 100 * r.neighbour_rate,
+              100 * r.miss_rate, r.mean_tip_error_mm);
+      }
+      return 0;
+    };
+  });
+}
+
+void add_track_command(CLI::App& app, Runner& runner) {
+  struct Options {
+    ConfigOptions config;
+    engine::TrackOptions run;
+    double duration = 0;
+    bool json = false;
+    std::string report;
+    bool no_report = false;
+  };
+  auto o = std::make_shared<Options>();
+  auto* cmd = app.add_subcommand(
+      "track", "The paper's real-time task: the tip pursues a moving red ball from the database");
+  add_config_options(*cmd, o->config);
+  cmd->add_option("--db", o->run.db_path, "database file (default: database.path)");
+  cmd->add_option("-d,--duration", o->duration, "seconds of robot time (default: track.duration_s)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_flag("--json", o->json,
+                "print {mean_error_mm, p95_error_mm, mean_J, db_hit_rate, loop_hz, cycle_ms}");
+  cmd->add_option("--report", o->report, "folder for the figure and trace (default: report.dir)");
+  cmd->add_flag("--no-report", o->no_report, "write no figure");
+  cmd->callback([&runner, o] {
+    runner = [o] {
+      auto setup = load_setup(o->config);
+      if (o->duration > 0) o->run.duration_s = o->duration;
+      const std::string path = engine::database_path(*setup, o->run.db_path);
+      const Database db = engine::open_database(*setup, path).load();
+      const auto s = engine::track(*setup, db, o->run);
+      if (!o->no_report)
+        for (const auto& f : engine::write_track_report(report_dir(*setup, o->report), s))
+          spdlog::info("wrote {}", f);
+      if (o->json) {
+        print_json({{"cycles", s.cycles},
+                    {"mean_error_mm", finite(s.mean_error_mm)},
+                    {"p95_error_mm", finite(s.p95_error_mm)},
+                    {"mean_J", finite(s.mean_J)},
+                    {"db_hit_rate", s.db_hit_rate},
+                    {"loop_hz", s.loop_hz},
+                    {"cycle_ms", s.cycle_ms},
+                    {"ball_speed_mm_s", s.speed_mm_s}});
+      } else {
+        std::printf(
+            "track: %lld cycles at %.0f Hz: tip-to-ball error mean %.1f mm, p95 %.1f mm; "
+            "J %.1f px; database hits %.1f%%; %.3f ms compute per cycle\n",
+            static_cast<long long>(s.cycles), s.loop_hz, s.mean_error_mm, s.p95_error_mm, s.mean_J,
+            100 * s.db_hit_rate, s.cycle_ms);
+      }
+      return 0;
+    };
+  });
+}
+
+}  // namespace calfree::cli

@@ -1,0 +1,222 @@
+// calfree twin: the hardware stand-in. Serves the simulated robot of a config as a serial
+// device on a pseudo-terminal (docs/serial-protocol.md) and its two hand-eye cameras as MJPEG
+// streams over HTTP, so configs/hardware.yaml (robot: serial, vision: captured) runs end to end
+// with no arm at hand:
+//
+//   calfree twin --config configs/sim.yaml --serial-link /tmp/calfree-arm --http 127.0.0.1:8090
+//   calfree reach --config configs/hardware.yaml --set robot.port=/tmp/calfree-arm
+//
+// Fault injection flags (--drop-every, --corrupt-every, ...) make the device misbehave for
+// tests. Runs until SIGINT/SIGTERM or --duration; removes the symlink on the way out.
+#include "commands.hpp"
+
+#include <calfree/scene.hpp>
+#include <calfree/twin/mjpeg_server.hpp>
+#include <calfree/twin/pty.hpp>
+#include <calfree/twin/serial_device.hpp>
+
+#include <spdlog/spdlog.h>
+
+#include <opencv2/core.hpp>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <thread>
+
+namespace calfree::cli {
+namespace {
+
+std::atomic<bool> g_stop{false};
+void on_signal(int) { g_stop = true; }
+
+// "HOST:PORT" -> host, port
+std::pair<std::string, int> parse_http(const std::string& text) {
+  const auto colon = text.rfind(':');
+  if (colon == std::string::npos || colon == 0)
+    throw UsageError("--http: expected HOST:PORT, e.g. 127.0.0.1:8090, got '" + text + "'");
+  int port = -1;
+  try {
+    std::size_t used = 0;
+    port = std::stoi(text.substr(colon + 1), &used);
+    if (used != text.size() - colon - 1) port = -1;
+  } catch (const std::exception&) {
+  }
+  if (port < 0 || port > 65535)
+    throw UsageError("--http: port must be 0..65535, got '" + text.substr(colon + 1) + "'");
+  return {text.substr(0, colon), port};
+}
+
+cv::Mat to_mat(const Image& img) {
+  if (img.empty()) return {};
+  return cv::Mat(img.height, img.width, CV_8UC3, const_cast<std::uint8_t*>(img.bgr.data())).clone();
+}
+
+}  // namespace
+
+void add_twin_command(CLI::App& app, Runner& runner) {
+  struct Options {
+    ConfigOptions config;
+    std::string serial_link;
+    std::string http = "127.0.0.1:8090";
+    bool no_http = false;
+    double fps = 25;
+    std::string target;
+    double duration_s = 0;
+    bool json = false;
+    twin::DeviceFaults faults;
+  };
+  auto opts = std::make_shared<Options>();
+  auto* cmd =
+      app.add_subcommand("twin",
+                         "Stand in for the hardware: the simulated robot as a serial device on a "
+                         "pseudo-terminal, its cameras as MJPEG streams over HTTP");
+  add_config_options(*cmd, opts->config);
+  cmd->add_option("--serial-link", opts->serial_link,
+                  "path of the symlink to the pseudo-terminal (the driver's robot.port)")
+      ->required();
+  cmd->add_option("--http", opts->http,
+                  "HOST:PORT of the camera server; loopback unless told otherwise")
+      ->capture_default_str();
+  cmd->add_flag("--no-http", opts->no_http, "serve no cameras (serial device only)");
+  cmd->add_option("--fps", opts->fps, "camera frames per second")
+      ->check(CLI::Range(0.1, 200.0))
+      ->capture_default_str();
+  cmd->add_option("--target", opts->target,
+                  "place the target ball at X,Y,Z mm (default: where the config puts it); "
+                  "POST /target?x=&y=&z= moves it later");
+  cmd->add_option("--duration", opts->duration_s,
+                  "stop after this many seconds (0: run until "
+                  "Ctrl-C)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_flag("--json", opts->json, "print {serial_link, device, cameras} as JSON once ready");
+  auto& f = opts->faults;
+  cmd->add_option("--drop-every", f.drop_every, "fault: drop every Nth reply")
+      ->check(CLI::NonNegativeNumber)
+      ->group("Fault injection");
+  cmd->add_option("--corrupt-every", f.corrupt_every, "fault: corrupt every Nth reply")
+      ->check(CLI::NonNegativeNumber)
+      ->group("Fault injection");
+  cmd->add_option("--garbage-every", f.garbage_every, "fault: noise before every Nth reply")
+      ->check(CLI::NonNegativeNumber)
+      ->group("Fault injection");
+  cmd->add_option("--delay", f.delay_s, "fault: hold every reply this many seconds")
+      ->check(CLI::NonNegativeNumber)
+      ->group("Fault injection");
+  cmd->add_option("--stall-after", f.stall_after, "fault: stop answering after N moves")
+      ->check(CLI::NonNegativeNumber)
+      ->group("Fault injection");
+  cmd->add_option("--disconnect-after", f.disconnect_after, "fault: hang up during move N+1")
+      ->check(CLI::NonNegativeNumber)
+      ->group("Fault injection");
+  cmd->add_option("--fault-after", f.fault_after, "fault: report a drive fault from move N+1 on")
+      ->check(CLI::NonNegativeNumber)
+      ->group("Fault injection");
+
+  cmd->callback([&runner, opts] {
+    runner = [opts] {
+      std::optional<Vec3> target;
+      if (!opts->target.empty()) target = parse_vec3(opts->target, "--target");
+      std::pair<std::string, int> http;
+      if (!opts->no_http) http = parse_http(opts->http);
+
+      auto setup = load_setup(opts->config);
+      std::unique_ptr<Robot> robot = setup->make_robot();
+      SimScene* scene = robot->scene();
+      if (!scene)
+        throw UsageError("twin: robot plugin '" + setup->plugin("robot").name +
+                         "' has no simulated scene; give a simulation config (configs/sim.yaml)");
+      if (target) scene->set_target(*target);
+      std::unique_ptr<Vision> vision;
+      if (!opts->no_http) {
+        vision = setup->plugins().make_vision(setup->plugin("vision"), setup->params("vision"),
+                                              VisionContext{setup->rig(), *robot});
+        vision->observe();
+        std::array<Image, 2> probe;
+        if (!vision->last_images(probe))
+          throw UsageError("twin: vision plugin '" + setup->plugin("vision").name +
+                           "' renders no images; use --set vision.plugin=rendered, or --no-http");
+      }
+
+      twin::PtyLink link(opts->serial_link);
+      twin::DeviceOptions dopt;
+      dopt.name = "calfree twin (" + setup->plugin("robot").name + ")";
+      dopt.faults = opts->faults;
+      twin::SerialDevice device(*robot, link.release_master(), dopt);
+
+      // camera 0 renders both views; camera 1 takes the second of that pair, so a pair is
+      // rendered from one robot state (the producer asks 0 then 1 in one thread)
+      std::array<Image, 2> pair;
+      std::unique_ptr<twin::MjpegServer> server;
+      if (!opts->no_http) {
+        twin::MjpegOptions mo;
+        mo.host = http.first;
+        mo.port = http.second;
+        mo.fps = opts->fps;
+        auto source = [&](int index) -> cv::Mat {
+          if (index == 0) {
+            std::lock_guard lock(device.robot_mutex());
+            vision->observe();
+            if (!vision->last_images(pair)) return {};
+          }
+          return to_mat(pair[static_cast<std::size_t>(index)]);
+        };
+        auto move_target = [&](const Vec3& p) {
+          std::lock_guard lock(device.robot_mutex());
+          scene->set_target(p);
+          spdlog::info("twin: target ball moved to ({}, {}, {}) mm", p.x(), p.y(), p.z());
+          return true;
+        };
+        server = std::make_unique<twin::MjpegServer>(source, mo, move_target);
+      }
+      device.start();
+
+      if (opts->faults.any()) spdlog::warn("twin: fault injection is on");
+      spdlog::info("twin: serial device '{}' at {} -> {}", dopt.name, link.link_path(),
+                   link.slave_path());
+      if (opts->json) {
+        nlohmann::json cams = nlohmann::json::array();
+        if (server)
+          for (int i = 0; i < 2; ++i) cams.push_back(server->stream_url(i));
+        print_json({{"serial_link", link.link_path()},
+                    {"device", link.slave_path()},
+                    {"cameras", cams},
+                    {"target_mm", to_json(scene->target())}});
+      } else {
+        std::printf("serial link: %s -> %s\n", link.link_path().c_str(), link.slave_path().c_str());
+        if (server)
+          for (int i = 0; i < 2; ++i)
+            std::printf("camera %c: %s\n", 'A' + i, server->stream_url(i).c_str());
+        std::fflush(stdout);
+      }
+
+      g_stop = false;
+      std::signal(SIGINT, on_signal);
+      std::signal(SIGTERM, on_signal);
+      const auto start = std::chrono::steady_clock::now();
+      bool told_closed = false;
+      while (!g_stop) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        if (opts->duration_s > 0 &&
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() >=
+                opts->duration_s)
+          break;
+        if (!device.connected() && !told_closed) {
+          spdlog::warn("twin: the serial line is closed; cameras keep running until stopped");
+          told_closed = true;
+        }
+      }
+      std::signal(SIGINT, SIG_DFL);
+      std::signal(SIGTERM, SIG_DFL);
+      if (server) server->stop();
+      device.stop();
+      const auto c = device.counters();
+      spdlog::info("twin: served {} frames, {} moves ({} retransmissions answered from cache)",
+                   c.frames, c.executed_moves, c.retransmits_served);
+      return 0;
+    };
+  });
+}
+
+}  // namespace calfree::cli

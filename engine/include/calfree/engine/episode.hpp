@@ -1,0 +1,41 @@
+// One reaching episode, as pretraining, evaluation and `calfree reach` run it: home the robot,
+// place the target (simulation), let the learner run through an Environment, and turn whatever
+// happens (budget spent, robot fault, a plugin throwing or returning garbage) into a result,
+// so a failing episode ends that episode, not the process.
+#pragma once
+
+#include <calfree/engine/setup.hpp>
+#include <calfree/learner.hpp>
+
+#include <optional>
+#include <vector>
+
+namespace calfree::engine {
+
+struct EpisodeRun {
+  EpisodeResult result;
+  std::vector<TraceStep> trace;  // the tip locus and J at every observation
+  std::optional<Vec3> target;    // where the ball was (simulation)
+  bool failed = false;           // stopped by a fault, a budget, or a plugin error
+};
+
+// Runs one episode with `session`'s learner from the home pose. `target` places the ball first
+// (needs a simulated robot). Never throws for what happens inside the episode.
+EpisodeRun run_episode(const Setup& setup, Session& session, const Database& db, Rng& rng,
+                       const std::optional<Vec3>& target);
+
+// Draws a target uniformly from the `targets` box that both cameras see from the home pose (the
+// ball fully inside both images). Needs a simulated robot; the robot must be at home. Throws
+// ConfigError when the box has no such point.
+Vec3 sample_target(const Setup& setup, Robot& robot, Rng& rng);
+
+// Whether both cameras of the rig see a ball of radius `radius_mm` at `target` entirely, from
+// the mount pose `mount`.
+bool target_in_view(const CameraRig& rig, const Pose& mount, const Vec3& target, double radius_mm);
+
+// Parameters for the learner plugin `plugin` taken from the config's learner section: the keys
+// the two share are copied, the rest are the plugin's defaults (evaluation runs database_only
+// with the search window and stop_J of whatever learner the config names).
+Params adapt_learner_params(const Setup& setup, const PluginInfo& plugin);
+
+}  // namespace calfree::engine

@@ -1,0 +1,119 @@
+// The long-running jobs: pretraining (parallel simulated episodes filling the database),
+// evaluation on held-out targets, and the real-time tracking task of the paper's section V.
+#pragma once
+
+#include <calfree/engine/episode.hpp>
+#include <calfree/engine/setup.hpp>
+#include <calfree/learning/database_file.hpp>
+
+#include <atomic>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace calfree::engine {
+
+// ---- pretraining ----
+
+struct PretrainOptions {
+  std::optional<std::int64_t> episodes;  // default: pretrain.episodes
+  std::optional<int> threads;            // default: pretrain.threads (0 = every core)
+  std::optional<std::uint64_t> seed;     // default: pretrain.seed
+  std::string db_path;                   // default: database.path
+  bool resume = false;                   // finish the interrupted run recorded in the database
+  bool quiet = false;                    // no progress output
+};
+
+struct BatchStats {
+  std::int64_t end = 0;  // episodes done after this batch (whole run)
+  int hit = 0, neighbour = 0, cold = 0, miss = 0, failed = 0, success = 0;
+  double mean_moves = 0;
+  std::int64_t cells = 0;
+};
+
+struct PretrainSummary {
+  std::int64_t episodes = 0;  // run by this call
+  std::int64_t done = 0;      // episodes of the run recorded in the database
+  std::int64_t target = 0;    // episodes the run is to reach
+  std::int64_t cells = 0;
+  double wall_s = 0, episodes_per_s = 0;
+  std::int64_t hit = 0, neighbour = 0, cold = 0, miss = 0, failed = 0;
+  bool interrupted = false;
+  int threads = 1;
+  std::vector<BatchStats> curve;
+  // The last episode of each pattern (by episode order), with its trace, for Fig. 10 / 11.
+  std::vector<EpisodeRun> examples;
+};
+
+// Runs episodes in batches on `threads` workers, each with its own Session. Within a batch,
+// episodes read the database as it was at the start of the batch; results are merged in
+// episode order and committed in one transaction per batch, so the same seed and config give
+// the same database for any thread count. Stops after the current batch when `stop` is set.
+PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
+                         const std::atomic<bool>& stop);
+
+// ---- evaluation ----
+
+struct EvalOptions {
+  std::optional<std::int64_t> targets;  // default: eval.targets
+  std::optional<std::uint64_t> seed;    // default: eval.seed
+  std::optional<int> threads;           // default: pretrain.threads
+  std::string db_path;                  // default: database.path
+  bool quiet = false;
+};
+
+struct EvalRegion {
+  std::string name;  // e.g. "near-left-low": the eighth of the targets box
+  std::int64_t n = 0;
+  double hit_rate = 0, neighbour_rate = 0, miss_rate = 0, mean_tip_error_mm = 0;
+};
+
+struct EvalSummary {
+  std::int64_t n = 0;
+  double hit_rate = 0, neighbour_rate = 0, miss_rate = 0;
+  double mean_final_J = 0, mean_tip_error_mm = 0, p95_tip_error_mm = 0, mean_moves = 0;
+  std::int64_t failed = 0;
+  std::vector<EvalRegion> regions;
+};
+
+// Held-out targets (a seed stream distinct from pretraining's), each reached by database_only
+// from the home pose with the learner section's search window and stop_J.
+EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& options);
+
+// ---- tracking ----
+
+struct TrackOptions {
+  std::optional<double> duration_s;  // default: track.duration_s
+  std::string db_path;               // default: database.path
+  bool quiet = false;
+};
+
+struct TrackSample {
+  double time_s = 0;
+  Vec3 tip_mm = Vec3::Zero();
+  Vec3 ball_mm = Vec3::Zero();  // simulation only (NaN elsewhere)
+  double error_mm = 0;          // |tip - ball|, simulation only
+  double J = 0;                 // NaN when the target was not seen
+  char lookup = 'm';            // 'h' hit, 'n' neighbour, 'm' miss, 'l' target lost
+};
+
+struct TrackSummary {
+  std::int64_t cycles = 0;
+  double mean_error_mm = 0, p95_error_mm = 0, mean_J = 0, db_hit_rate = 0;
+  double loop_hz = 0;   // control cycles per second of robot time
+  double cycle_ms = 0;  // wall-clock compute per cycle (observe, look up, command), median
+  double speed_mm_s = 0;
+  std::vector<TrackSample> samples;
+};
+
+// The paper's section V: the ball moves along the configured trajectory; every control period
+// the loop observes, looks the key up and streams the new goal to the robot without waiting.
+TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& options);
+
+// Opens the database of a config for reading or learning: refuses a file made for another grid
+// or camera rig.
+DatabaseFile open_database(const Setup& setup, const std::string& path);
+std::string database_path(const Setup& setup, const std::string& override_path);
+
+}  // namespace calfree::engine

@@ -1,0 +1,106 @@
+#include <calfree/engine/episode.hpp>
+#include <calfree/engine/sections.hpp>
+#include <calfree/scene.hpp>
+
+#include <spdlog/spdlog.h>
+
+#include <cmath>
+
+namespace calfree::engine {
+
+namespace {
+bool garbage(const EpisodeResult& r) {
+  for (const auto& s : r.samples)
+    if (!s.deviation_mm.allFinite() || !std::isfinite(s.final_J)) return true;
+  return !r.deviation_mm.allFinite();
+}
+}  // namespace
+
+EpisodeRun run_episode(const Setup& setup, Session& session, const Database& db, Rng& rng,
+                       const std::optional<Vec3>& target) {
+  EpisodeRun run;
+  Robot& robot = *session.robot;
+  Environment env(robot, *session.vision, setup.rig(), make_limits(setup.params("episode")));
+  try {
+    const MoveResult home = robot.home();
+    if (home.status == MoveStatus::Fault)
+      throw EpisodeStopped("robot fault at home: " + home.message);
+    if (target) {
+      SimScene* scene = robot.scene();
+      if (!scene)
+        throw ConfigError("a target position needs a simulated robot; this robot has none");
+      scene->set_target(*target);
+      run.target = target;
+    }
+    run.result = session.learner->run(env, db, rng);
+    if (garbage(run.result)) {
+      run.failed = true;
+      run.result.success = false;
+      run.result.samples.clear();
+      run.result.message = "learner returned non-finite values; episode discarded";
+    }
+  } catch (const ConfigError&) {
+    throw;  // bad input, not an episode failure
+  } catch (const std::exception& e) {
+    run.failed = true;
+    run.result.success = false;
+    run.result.samples.clear();
+    run.result.message = e.what();
+  }
+  robot.stop();
+  run.result.moves = env.moves();
+  run.result.observations = env.observations();
+  if (std::isnan(run.result.tip_error_mm))
+    if (auto e = env.true_error_mm()) run.result.tip_error_mm = *e;
+  run.trace = env.trace();
+  if (run.failed) spdlog::debug("episode failed: {}", run.result.message);
+  return run;
+}
+
+bool target_in_view(const CameraRig& rig, const Pose& mount, const Vec3& target, double radius_mm) {
+  for (const auto& cam : rig.cameras) {
+    const auto px = cam.project(mount, target);
+    if (!px) return false;
+    const Vec3 in_cam = (mount * cam.mount).inverse() * target;
+    const double r_px = cam.focal_px() * radius_mm / in_cam.z();
+    if (!cam.in_image(*px, r_px + 1.0)) return false;
+  }
+  return true;
+}
+
+Vec3 sample_target(const Setup& setup, Robot& robot, Rng& rng) {
+  SimScene* scene = robot.scene();
+  if (!scene) throw ConfigError("drawing targets needs a simulated robot; this robot has no scene");
+  const Params& t = setup.params("targets");
+  const Vec3 lo = t.vec3("min_mm"), hi = t.vec3("max_mm");
+  if ((lo.array() > hi.array()).any()) t.fail("max_mm", "must not be below min_mm on any axis");
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const Pose mount = scene->mount_pose();
+  for (int attempt = 0; attempt < 10000; ++attempt) {
+    Vec3 p;
+    for (int i = 0; i < 3; ++i) p[i] = lo[i] + u(rng) * (hi[i] - lo[i]);
+    if (target_in_view(setup.rig(), mount, p, scene->target_radius_mm())) return p;
+  }
+  t.fail("min_mm", "no point of the targets box is in view of both cameras from the home pose");
+}
+
+Params adapt_learner_params(const Setup& setup, const PluginInfo& plugin) {
+  Params out("learner");
+  const Params* from =
+      setup.config().sections().count("learner") ? &setup.params("learner") : nullptr;
+  for (const auto& spec : plugin.schema()) {
+    if (from && from->has(spec.key) &&
+        from->entries().at(spec.key).value.index() ==
+            spec.fallback.value_or(ParamValue{}).index()) {
+      out.set(spec.key, from->entries().at(spec.key));
+    } else if (spec.fallback) {
+      out.set(spec.key, Params::Entry{*spec.fallback, "default", ""});
+    } else {
+      throw ConfigError(setup.config().name() + ": learner '" + plugin.name + "' needs key '" +
+                        spec.key + "'");
+    }
+  }
+  return out;
+}
+
+}  // namespace calfree::engine

@@ -1,0 +1,283 @@
+#include <calfree/engine/progress.hpp>
+#include <calfree/engine/runs.hpp>
+
+#include <spdlog/spdlog.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+#include <opencv2/core.hpp>
+
+#include <algorithm>
+#include <filesystem>
+#include <set>
+#include <thread>
+
+namespace calfree::engine {
+
+std::string database_path(const Setup& setup, const std::string& override_path) {
+  return override_path.empty() ? setup.params("database").text("path") : override_path;
+}
+
+DatabaseFile open_database(const Setup& setup, const std::string& path) {
+  const auto parent = std::filesystem::path(path).parent_path();
+  if (!parent.empty()) std::filesystem::create_directories(parent);
+  return DatabaseFile::open(path, setup.rig().grid, setup.fingerprint());
+}
+
+namespace {
+
+// One Session per worker thread, made on first use in that thread.
+class SessionPool {
+ public:
+  explicit SessionPool(const Setup& setup) : setup_(setup) {}
+  Session& local() {
+    auto& slot = sessions_.local();
+    if (!slot) slot = std::make_unique<Session>(setup_.make_session());
+    return *slot;
+  }
+
+ private:
+  const Setup& setup_;
+  tbb::enumerable_thread_specific<std::unique_ptr<Session>> sessions_;
+};
+
+std::int64_t meta_int(const DatabaseFile& f, const std::string& key, std::int64_t fallback) {
+  const auto v = f.meta(key);
+  if (!v) return fallback;
+  try {
+    return std::stoll(*v);
+  } catch (const std::exception&) {
+    throw DatabaseRefused(DatabaseRefused::Reason::Damaged,
+                          f.path() + ": meta value " + key + " = '" + *v + "' is not a number");
+  }
+}
+
+int resolve_threads(const Setup& setup, const std::optional<int>& threads) {
+  int t = threads ? *threads : static_cast<int>(setup.params("pretrain").integer("threads"));
+  if (t <= 0) t = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  return t;
+}
+
+}  // namespace
+
+PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
+                         const std::atomic<bool>& stop) {
+  const Params& p = setup.params("pretrain");
+  const std::string path = database_path(setup, options.db_path);
+  DatabaseFile file = open_database(setup, path);
+  Database db = file.load();
+
+  // the run: episodes [done, target) seeded from (seed, i); --resume takes both from the file
+  const std::int64_t done_before = meta_int(file, "episodes_done", 0);
+  std::uint64_t seed = options.seed ? *options.seed : static_cast<std::uint64_t>(p.integer("seed"));
+  std::int64_t target;
+  if (options.resume) {
+    if (!file.meta("episodes_target"))
+      throw ConfigError(path + ": --resume: the database records no pretraining run");
+    const auto stored_seed = static_cast<std::uint64_t>(meta_int(file, "run_seed", 0));
+    if (options.seed && *options.seed != stored_seed)
+      throw ConfigError(path + ": --resume: the run used seed " + std::to_string(stored_seed) +
+                        ", not " + std::to_string(*options.seed));
+    seed = stored_seed;
+    target = meta_int(file, "episodes_target", 0);
+    if (options.episodes && *options.episodes != target - meta_int(file, "run_start", 0))
+      throw ConfigError(path + ": --resume: the run was for " +
+                        std::to_string(target - meta_int(file, "run_start", 0)) +
+                        " episodes, not " + std::to_string(*options.episodes));
+  } else {
+    // a new run, continuing the episode numbering of whatever the file holds
+    target = done_before + (options.episodes ? *options.episodes : p.integer("episodes"));
+    file.commit_cells({}, {{"run_seed", std::to_string(seed)},
+                           {"run_start", std::to_string(done_before)},
+                           {"episodes_target", std::to_string(target)},
+                           {"episodes_done", std::to_string(done_before)}});
+  }
+  const std::int64_t run_start = meta_int(file, "run_start", 0);
+  const std::int64_t batch = p.integer("batch");
+
+  PretrainSummary sum;
+  sum.threads = resolve_threads(setup, options.threads);
+  sum.target = target;
+  cv::setNumThreads(1);  // OpenCV's own pool would fight TBB's workers
+  tbb::task_arena arena(sum.threads);
+  SessionPool pool(setup);
+  Progress progress("pretrain", target - done_before, options.quiet);
+  std::int64_t done = done_before;
+  std::vector<std::optional<EpisodeRun>> examples(3);  // hit, neighbour, cold
+
+  while (done < target && !stop.load()) {
+    // batches are aligned to the start of the run, whatever the interruptions
+    const std::int64_t end = std::min(target, run_start + ((done - run_start) / batch + 1) * batch);
+    std::vector<EpisodeRun> runs(static_cast<std::size_t>(end - done));
+    const std::int64_t first = done;
+    arena.execute([&] {
+      tbb::parallel_for(std::int64_t{0}, end - first, [&](std::int64_t k) {
+        const std::uint64_t index = static_cast<std::uint64_t>(first + k);
+        Rng rng(episode_seed(seed, index));
+        Session& s = pool.local();
+        s.robot->home();
+        const Vec3 t = sample_target(setup, *s.robot, rng);
+        runs[static_cast<std::size_t>(k)] = run_episode(setup, s, db, rng, t);
+      });
+    });
+    // merge in episode order
+    std::set<Key> touched;
+    BatchStats b;
+    double moves = 0;
+    for (std::size_t k = 0; k < runs.size(); ++k) {
+      EpisodeRun& r = runs[k];
+      const std::int64_t index = first + static_cast<std::int64_t>(k);
+      for (const auto& sample : r.result.samples) {
+        db.add(sample, index);
+        touched.insert(sample.key);
+      }
+      moves += r.result.moves;
+      if (r.failed) ++b.failed;
+      if (r.result.success) ++b.success;
+      switch (r.result.pattern) {
+        case Pattern::Hit:
+          ++b.hit;
+          break;
+        case Pattern::Neighbour:
+          ++b.neighbour;
+          break;
+        case Pattern::Cold:
+          ++b.cold;
+          break;
+        case Pattern::Miss:
+          ++b.miss;
+          break;
+      }
+      const int slot = static_cast<int>(r.result.pattern);
+      if (slot < 3 && r.result.success) examples[static_cast<std::size_t>(slot)] = std::move(r);
+    }
+    std::vector<std::pair<Key, Cell>> cells;
+    for (const Key& k : touched) cells.emplace_back(k, *db.find(k));
+    file.commit_cells(cells, {{"episodes_done", std::to_string(end)}});
+    done = end;
+    b.end = done;
+    b.mean_moves = runs.empty() ? 0 : moves / static_cast<double>(runs.size());
+    b.cells = static_cast<std::int64_t>(db.size());
+    sum.hit += b.hit;
+    sum.neighbour += b.neighbour;
+    sum.cold += b.cold;
+    sum.miss += b.miss;
+    sum.failed += b.failed;
+    sum.curve.push_back(b);
+    const double n = static_cast<double>(done - done_before);
+    progress.update(done - done_before,
+                    "cells " + std::to_string(db.size()) + ", hit " +
+                        std::to_string(static_cast<int>(100 * sum.hit / n)) + "% nbr " +
+                        std::to_string(static_cast<int>(100 * sum.neighbour / n)) + "% cold " +
+                        std::to_string(static_cast<int>(100 * sum.cold / n)) + "%");
+  }
+  progress.finish();
+  sum.episodes = done - done_before;
+  sum.done = done;
+  sum.cells = static_cast<std::int64_t>(db.size());
+  sum.wall_s = progress.elapsed_s();
+  sum.episodes_per_s = sum.wall_s > 0 ? sum.episodes / sum.wall_s : 0;
+  sum.interrupted = done < target;
+  for (auto& e : examples)
+    if (e) sum.examples.push_back(std::move(*e));
+  return sum;
+}
+
+EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& options) {
+  const Params& p = setup.params("eval");
+  const std::int64_t n = options.targets ? *options.targets : p.integer("targets");
+  // a stream of its own: the same seed number never draws pretraining's targets
+  const std::uint64_t seed =
+      (options.seed ? *options.seed : static_cast<std::uint64_t>(p.integer("seed"))) ^
+      0x68656c646f7574ULL;
+  const PluginInfo* db_only = setup.plugins().find("database_only");
+  if (!db_only || db_only->kind != PluginKind::Learner)
+    throw ConfigError("evaluation needs the learner plugin 'database_only', which was not found");
+  const Params learner_params = adapt_learner_params(setup, *db_only);
+
+  struct Outcome {
+    Vec3 target;
+    EpisodeRun run;
+  };
+  std::vector<Outcome> out(static_cast<std::size_t>(n));
+  cv::setNumThreads(1);
+  tbb::task_arena arena(resolve_threads(setup, options.threads));
+  tbb::enumerable_thread_specific<std::unique_ptr<Session>> sessions;
+  Progress progress("eval", n, options.quiet);
+  std::atomic<std::int64_t> finished{0};
+  arena.execute([&] {
+    tbb::parallel_for(std::int64_t{0}, n, [&](std::int64_t i) {
+      auto& slot = sessions.local();
+      if (!slot) {
+        slot = std::make_unique<Session>(setup.make_session());
+        slot->learner = setup.plugins().make_learner(*db_only, learner_params);
+      }
+      Rng rng(episode_seed(seed, static_cast<std::uint64_t>(i)));
+      slot->robot->home();
+      const Vec3 t = sample_target(setup, *slot->robot, rng);
+      out[static_cast<std::size_t>(i)] = Outcome{t, run_episode(setup, *slot, db, rng, t)};
+      ++finished;
+    });
+  });
+  progress.update(finished.load());
+  progress.finish();
+
+  EvalSummary s;
+  s.n = n;
+  const Vec3 lo = setup.params("targets").vec3("min_mm"),
+             hi = setup.params("targets").vec3("max_mm");
+  const Vec3 mid = 0.5 * (lo + hi);
+  std::map<std::string, EvalRegion> regions;
+  std::vector<double> errors;
+  double sum_J = 0, sum_moves = 0;
+  std::int64_t n_J = 0;
+  for (const auto& o : out) {
+    const EpisodeResult& r = o.run.result;
+    const std::string name = std::string(o.target.x() < mid.x() ? "near" : "far") + "-" +
+                             (o.target.y() < mid.y() ? "right" : "left") + "-" +
+                             (o.target.z() < mid.z() ? "low" : "high");
+    EvalRegion& g = regions[name];
+    g.name = name;
+    ++g.n;
+    if (o.run.failed) ++s.failed;
+    if (r.pattern == Pattern::Hit)
+      ++s.hit_rate, ++g.hit_rate;
+    else if (r.pattern == Pattern::Neighbour)
+      ++s.neighbour_rate, ++g.neighbour_rate;
+    else
+      ++s.miss_rate, ++g.miss_rate;
+    if (std::isfinite(r.final_J)) sum_J += r.final_J, ++n_J;
+    if (std::isfinite(r.tip_error_mm)) {
+      errors.push_back(r.tip_error_mm);
+      g.mean_tip_error_mm += r.tip_error_mm;
+    }
+    sum_moves += r.moves;
+  }
+  const double dn = static_cast<double>(std::max<std::int64_t>(1, n));
+  s.hit_rate /= dn;
+  s.neighbour_rate /= dn;
+  s.miss_rate /= dn;
+  s.mean_final_J = n_J ? sum_J / static_cast<double>(n_J) : std::nan("");
+  s.mean_moves = sum_moves / dn;
+  if (!errors.empty()) {
+    double sum = 0;
+    for (double e : errors) sum += e;
+    s.mean_tip_error_mm = sum / static_cast<double>(errors.size());
+    std::sort(errors.begin(), errors.end());
+    s.p95_tip_error_mm =
+        errors[std::min(errors.size() - 1, static_cast<std::size_t>(0.95 * errors.size()))];
+  } else {
+    s.mean_tip_error_mm = s.p95_tip_error_mm = std::nan("");
+  }
+  for (auto& [name, g] : regions) {
+    const double gn = static_cast<double>(g.n);
+    g.mean_tip_error_mm /= gn;
+    g.hit_rate /= gn;
+    g.neighbour_rate /= gn;
+    g.miss_rate /= gn;
+    s.regions.push_back(g);
+  }
+  return s;
+}
+
+}  // namespace calfree::engine

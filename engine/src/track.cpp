@@ -1,0 +1,171 @@
+#include <calfree/engine/progress.hpp>
+#include <calfree/engine/runs.hpp>
+#include <calfree/scene.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+namespace calfree::engine {
+namespace {
+
+// The ball's path: position at robot time t.
+class Trajectory {
+ public:
+  explicit Trajectory(const Params& p)
+      : kind_(p.text("trajectory")),
+        speed_(p.number("speed_mm_s")),
+        center_(p.vec3("center_mm")),
+        radius_(p.number("radius_mm")),
+        rng_(static_cast<std::uint64_t>(p.integer("seed"))) {
+    if (kind_ == "line") {
+      points_ = {p.vec3("from_mm"), p.vec3("to_mm")};
+    } else if (kind_ == "waypoints") {
+      const auto& w = p.numbers("waypoints_mm");
+      if (w.size() < 6 || w.size() % 3 != 0)
+        p.fail("waypoints_mm", "needs at least two points, three numbers (x, y, z) each");
+      for (std::size_t i = 0; i < w.size(); i += 3) points_.emplace_back(w[i], w[i + 1], w[i + 2]);
+    }
+    walk_ = center_;
+  }
+
+  Vec3 at(double t, double dt) {
+    const double s = speed_ * t;  // arc length travelled
+    if (kind_ == "circle") {
+      const double a = s / radius_;
+      return center_ + Vec3(0, radius_ * std::cos(a), radius_ * std::sin(a));
+    }
+    if (kind_ == "random_walk") {
+      // constant speed, heading drifting smoothly, kept within 2 radii of the centre
+      std::normal_distribution<double> n(0.0, 1.0);
+      heading_ += Vec3(0, n(rng_), n(rng_)) * std::sqrt(dt) * 2.0;
+      if ((walk_ - center_).norm() > 2 * radius_) heading_ = (center_ - walk_);
+      if (heading_.norm() < 1e-9) heading_ = Vec3(0, 1, 0);
+      heading_.normalize();
+      walk_ += heading_ * speed_ * dt;
+      return walk_;
+    }
+    // line (back and forth) and waypoints (a closed loop)
+    std::vector<Vec3> loop = points_;
+    if (kind_ == "line") loop = {points_[0], points_[1]};
+    double total = 0;
+    for (std::size_t i = 0; i < loop.size(); ++i)
+      total += (loop[(i + 1) % loop.size()] - loop[i]).norm();
+    if (total <= 0) return loop[0];
+    double d = std::fmod(s, total);
+    for (std::size_t i = 0;; i = (i + 1) % loop.size()) {
+      const Vec3 a = loop[i], b = loop[(i + 1) % loop.size()];
+      const double len = (b - a).norm();
+      if (d <= len || len <= 0) return len <= 0 ? a : Vec3(a + (b - a) * (d / len));
+      d -= len;
+    }
+  }
+
+ private:
+  std::string kind_;
+  double speed_;
+  Vec3 center_;
+  double radius_;
+  std::vector<Vec3> points_;
+  Rng rng_;
+  Vec3 walk_, heading_{0, 1, 0};
+};
+
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * v.size()))];
+}
+
+}  // namespace
+
+TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& options) {
+  const Params& p = setup.params("track");
+  const double duration = options.duration_s ? *options.duration_s : p.number("duration_s");
+  const double period = 1.0 / p.number("rate_hz");
+  const double warmup = p.number("warmup_s");
+  const bool neighbour = p.text("on_miss") == "neighbour";
+  const int window = static_cast<int>(p.integer("search_window"));
+  Session session = setup.make_session();
+  Robot& robot = *session.robot;
+  SimScene* scene = robot.scene();
+  Trajectory path(p);
+  const Grid grid(setup.rig());
+
+  robot.home();
+  TrackSummary s;
+  s.speed_mm_s = p.number("speed_mm_s");
+  const double t0 = robot.state().time_s;
+  const auto cycles = static_cast<std::int64_t>(std::ceil(duration / period));
+  Progress progress("track", cycles, options.quiet);
+  std::vector<double> compute_ms, errors, Js;
+  std::int64_t hits = 0, looked = 0;
+  for (std::int64_t k = 0; k < cycles; ++k) {
+    const double t = static_cast<double>(k) * period;
+    if (scene) scene->set_target(path.at(t, period));
+    const auto c0 = std::chrono::steady_clock::now();
+    const Observation obs = session.vision->observe();
+    const RobotState state = robot.state();
+    TrackSample sample;
+    sample.time_s = state.time_s - t0;
+    sample.tip_mm = state.tip_mm;
+    sample.J = std::numeric_limits<double>::quiet_NaN();
+    if (obs.complete()) {
+      const auto& a = obs.cameras[0];
+      const auto& b = obs.cameras[1];
+      const Key key = grid.key(a.tip.px, a.target.px, b.tip.px, b.target.px);
+      sample.J = obs.J();
+      ++looked;
+      std::optional<Vec3> deviation;
+      if (const Cell* c = db.find(key)) {
+        deviation = c->mean_mm;
+        sample.lookup = 'h';
+        ++hits;
+      } else if (neighbour) {
+        if (auto nb = db.nearest(key, window)) {
+          deviation = nb->cell.mean_mm;
+          sample.lookup = 'n';
+        }
+      }
+      // stream the goal and go on: no waiting for the arm to settle
+      if (deviation) robot.set_goal(state.tip_mm + *deviation);
+    } else {
+      sample.lookup = 'l';  // hold the last goal until the cameras see the ball again
+    }
+    compute_ms.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - c0).count());
+    robot.advance(period);
+    if (scene) {
+      sample.ball_mm = scene->target();
+      sample.error_mm = (scene->tip_marker() - scene->target()).norm();
+    } else {
+      sample.ball_mm = Vec3::Constant(std::numeric_limits<double>::quiet_NaN());
+      sample.error_mm = std::numeric_limits<double>::quiet_NaN();
+    }
+    if (sample.time_s >= warmup) {
+      if (std::isfinite(sample.error_mm)) errors.push_back(sample.error_mm);
+      if (std::isfinite(sample.J)) Js.push_back(sample.J);
+    }
+    s.samples.push_back(sample);
+    if (k % 50 == 0) progress.update(k);
+  }
+  robot.stop();
+  progress.update(cycles);
+  progress.finish();
+  s.cycles = cycles;
+  const double robot_time = robot.state().time_s - t0;
+  s.loop_hz = robot_time > 0 ? static_cast<double>(cycles) / robot_time : 0;
+  s.cycle_ms = percentile(compute_ms, 0.5);
+  double sum = 0;
+  for (double e : errors) sum += e;
+  s.mean_error_mm = errors.empty() ? std::nan("") : sum / static_cast<double>(errors.size());
+  s.p95_error_mm = percentile(errors, 0.95);
+  sum = 0;
+  for (double j : Js) sum += j;
+  s.mean_J = Js.empty() ? std::nan("") : sum / static_cast<double>(Js.size());
+  s.db_hit_rate = looked ? static_cast<double>(hits) / static_cast<double>(looked) : 0;
+  return s;
+}
+
+}  // namespace calfree::engine
