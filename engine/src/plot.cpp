@@ -30,9 +30,9 @@ std::mutex& plplot_mutex() {
 }
 
 // The C++ binding ends the whole library (plend: drivers unloaded, fonts freed) when its last
-// stream goes. Reloading the Cairo driver for every figure costs time and leaks fontconfig
-// state each time, so one idle stream lives as long as the process: never destroyed on purpose,
-// and held here so leak checkers see it.
+// stream goes, and the next figure would load the Cairo driver and the fonts again. One idle
+// stream lives as long as the process instead: never destroyed on purpose, and held here so
+// leak checkers see it.
 [[gnu::used]] plstream* g_keeper = nullptr;
 
 // Called under the mutex before each figure.
@@ -610,12 +610,15 @@ void write_png(const std::string& path, const std::vector<Panel>& panels, int wi
                int rows) {
   check_size(width, height);
   if (rows < 1) throw std::invalid_argument("plot rows must be >= 1, got " + std::to_string(rows));
-  for (const auto& p : panels)
+  for (const auto& p : panels) {
+    if (p.xrange) given_range(*p.xrange, false, "x", p.title);  // throw before the file opens
+    if (p.yrange) given_range(*p.yrange, p.log_y, "y", p.title);
     for (const auto& s : p.series)
       if (s.x.size() != s.y.size())
         throw std::invalid_argument("plot '" + p.title + "': series '" + s.label + "' has " +
                                     std::to_string(s.x.size()) + " x but " +
                                     std::to_string(s.y.size()) + " y values");
+  }
   const std::vector<Panel> placeholder(1);
   const auto& list = panels.empty() ? placeholder : panels;
   const int n = static_cast<int>(list.size());

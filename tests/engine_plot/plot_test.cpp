@@ -228,6 +228,11 @@ TEST(Plot, BadArgumentsAreRejected) {
   Panel r = two_series();
   r.xrange = std::pair{2.0, 2.0};
   EXPECT_THROW(calfree::plot::write_png(path, {r}), std::invalid_argument);
+  r.xrange.reset();
+  r.log_y = true;
+  r.yrange = std::pair{0.0, 10.0};
+  EXPECT_THROW(calfree::plot::write_png(path, {r}), std::invalid_argument);
+  EXPECT_FALSE(fs::exists(path));  // rejected before anything was written
   Heatmap m;
   m.cols = 2, m.rows = 2;
   m.values = {1, 2, 3};
