@@ -41,7 +41,7 @@ LearnerOptions default_learner_options() {
   LearnerOptions o;
   o.stop_J_px = 50;
   o.search_window = 2;
-  o.learn_visited = false;
+  o.learn_visited = true;
   o.learn_hits = false;
   o.spsa.c_mm = 7;
   o.spsa.alpha = 200;
@@ -72,7 +72,8 @@ Schema learner_schema(Strategy strategy) {
                              1e6));
   s.push_back(param::flag("learn_visited", d.learn_visited,
                           "every position visited on the way to a converged goal also yields a "
-                          "sample for its own key (beyond the paper)"));
+                          "sample for its own key (beyond the paper; false: the paper's one "
+                          "sample per episode)"));
   if (strategy == Strategy::NeighbourSpsa)
     s.push_back(param::flag("learn_hits", d.learn_hits,
                             "also store a sample when a database hit reached the target without "

@@ -22,6 +22,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <map>
@@ -112,12 +113,13 @@ EpisodeResult episode(Rig& r, Learner& learner, const Database& db, const Vec3& 
 
 struct Summary {
   int n = 0, ok = 0;
-  std::vector<double> moves, moves_ok, observations, error_ok;
+  std::vector<double> moves, moves_ok, observations, error_ok, error;
   void add(const EpisodeResult& e) {
     ++n;
     ok += e.success;
     moves.push_back(e.moves);
     observations.push_back(e.observations);
+    if (e.moves > 0 && std::isfinite(e.tip_error_mm)) error.push_back(e.tip_error_mm);
     if (e.success) {
       moves_ok.push_back(e.moves);
       error_ok.push_back(e.tip_error_mm);
@@ -147,7 +149,8 @@ nlohmann::json to_json(const Summary& s) {
           {"moves_mean_success", mean(s.moves_ok)},
           {"moves_median_success", median(s.moves_ok)},
           {"observations_mean", mean(s.observations)},
-          {"tip_error_mm_mean_success", mean(s.error_ok)}};
+          {"tip_error_mm_mean_success", mean(s.error_ok)},
+          {"tip_error_mm_mean_moved", mean(s.error)}};
 }
 
 void print(const std::string& label, const Summary& s) {
@@ -220,8 +223,16 @@ int patterns(const Args& a) {
     const EpisodeResult e = episode(r, *rt, db, draw_target(a.seed + 7, i), 0, a.max_moves);
     realtime[e.pattern].add(e);
   }
+  int half_hits = -1;  // episodes until a block of 100 is half hits
+  for (const auto& b : blocks)
+    if (half_hits < 0 && b["hit"].get<int>() >= 50) half_hits = b["episodes"].get<int>();
+  Summary all;
+  for (const auto& [p, s] : by_pattern)
+    for (std::size_t i = 0; i < s.moves.size(); ++i) all.moves.push_back(s.moves[i]);
   if (a.json) {
     nlohmann::json j;
+    j["episodes_to_half_hits"] = half_hits;
+    j["moves_mean"] = mean(all.moves);
     for (const auto& [p, s] : by_pattern) j["patterns"][to_string(p)] = to_json(s);
     j["blocks"] = blocks;
     j["cells"] = db.size();
@@ -233,6 +244,9 @@ int patterns(const Args& a) {
   std::printf("neighbour_spsa, %d episodes%s: %zu cells, %lld samples\n", a.episodes,
               a.visited ? " (learn_visited)" : "", db.size(), static_cast<long long>(db.samples()));
   for (const auto& [p, s] : by_pattern) print(std::string("  ") + to_string(p), s);
+  std::printf("  all episodes: moves mean %.1f; first block of 100 with half hits ends at episode "
+              "%d\n",
+              mean(all.moves), half_hits);
   std::printf("  per 100 episodes: hit / neighbour / cold, success, mean moves, cells\n");
   for (const auto& b : blocks)
     std::printf("  %5d  %3d / %3d / %3d  %3d  %6.1f  %6zu\n", b["episodes"].get<int>(),

@@ -16,6 +16,9 @@
 namespace calfree {
 namespace {
 
+// The paper's learning: one sample per converged episode, under the start key.
+const std::map<std::string, ParamValue> kPaperSamples{{"learn_visited", false}};
+
 class StrategyTest : public ::testing::Test {
  protected:
   StrategyTest()
@@ -43,7 +46,9 @@ class StrategyTest : public ::testing::Test {
   }
   // A database holding the deviation a cold episode learned for `target`.
   Database learned(const Vec3& target, Vec3* deviation = nullptr) {
-    SpsaLearner cold(default_learner_options());
+    LearnerOptions o = default_learner_options();
+    o.learn_visited = false;  // the paper's one sample per episode
+    SpsaLearner cold(o);
     const EpisodeResult r = run(cold, Database{}, target);
     EXPECT_TRUE(r.success) << r.message;
     EXPECT_EQ(r.samples.size(), 1u);
@@ -96,7 +101,7 @@ TEST_F(StrategyTest, PluginsLoadWithTheirSchemas) {
 
 TEST_F(StrategyTest, ColdWhenTheDatabaseIsEmpty) {
   const Key key = start_key(target_);
-  auto learner = test::make_learner("neighbour_spsa");
+  auto learner = test::make_learner("neighbour_spsa", kPaperSamples);
   const EpisodeResult r = run(*learner, Database{}, target_);
   EXPECT_EQ(r.pattern, Pattern::Cold);
   ASSERT_TRUE(r.success) << r.message;
@@ -111,6 +116,13 @@ TEST_F(StrategyTest, ColdWhenTheDatabaseIsEmpty) {
   EXPECT_EQ(r.samples[0].final_J, r.final_J);
   EXPECT_LT((r.deviation_mm - (env_->tip_mm() - Vec3(450, 0, 600))).norm(), 1e-9);
   EXPECT_EQ(env_->trace().front().action, "start");
+  // by default every visited position adds a sample; the start's comes first
+  auto visited = test::make_learner("neighbour_spsa");
+  const EpisodeResult v = run(*visited, Database{}, target_);
+  ASSERT_TRUE(v.success) << v.message;
+  EXPECT_GT(v.samples.size(), 1u);
+  EXPECT_EQ(v.samples[0].key, key);
+  EXPECT_EQ(v.samples[0].deviation_mm, v.deviation_mm);
 }
 
 TEST_F(StrategyTest, HitMovesOnceAndLeavesTheDatabaseAlone) {
@@ -126,10 +138,12 @@ TEST_F(StrategyTest, HitMovesOnceAndLeavesTheDatabaseAlone) {
   EXPECT_TRUE(r.samples.empty());  // "Then the database does not modified"
   EXPECT_EQ(env_->trace().back().action, "database");
   // learn_hits stores it anyway
-  auto storing = test::make_learner("neighbour_spsa", {{"learn_hits", true}});
+  auto storing =
+      test::make_learner("neighbour_spsa", {{"learn_hits", true}, {"learn_visited", false}});
   const EpisodeResult s = run(*storing, db, target_);
   EXPECT_EQ(s.pattern, Pattern::Hit);
-  EXPECT_EQ(s.samples.size(), 1u);
+  ASSERT_EQ(s.samples.size(), 1u);
+  EXPECT_LT((s.samples[0].deviation_mm - deviation).norm(), 1e-9);
 }
 
 TEST_F(StrategyTest, HitThatMissesIsRefinedBySpsaAndStored) {
@@ -139,7 +153,7 @@ TEST_F(StrategyTest, HitThatMissesIsRefinedBySpsaAndStored) {
   Cell off = *db.find(key);
   off.mean_mm -= Vec3(60, 0, 40);  // a poor datum
   db.put(key, off);
-  auto learner = test::make_learner("neighbour_spsa");
+  auto learner = test::make_learner("neighbour_spsa", kPaperSamples);
   const EpisodeResult r = run(*learner, db, target_);
   EXPECT_EQ(r.pattern, Pattern::Hit);
   ASSERT_TRUE(r.success) << r.message;
@@ -161,7 +175,7 @@ TEST_F(StrategyTest, NeighbourMovesByTheNearbyDatumThenRefines) {
   Cell c = *exact.find(key);
   c.mean_mm += Vec3(0, 25, 0);
   db.put(near, c);
-  auto learner = test::make_learner("neighbour_spsa");
+  auto learner = test::make_learner("neighbour_spsa", kPaperSamples);
   const EpisodeResult r = run(*learner, db, target_);
   EXPECT_EQ(r.pattern, Pattern::Neighbour);
   ASSERT_TRUE(r.success) << r.message;
@@ -182,7 +196,8 @@ TEST_F(StrategyTest, SpsaIgnoresTheDatabase) {
   EXPECT_EQ(r.pattern, Pattern::Cold);
   EXPECT_TRUE(r.success) << r.message;
   EXPECT_GT(r.moves, 1);
-  EXPECT_EQ(r.samples.size(), 1u);
+  ASSERT_GE(r.samples.size(), 1u);
+  EXPECT_EQ(r.samples[0].key, start_key(target_));
 }
 
 TEST_F(StrategyTest, DatabaseOnlyHitNeighbourAndMiss) {
@@ -286,7 +301,7 @@ TEST_F(StrategyTest, LearningOverEpisodesTurnsColdIntoHits) {
     keys.push_back(k);
     targets.emplace_back(tx, ty, tz);
   }
-  auto learner = test::make_learner("neighbour_spsa");
+  auto learner = test::make_learner("neighbour_spsa", kPaperSamples);
   Database db;
   int episode = 0, cold_ok = 0;
   for (int round = 0; round < 2; ++round)

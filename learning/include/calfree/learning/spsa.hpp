@@ -35,10 +35,12 @@
 
 namespace calfree {
 
+// Defaults here are the paper's gains; the learners' tuned defaults are in
+// default_learner_options() (strategy.hpp).
 struct SpsaOptions {
   double c_mm = 30;          // perturbation c, mm
   double alpha = 2.0;        // gain alpha, mm^2/px
-  double stop_J_px = 6;      // converged when J < stop_J, px
+  double stop_J_px = 50;     // converged when J < stop_J, px
   int max_iterations = 100;  // iterations (each: a perturbation move and an update move)
   bool decay = false;        // Spall's decaying gains
   double decay_A = 10;       // Spall's stability constant A (about 10 % of the iterations)

@@ -12,9 +12,21 @@
 //                   observation; no exploration, no learning. Nothing found: pattern miss, no
 //                   move. The real-time mode.
 //
-// learn_visited (spsa, neighbour_spsa; beyond the paper): every position visited on the way to a
-// converged goal where both cameras saw the target also yields a sample for its own key: the
-// deviation from that position to the goal.
+// learn_visited (spsa, neighbour_spsa; beyond the paper; on by default): every position visited on
+// the way to a converged goal where both cameras saw the target also yields a sample for its own
+// key: the deviation from that position to the goal. Measured on the mock rig (bench/learning,
+// `learning_figures patterns`): a block of 100 episodes is half hits after 200 episodes instead
+// of 500-600, and the mean moves per episode over 1000 episodes drop from about 39 to 30.
+//
+// Tuned defaults (default_learner_options(); learner test rig, mock robot, projected vision with
+// occlusion, 200 seeded targets, `learning_figures cold`): stop_J = 50 px, spsa.c_mm = 7,
+// spsa.alpha = 200 mm^2/px, spsa.max_step_mm = 30, constant gains, max_iterations = 100,
+// spsa.max_lost = 40: every target both cameras see at the start is reached (97 % of the 200;
+// the other 3 % start out of view), median 84 moves, the marker 36 mm from the ball's centre
+// (ball 20 mm + marker 10 mm: touching). stop_J cannot be much lower: the marker inside or
+// behind the ball is hidden, so J below about 20-40 px is never observed on this rig. The
+// paper's gains (c = 30 mm, alpha = 2 mm^2/px, configs/paper.yaml)
+// move about 1 mm per iteration here and reach no target within 100 iterations.
 //
 // Learners return samples; they never write the database. Every move and observation goes
 // through the Environment.
@@ -33,7 +45,7 @@ enum class Strategy { Spsa, NeighbourSpsa, DatabaseOnly };
 struct LearnerOptions {
   double stop_J_px = 6;   // the episode succeeded when J < stop_J, px
   int search_window = 2;  // search area: key indices within this many cells; 0 = exact only
-  bool learn_visited = false;
+  bool learn_visited = true;
   bool learn_hits = false;
   SpsaOptions spsa;  // spsa.stop_J_px is stop_J_px
 };
