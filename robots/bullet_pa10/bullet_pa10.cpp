@@ -433,9 +433,13 @@ MoveResult BulletPa10::move_to(const Vec3& goal_m, MoveStatus ok_status, std::st
     r.commanded_mm = goal_m * 1000;
     r.ik_iterations = ik.iterations;
     std::ostringstream os;
-    os << "no joint solution for " << mm_text(goal_m * 1000) << " with the tool orientation held"
-       << " (best: " << ik.position_error_m * 1000 << " mm, " << ik.orientation_error_rad / kDeg
-       << " deg off after " << ik.iterations
+    os << "no joint solution for " << mm_text(goal_m * 1000);
+    if (ik_options_.hold_orientation)
+      os << " with the tool orientation held (best: " << ik.position_error_m * 1000 << " mm, "
+         << ik.orientation_error_rad / kDeg << " deg off";
+    else
+      os << " (best: " << ik.position_error_m * 1000 << " mm off";
+    os << " after " << ik.iterations
        << " iterations: out of reach, joint limits or a singularity); not moved";
     r.message = os.str();
     return r;

@@ -133,6 +133,7 @@ struct CollisionChecker::Impl {
   std::vector<ContactPair> pairs;
 
   Impl(const Chain& c, const WorldOptions& o) : chain(c), opt(o) {
+    world.getDispatchInfo().m_deterministicOverlappingPairs = true;
     const int env_mask = o.world_collision ? kGroupArm : 0;
     floor.setCollisionShape(shapes.box(floor_box()));
     floor.setWorldTransform(to_bt(box_pose(floor_box())));
@@ -407,6 +408,21 @@ const std::vector<ContactPair>& PhysicsWorld::contacts() {
   Impl& s = *impl_;
   collect(s.dispatcher, s.opt.tolerance_m, s.pairs);
   return s.pairs;
+}
+
+std::vector<Pose> PhysicsWorld::body_poses() const {
+  const Impl& s = *impl_;
+  std::vector<Pose> out(s.link_frames.size(), Pose::Identity());
+  for (int j = 0; j < s.mb->getNumLinks(); ++j) {
+    const btTransform& t = s.mb->getLink(j).m_cachedWorldTransform;
+    Pose p = Pose::Identity();
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) p.linear()(r, c) = t.getBasis()[r][c];
+      p.translation()[r] = t.getOrigin()[r];
+    }
+    out[j + 1] = p * s.link_frames[j + 1].inverse();
+  }
+  return out;
 }
 
 void PhysicsWorld::set_target(const Vec3& position_m) {

@@ -71,6 +71,9 @@ class PhysicsWorld {
   // Pairs in contact after the last step, sorted.
   const std::vector<ContactPair>& contacts();
   void set_target(const Vec3& position_m);
+  // Body poses as Bullet has them (its link frames mapped back to the chain's body frames), to
+  // check the btMultiBody against the chain's own kinematics.
+  std::vector<Pose> body_poses() const;
 
  private:
   struct Impl;
