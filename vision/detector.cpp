@@ -127,21 +127,30 @@ MarkerSighting MarkerDetector::find_in_hsv(const ColourRange& r, const CameraMod
       cv::bitwise_or(mask_, mask2_, mask_);
     }
   }
+  // clean up and find blobs only where the mask has pixels (with room for the morphology):
+  // outside that box it is all zero, so the result is that of the whole image, for less
+  MarkerSighting s;
+  const cv::Rect any = cv::boundingRect(mask_);
+  if (any.empty()) return s;
+  const int margin = 2 * std::max(config_.morph_px, 1);
+  const cv::Rect roi =
+      cv::Rect(any.x - margin, any.y - margin, any.width + 2 * margin, any.height + 2 * margin) &
+      cv::Rect(0, 0, mask_.cols, mask_.rows);
+  cv::Mat work = mask_(roi);
   if (!kernel_.empty()) {
-    cv::morphologyEx(mask_, mask_, cv::MORPH_OPEN, kernel_);
-    cv::morphologyEx(mask_, mask_, cv::MORPH_CLOSE, kernel_);
+    cv::morphologyEx(work, work, cv::MORPH_OPEN, kernel_);
+    cv::morphologyEx(work, work, cv::MORPH_CLOSE, kernel_);
   }
 
   // blobs by their outer contours (an order of magnitude cheaper than labelling every pixel);
   // contour area plus half the perimeter approximates the pixel count for ranking
-  cv::findContours(mask_, contours_, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+  cv::findContours(work, contours_, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE, roi.tl());
   int best = -1;
   double best_size = 0;
   for (int i = 0; i < static_cast<int>(contours_.size()); ++i) {
     const double size = cv::contourArea(contours_[i]) + 0.5 * cv::arcLength(contours_[i], true);
     if (size > best_size) best_size = size, best = i;
   }
-  MarkerSighting s;
   if (best < 0) return s;
   const cv::Rect box = cv::boundingRect(contours_[best]);
   if (config_.reject_border &&

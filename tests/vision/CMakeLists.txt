@@ -22,4 +22,10 @@ calfree_vision_test(renderer_test LINK Threads::Threads)
 calfree_vision_test(recorder_test LINK opencv_imgcodecs opencv_videoio)
 calfree_vision_test(live_view_test)
 
+calfree_vision_test(plugins_test LINK opencv_imgcodecs ${CMAKE_DL_LIBS})
+target_compile_definitions(vision_plugins_test PRIVATE
+  CALFREE_TEST_PLUGIN_DIR="${CALFREE_PLUGIN_OUTPUT_DIR}")
+add_dependencies(vision_plugins_test calfree_plugin_rendered calfree_plugin_projected
+                 calfree_plugin_captured calfree_plugin_mock)
+
 calfree_add_subdirs()
