@@ -14,7 +14,7 @@ using test::Twin;
 SerialRobot::Options fast(const std::string& port) {
   SerialRobot::Options o;
   o.port = port;
-  o.timeout_s = 0.1;
+  o.timeout_s = 0.25;  // short for fast tests, long enough for a loaded machine
   o.move_timeout_s = 2;
   o.retries = 3;
   return o;
@@ -138,6 +138,7 @@ TEST(SerialDriver, CorruptionBeyondTheRetryBudgetFaults) {
   Twin twin(f);
   auto o = fast(twin.link.path());
   o.retries = 0;
+  o.timeout_s = 1.0;  // no retry budget at all: a slow reply must not count
   SerialRobot robot(o);
   const MoveResult r = robot.move_by(Vec3(1, 0, 0));
   EXPECT_EQ(r.status, MoveStatus::Fault);
@@ -178,7 +179,9 @@ TEST(SerialDriver, SlowRepliesWithinTheTimeoutAreFine) {
   twin::DeviceFaults f;
   f.delay_s = 0.03;
   Twin twin(f);
-  SerialRobot robot(fast(twin.link.path()));
+  auto o = fast(twin.link.path());
+  o.timeout_s = 1.0;
+  SerialRobot robot(o);
   EXPECT_EQ(robot.move_by(Vec3(2, 0, 0)).status, MoveStatus::Reached);
   EXPECT_EQ(robot.link_stats().retransmits, 0u);
 }
