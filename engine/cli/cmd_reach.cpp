@@ -1,0 +1,159 @@
+// calfree reach: one episode of the config's learner, from the home pose, and the database
+// learns from it (issue 5, "The episode").
+//
+//   calfree reach [--config F] [--target X,Y,Z] [--db FILE] [--seed N] [--no-learn] [--json]
+//                 [--trace FILE]
+//
+// --target places the ball (simulation); without it the arm reaches whatever target the
+// cameras see. The samples the learner returns are added to the database and committed in one
+// transaction (not with --no-learn, and never for database_only, which returns none).
+// --json prints exactly {pattern, moves, observations, final_J, success, deviation_mm,
+// tip_error_mm} (null for what is unknown); --trace writes the tip locus and J of every
+// observation as CSV. Exit status 0 when the episode succeeded, 1 when it did not, 2 for bad
+// input (config, database file refused).
+#include "commands.hpp"
+
+#include <calfree/engine/episode.hpp>
+#include <calfree/engine/runs.hpp>
+#include <calfree/learning/database_file.hpp>
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <set>
+
+namespace calfree::cli {
+namespace {
+
+nlohmann::json number_or_null(double v) {
+  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json();
+}
+
+void write_trace(const std::string& path, const std::vector<TraceStep>& trace) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (!out) throw UsageError("--trace: cannot write " + path);
+  out << "index,time_s,action,complete,tip_x_mm,tip_y_mm,tip_z_mm,J_px,ax,ay,bx,by\n";
+  for (const TraceStep& t : trace) {
+    out << fmt::format("{},{:.6f},{},{},{:.6f},{:.6f},{:.6f},", t.index, t.time_s, t.action,
+                       t.complete ? 1 : 0, t.tip_mm.x(), t.tip_mm.y(), t.tip_mm.z());
+    if (t.complete)
+      out << fmt::format("{:.6f},{},{},{},{}\n", t.J, t.key.ax, t.key.ay, t.key.bx, t.key.by);
+    else
+      out << ",,,,\n";
+  }
+  if (!out.flush()) throw std::runtime_error("--trace: writing " + path + " failed");
+}
+
+}  // namespace
+
+void add_reach_command(CLI::App& app, Runner& runner) {
+  struct Options {
+    ConfigOptions config;
+    std::string target, db_path, trace;
+    std::uint64_t seed = 1;
+    bool no_learn = false;
+    bool json = false;
+  };
+  auto o = std::make_shared<Options>();
+  auto* cmd = app.add_subcommand(
+      "reach", "Reach the target once with the config's learner; the database learns from it");
+  add_config_options(*cmd, o->config);
+  cmd->add_option("--target", o->target,
+                  "place the ball at X,Y,Z mm, base frame (simulation); default: whatever target "
+                  "the cameras see");
+  cmd->add_option("--db", o->db_path, "database file (default: database.path)");
+  cmd->add_option("--seed", o->seed, "seed of the episode's random draws")->capture_default_str();
+  cmd->add_flag("--no-learn", o->no_learn, "leave the database as it is");
+  cmd->add_flag("--json", o->json,
+                "print {pattern, moves, observations, final_J, success, deviation_mm, "
+                "tip_error_mm}");
+  cmd->add_option("--trace", o->trace, "write the tip locus and J of every step as CSV");
+  cmd->callback([&runner, o] {
+    runner = [o] {
+      try {
+        const std::optional<Vec3> target =
+            o->target.empty() ? std::nullopt
+                              : std::optional<Vec3>(parse_vec3(o->target, "--target"));
+        auto setup = load_setup(o->config);
+        const std::string path = engine::database_path(*setup, o->db_path);
+        const bool learns = !o->no_learn && setup->plugin("learner").name != "database_only";
+
+        // learning opens (or creates) the file for writing; otherwise an absent file is an
+        // empty table, and an existing one must still fit the config
+        std::optional<DatabaseFile> file;
+        Database db(setup->rig().grid);
+        if (learns) {
+          file.emplace(engine::open_database(*setup, path));
+          db = file->load();
+        } else if (std::filesystem::exists(path)) {
+          DatabaseFile f = DatabaseFile::open_existing(path);
+          if (f.grid().rows != setup->rig().grid.rows || f.grid().cols != setup->rig().grid.cols ||
+              f.fingerprint() != setup->fingerprint())
+            engine::open_database(*setup, path);  // raises the precise refusal
+          db = f.load();
+        }
+
+        engine::Session session = setup->make_session();
+        Rng rng(episode_seed(o->seed, 0));
+        const engine::EpisodeRun run = engine::run_episode(*setup, session, db, rng, target);
+        const EpisodeResult& r = run.result;
+
+        std::size_t stored = 0;
+        if (file && !r.samples.empty()) {
+          // stamp: one past the newest cell, so `updated` keeps counting episodes
+          std::int64_t stamp = 0;
+          for (const auto& [k, c] : db.sorted()) stamp = std::max(stamp, c.updated);
+          ++stamp;
+          std::set<Key> changed;
+          for (const Sample& s : r.samples) {
+            db.add(s, stamp);
+            changed.insert(s.key);
+          }
+          std::vector<std::pair<Key, Cell>> cells;
+          for (const Key& k : changed) cells.emplace_back(k, *db.find(k));
+          const auto done = file->meta("reach_episodes");
+          file->commit_cells(
+              cells, {{"reach_episodes", std::to_string(done ? std::stoll(*done) + 1 : 1)}});
+          stored = r.samples.size();
+        }
+        if (!o->trace.empty()) write_trace(o->trace, run.trace);
+
+        if (o->json) {
+          print_json({{"pattern", to_string(r.pattern)},
+                      {"moves", r.moves},
+                      {"observations", r.observations},
+                      {"final_J", number_or_null(r.final_J)},
+                      {"success", r.success},
+                      {"deviation_mm", to_json(r.deviation_mm)},
+                      {"tip_error_mm", number_or_null(r.tip_error_mm)}});
+        } else {
+          auto count = [](int n, const char* what) {
+            return fmt::format("{} {}{}", n, what, n == 1 ? "" : "s");
+          };
+          std::string line = fmt::format(
+              "reach: {}, {} in {}, {}; final J {}; deviation ({:.1f}, {:.1f}, {:.1f}) mm",
+              to_string(r.pattern), r.success ? "reached" : "not reached", count(r.moves, "move"),
+              count(r.observations, "observation"),
+              std::isfinite(r.final_J) ? fmt::format("{:.1f} px", r.final_J) : "-",
+              r.deviation_mm.x(), r.deviation_mm.y(), r.deviation_mm.z());
+          if (std::isfinite(r.tip_error_mm))
+            line += fmt::format("; tip {:.1f} mm from the target", r.tip_error_mm);
+          std::printf("%s", line.c_str());
+          if (file)
+            std::printf("; %s stored in %s", count(static_cast<int>(stored), "sample").c_str(),
+                        path.c_str());
+          if (!r.message.empty()) std::printf(" (%s)", r.message.c_str());
+          std::printf("\n");
+        }
+        return r.success ? 0 : 1;
+      } catch (const DatabaseRefused& e) {
+        throw UsageError(e.what());
+      }
+    };
+  });
+}
+
+}  // namespace calfree::cli
