@@ -13,16 +13,16 @@ namespace calfree::vision {
 namespace {
 
 // Every GL entry point the renderer uses, fetched from OSMesa itself (see the header).
-#define CALFREE_GL_FUNCS(X)                                                                      \
-  X(glBegin)                                                                                     \
-  X(glEnd)                                                                                       \
-  X(glNormal3d)                                                                                  \
-  X(glVertex3d)                                                                                  \
-  X(glViewport) X(glClearColor) X(glClear) X(glEnable) X(glDisable) X(glMatrixMode)              \
-      X(glLoadIdentity) X(glLoadMatrixd) X(glFrustum) X(glLightfv) X(glLightModelfv)             \
-          X(glColorMaterial) X(glColor3f) X(glFinish) X(glShadeModel) X(glGenLists) X(glNewList) \
-              X(glEndList) X(glCallList) X(glDeleteLists) X(glDepthFunc) X(glCullFace)           \
-                  X(glFrontFace) X(glGetError)
+#define CALFREE_GL_FUNCS(X)                                                                        \
+  X(glBegin)                                                                                       \
+  X(glEnd)                                                                                         \
+  X(glNormal3d)                                                                                    \
+  X(glVertex3d)                                                                                    \
+  X(glViewport)                                                                                    \
+  X(glClearColor) X(glClear) X(glEnable) X(glDisable) X(glMatrixMode) X(glLoadIdentity)            \
+      X(glLoadMatrixd) X(glFrustum) X(glLightfv) X(glLightModelfv) X(glColorMaterial) X(glColor3f) \
+          X(glFinish) X(glShadeModel) X(glGenLists) X(glNewList) X(glEndList) X(glCallList)        \
+              X(glDeleteLists) X(glDepthFunc) X(glCullFace) X(glFrontFace) X(glGetError)
 
 struct Gl {
 #define CALFREE_GL_MEMBER(name) decltype(&::name) name = nullptr;
@@ -41,12 +41,6 @@ const Gl& gl() {
     return t;
   }();
   return table;
-}
-
-// llvmpipe reads LP_NUM_THREADS once, at the first context; a user's own setting wins.
-void set_rasteriser_threads_once() {
-  static std::once_flag once;
-  std::call_once(once, [] { setenv("LP_NUM_THREADS", "0", /*overwrite=*/0); });
 }
 
 // A triangle soup with per-vertex normals, wound counter-clockwise seen from outside.
@@ -114,6 +108,12 @@ Mesh box_mesh() {
 
 }  // namespace
 
+// llvmpipe reads LP_NUM_THREADS once, at the first context; a user's own setting wins.
+void SceneRenderer::configure_process() {
+  static std::once_flag once;
+  std::call_once(once, [] { setenv("LP_NUM_THREADS", "0", /*overwrite=*/0); });
+}
+
 struct SceneRenderer::Impl {
   OSMesaContext ctx = nullptr;
   std::vector<std::uint8_t> bgra;  // render target: OSMesa (llvmpipe) cannot write 3-byte BGR
@@ -122,7 +122,7 @@ struct SceneRenderer::Impl {
 
 SceneRenderer::SceneRenderer(RenderOptions options)
     : options_(options), impl_(std::make_unique<Impl>()) {
-  set_rasteriser_threads_once();
+  configure_process();
   gl();  // fail early if OSMesa lacks an entry point
   impl_->ctx = OSMesaCreateContextExt(OSMESA_BGRA, 24, 0, 0, nullptr);
   if (!impl_->ctx) throw BackendError("OSMesa: cannot create an offscreen GL context");

@@ -4,18 +4,18 @@
 // range), clean the mask (morphological opening removes specks of noise, closing fills pinholes),
 // find the 8-connected blobs (outer contours) and take the largest, so a second, smaller red blob
 // does not move the target. The sighting's area is the blob's pixel count; its position is
-//  - centre: sphere (default, needs the camera model): the centre of the sphere silhouette fitted
-//    to the blob's outer boundary. Boundary pixels are back-projected to rays r_i; a sphere's
-//    silhouette is the cone r . u = cos(alpha), linear in w = u / cos(alpha) (r_i . w = 1):
-//    RANSAC over 3-point solutions picks the cone most points lie on (within 0.7 px), least
-//    squares refines it on those. Only boundary points on the blob's
-//    convex hull, away from long straight hull edges, are used: where something in front (the
-//    tool rod before the tip marker, the arm across the ball) or the image border cuts the blob,
-//    its edge is concave or straight and is left out. So a partly hidden marker is still located
-//    at its true centre (0.2 px mean, < 1 px worst, behind the PA-10 style tool rod), and the
-//    position is the centre of the silhouette ellipse, the point that the `projected` backend
-//    computes. Falls back to the centroid when too few boundary points remain or the fit is
-//    implausible (centre outside the fitted disc's reach of the blob).
+//  - centre: sphere (default; needs the camera model): the centre of a sphere's silhouette
+//    fitted to the blob's outline. Outline pixels on the blob's convex hull are kept, except
+//    along long straight hull edges: where something in front (the tool rod before the tip
+//    marker, the arm across the ball) cuts into the blob, its edge is concave or straight and
+//    is left out. The pixels are back-projected to rays r_i; a sphere's silhouette is the cone
+//    r . u = cos(alpha), linear in w = u / cos(alpha): r_i . w = 1. RANSAC over 3-point
+//    solutions picks the cone most rays lie on (within 0.7 px; so a touching red blob is left
+//    out too), least squares refines it on those. The position is the centre of that silhouette
+//    ellipse, the point `projected` computes: behind the PA-10 style tool rod the tip marker is
+//    found within 0.4 px of it (tests/vision/rendered/agreement_test.cpp). Falls back to the
+//    centroid when too few outline points remain or the fit is implausible (its centre farther
+//    than its radius from the blob's centroid).
 //  - centre: centroid: the mean of the blob's pixel centres (sub-pixel); biased when occluded.
 //
 // Not found means not visible, never a guessed position: no blob of at least min_area_px, or

@@ -12,9 +12,11 @@
 // - All GL calls go through OSMesaGetProcAddress, so the renderer works even when another GL
 //   library (libGL, libOpenGL pulled in by a GUI toolkit) is loaded in the same process.
 // - LP_NUM_THREADS: llvmpipe reads it once, when the first context of the process is created.
-//   The first SceneRenderer sets it to "0" (rasterise in the calling thread) unless it is
-//   already set: parallelism comes from one renderer per worker thread, and small frames gain
-//   nothing from rasteriser threads (see bench/vision).
+//   configure_process() sets it to "0" (rasterise in the calling thread) unless it is already
+//   set: parallelism comes from one renderer per worker thread, and a 320 x 240 frame gains
+//   nothing from rasteriser threads (bench/vision). Every constructor calls it (once per
+//   process); a program that makes renderers in worker threads should call it first from its
+//   main thread, since setenv races with getenv in other threads.
 #pragma once
 
 #include <calfree/camera.hpp>
@@ -51,6 +53,9 @@ class SceneRenderer {
   void render(const SimScene& scene, const CameraModel& camera, Image& out);
 
   const RenderOptions& options() const { return options_; }
+
+  // Sets LP_NUM_THREADS=0 unless set (see above). Idempotent; call before starting threads.
+  static void configure_process();
 
  private:
   struct Impl;
