@@ -34,9 +34,12 @@ add_executable(calfree
   cli/cmd_check.cpp
   cli/cmd_move.cpp
   cli/cmd_reference.cpp
-  cli/cmd_jobs.cpp)
-target_link_libraries(calfree PRIVATE calfree::engine CLI11::CLI11 spdlog::spdlog fmt::fmt
-                      nlohmann_json::nlohmann_json)
+  cli/cmd_jobs.cpp
+  cli/cmd_twin.cpp
+  cli/cmd_db.cpp
+  cli/cmd_reach.cpp)
+target_link_libraries(calfree PRIVATE calfree::engine calfree_twin CLI11::CLI11 spdlog::spdlog
+                      fmt::fmt nlohmann_json::nlohmann_json)
 target_compile_definitions(calfree PRIVATE CALFREE_VERSION="${PROJECT_VERSION}")
 calfree_warnings(calfree)
 install(TARGETS calfree RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -48,5 +48,8 @@ void add_reference_command(CLI::App& app, Runner& runner);
 void add_pretrain_command(CLI::App& app, Runner& runner);
 void add_eval_command(CLI::App& app, Runner& runner);
 void add_track_command(CLI::App& app, Runner& runner);
+void add_twin_command(CLI::App& app, Runner& runner);
+void add_db_command(CLI::App& app, Runner& runner);
+void add_reach_command(CLI::App& app, Runner& runner);
 
 }  // namespace calfree::cli

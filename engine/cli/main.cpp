@@ -31,10 +31,13 @@ int main(int argc, char** argv) {
   cli::add_plugins_command(app, runner);
   cli::add_check_command(app, runner);
   cli::add_move_command(app, runner);
+  cli::add_reach_command(app, runner);
   cli::add_reference_command(app, runner);
   cli::add_pretrain_command(app, runner);
   cli::add_eval_command(app, runner);
   cli::add_track_command(app, runner);
+  cli::add_db_command(app, runner);
+  cli::add_twin_command(app, runner);
 
   try {
     app.parse(argc, argv);

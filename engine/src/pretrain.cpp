@@ -115,8 +115,13 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
         const std::uint64_t index = static_cast<std::uint64_t>(first + k);
         Rng rng(episode_seed(seed, index));
         Session& s = pool.local();
-        s.robot->home();
-        const Vec3 t = sample_target(setup, *s.robot, rng);
+        // in simulation the engine places the ball; on hardware the world does (a person, or
+        // the twin's --target-on-home), and the episode takes whatever the cameras see
+        std::optional<Vec3> t;
+        if (s.robot->scene()) {
+          s.robot->home();
+          t = sample_target(setup, *s.robot, rng);
+        }
         runs[static_cast<std::size_t>(k)] = run_episode(setup, s, db, rng, t);
       });
     });
@@ -213,9 +218,13 @@ EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& 
         slot->learner = setup.plugins().make_learner(*db_only, learner_params);
       }
       Rng rng(episode_seed(seed, static_cast<std::uint64_t>(i)));
-      slot->robot->home();
-      const Vec3 t = sample_target(setup, *slot->robot, rng);
-      out[static_cast<std::size_t>(i)] = Outcome{t, run_episode(setup, *slot, db, rng, t)};
+      std::optional<Vec3> t;
+      if (slot->robot->scene()) {
+        slot->robot->home();
+        t = sample_target(setup, *slot->robot, rng);
+      }
+      out[static_cast<std::size_t>(i)] =
+          Outcome{t.value_or(Vec3::Zero()), run_episode(setup, *slot, db, rng, t)};
       ++finished;
     });
   });
