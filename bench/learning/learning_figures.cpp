@@ -11,6 +11,7 @@
 //       does), then database_only on 200 fresh targets with the learned table: moves per
 //       pattern, the share of each pattern per block of 100 episodes, cells learned.
 //
+// --robot bullet_pa10 --vision rendered: the simulated PA-10 and rendered cameras instead.
 // --paper: the paper's gains c = 30 mm, alpha = 2.0 mm^2/px, no decay, no step limit, instead of
 // the tuned defaults. --set overrides a learner key (spsa.alpha=40). --json: one JSON document.
 #include <calfree/database.hpp>
@@ -40,6 +41,7 @@ struct Args {
   bool paper = false;
   bool visited = false;
   bool json = false;
+  std::string robot = "mock", vision = "projected";
   int max_moves = 300;  // the Environment's budget per episode (observations: twice that)
   std::map<std::string, std::string> sets;
 };
@@ -89,9 +91,12 @@ Vec3 draw_target(std::uint64_t seed, std::uint64_t i) {
 }
 
 struct Rig {
+  explicit Rig(const Args& a)
+      : robot(test::make_robot(a.robot)),
+        vision(test::make_vision(a.vision, VisionContext{rig, *robot})) {}
   CameraRig rig = test::test_rig();
-  std::unique_ptr<Robot> robot = test::make_robot("mock");
-  std::unique_ptr<Vision> vision = test::make_vision("projected", VisionContext{rig, *robot});
+  std::unique_ptr<Robot> robot;
+  std::unique_ptr<Vision> vision;
 };
 
 EpisodeResult episode(Rig& r, Learner& learner, const Database& db, const Vec3& target,
@@ -155,14 +160,14 @@ nlohmann::json to_json(const Summary& s) {
 
 void print(const std::string& label, const Summary& s) {
   std::printf(
-      "%-22s n %5d  success %5.1f %%  moves mean %6.1f median %6.1f (successful: %6.1f / "
-      "%6.1f)  obs mean %6.1f  tip error %5.1f mm\n",
+      "%-12s n %4d  success %5.1f %%  moves mean %6.1f median %5.1f (successful: %6.1f / %5.1f)  "
+      "obs mean %6.1f  tip error %5.1f mm (successful), %5.1f mm (all that moved)\n",
       label.c_str(), s.n, s.n ? 100.0 * s.ok / s.n : 0.0, mean(s.moves), median(s.moves),
-      mean(s.moves_ok), median(s.moves_ok), mean(s.observations), mean(s.error_ok));
+      mean(s.moves_ok), median(s.moves_ok), mean(s.observations), mean(s.error_ok), mean(s.error));
 }
 
 int cold(const Args& a) {
-  Rig r;
+  Rig r(a);
   auto learner = test::make_learner("spsa", overrides("spsa", a));
   Database empty;
   Summary s;
@@ -190,7 +195,7 @@ int cold(const Args& a) {
 }
 
 int patterns(const Args& a) {
-  Rig r;
+  Rig r(a);
   auto learner = test::make_learner("neighbour_spsa", overrides("neighbour_spsa", a));
   Database db;
   std::map<Pattern, Summary> by_pattern;
@@ -244,9 +249,10 @@ int patterns(const Args& a) {
   std::printf("neighbour_spsa, %d episodes%s: %zu cells, %lld samples\n", a.episodes,
               a.visited ? " (learn_visited)" : "", db.size(), static_cast<long long>(db.samples()));
   for (const auto& [p, s] : by_pattern) print(std::string("  ") + to_string(p), s);
-  std::printf("  all episodes: moves mean %.1f; first block of 100 with half hits ends at episode "
-              "%d\n",
-              mean(all.moves), half_hits);
+  std::printf(
+      "  all episodes: moves mean %.1f; first block of 100 with half hits ends at episode "
+      "%d\n",
+      mean(all.moves), half_hits);
   std::printf("  per 100 episodes: hit / neighbour / cold, success, mean moves, cells\n");
   for (const auto& b : blocks)
     std::printf("  %5d  %3d / %3d / %3d  %3d  %6.1f  %6zu\n", b["episodes"].get<int>(),
@@ -281,6 +287,10 @@ int main(int argc, char** argv) {
       a.paper = true;
     else if (arg == "--max-moves")
       a.max_moves = std::stoi(next());
+    else if (arg == "--robot")
+      a.robot = next();
+    else if (arg == "--vision")
+      a.vision = next();
     else if (arg == "--visited")
       a.visited = true;
     else if (arg == "--json")
@@ -294,7 +304,7 @@ int main(int argc, char** argv) {
       std::fprintf(stderr,
                    "usage: learning_figures cold|patterns [--runs N] [--episodes N] "
                    "[--seed S] [--paper] [--visited] [--set KEY=VALUE] [--max-moves N] "
-                   "[--json]\n");
+                   "[--robot mock|bullet_pa10] [--vision projected|rendered] [--json]\n");
       return 2;
     }
   }
