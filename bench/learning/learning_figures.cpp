@@ -247,7 +247,10 @@ int patterns(const Args& a) {
     return 0;
   }
   std::printf("neighbour_spsa, %d episodes%s: %zu cells, %lld samples\n", a.episodes,
-              a.visited ? " (learn_visited)" : "", db.size(), static_cast<long long>(db.samples()));
+              a.sets.count("learn_visited")
+                  ? (" (learn_visited " + a.sets.at("learn_visited") + ")").c_str()
+                  : " (learn_visited by default)",
+              db.size(), static_cast<long long>(db.samples()));
   for (const auto& [p, s] : by_pattern) print(std::string("  ") + to_string(p), s);
   std::printf(
       "  all episodes: moves mean %.1f; first block of 100 with half hits ends at episode "
