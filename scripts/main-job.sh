@@ -1,9 +1,41 @@
 #!/usr/bin/env bash
-# The main job on the embedded default config (run by scripts/quickstart.sh after the build).
+# The main job on the embedded default config (run by scripts/quickstart.sh after the build):
+# pretrain a database in simulation, evaluate it on held-out targets, track a moving ball,
+# and write the figures and a summary into out/ (a fresh database each run: out/ belongs to
+# this job).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bin=build/bin/calfree
-mkdir -p out
-"$bin" plugins
-"$bin" check --session > out/config.yaml
-echo "main-job: resolved config in out/config.yaml"
+bin=${CALFREE_BIN:-build/bin/calfree}
+out=${1:-out}
+mkdir -p "$out"
+rm -f "$out"/calfree.db "$out"/calfree.db-wal "$out"/calfree.db-shm
+"$bin" check --session > "$out/config.yaml"
+echo "main-job: config in $out/config.yaml"
+"$bin" pretrain --db "$out/calfree.db" --report "$out" --json > "$out/pretrain.json"
+"$bin" eval --db "$out/calfree.db" --json > "$out/eval.json"
+"$bin" track --db "$out/calfree.db" --report "$out" --json > "$out/track.json"
+"$bin" db stats "$out/calfree.db" --json > "$out/db_stats.json"
+python3 - "$out" <<'PY' || true
+import json, sys, os
+out = sys.argv[1]
+p = json.load(open(os.path.join(out, "pretrain.json")))
+e = json.load(open(os.path.join(out, "eval.json")))
+t = json.load(open(os.path.join(out, "track.json")))
+lines = [
+    "# calfree main job",
+    "",
+    f"- pretraining: {p['episodes']} episodes in {p['wall_s']:.1f} s ({p['episodes_per_s']:.1f}/s, {p['threads']} threads); "
+    f"hit {p['hit']}, neighbour {p['neighbour']}, cold {p['cold']}, failed {p['failed']}",
+    f"- database: {p['cells']} cells",
+    f"- held-out evaluation ({e['targets']} targets, database_only): exact hit {100*e['hit_rate']:.1f} %, "
+    f"neighbour {100*e['neighbour_rate']:.1f} %, miss {100*e['miss_rate']:.1f} %; "
+    f"tip error mean {e['mean_tip_error_mm']:.1f} mm, p95 {e['p95_tip_error_mm']:.1f} mm",
+    f"- tracking ({t['ball_speed_mm_s']:.0f} mm/s ball, {t['loop_hz']:.0f} Hz): mean error {t['mean_error_mm']:.1f} mm, "
+    f"p95 {t['p95_error_mm']:.1f} mm, database hits {100*t['db_hit_rate']:.1f} %, {t['cycle_ms']:.3f} ms compute per cycle",
+    "",
+    "Figures: learning_curve.png, coverage.png, fig10_loci.png, fig11_J.png, tracking.png",
+]
+open(os.path.join(out, "summary.md"), "w").write("\n".join(lines) + "\n")
+print("\n".join(lines))
+PY
+echo "main-job: results in $out/"

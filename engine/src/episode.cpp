@@ -84,10 +84,9 @@ Vec3 sample_target(const Setup& setup, Robot& robot, Rng& rng) {
   t.fail("min_mm", "no point of the targets box is in view of both cameras from the home pose");
 }
 
-Params adapt_learner_params(const Setup& setup, const PluginInfo& plugin) {
-  Params out("learner");
-  const Params* from =
-      setup.config().sections().count("learner") ? &setup.params("learner") : nullptr;
+Params adapt_params(const Setup& setup, const std::string& section, const PluginInfo& plugin) {
+  Params out(section);
+  const Params* from = setup.config().sections().count(section) ? &setup.params(section) : nullptr;
   for (const auto& spec : plugin.schema()) {
     if (from && from->has(spec.key) &&
         from->entries().at(spec.key).value.index() ==
@@ -96,8 +95,8 @@ Params adapt_learner_params(const Setup& setup, const PluginInfo& plugin) {
     } else if (spec.fallback) {
       out.set(spec.key, Params::Entry{*spec.fallback, "default", ""});
     } else {
-      throw ConfigError(setup.config().name() + ": learner '" + plugin.name + "' needs key '" +
-                        spec.key + "'");
+      throw ConfigError(setup.config().name() + ": " + section + " plugin '" + plugin.name +
+                        "' needs key '" + spec.key + "'");
     }
   }
   return out;

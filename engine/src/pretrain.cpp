@@ -26,18 +26,35 @@ DatabaseFile open_database(const Setup& setup, const std::string& path) {
 
 namespace {
 
-// One Session per worker thread, made on first use in that thread.
+// One Session per worker thread, made on first use in that thread; pretrain.vision may put
+// another vision plugin in place of the config's.
 class SessionPool {
  public:
-  explicit SessionPool(const Setup& setup) : setup_(setup) {}
+  explicit SessionPool(const Setup& setup) : setup_(setup) {
+    const std::string name = setup.params("pretrain").text("vision");
+    if (!name.empty() && name != setup.plugin("vision").name) {
+      vision_ = &setup.plugins().require(PluginKind::Vision, name,
+                                         setup.params("pretrain").where("vision"));
+      vision_params_ = adapt_params(setup, "vision", *vision_);
+    }
+  }
   Session& local() {
     auto& slot = sessions_.local();
-    if (!slot) slot = std::make_unique<Session>(setup_.make_session());
+    if (!slot) {
+      slot = std::make_unique<Session>(setup_.make_session());
+      if (vision_) {
+        slot->vision.reset();
+        slot->vision = setup_.plugins().make_vision(*vision_, vision_params_,
+                                                    VisionContext{setup_.rig(), *slot->robot});
+      }
+    }
     return *slot;
   }
 
  private:
   const Setup& setup_;
+  const PluginInfo* vision_ = nullptr;
+  Params vision_params_;
   tbb::enumerable_thread_specific<std::unique_ptr<Session>> sessions_;
 };
 
@@ -198,7 +215,7 @@ EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& 
   const PluginInfo* db_only = setup.plugins().find("database_only");
   if (!db_only || db_only->kind != PluginKind::Learner)
     throw ConfigError("evaluation needs the learner plugin 'database_only', which was not found");
-  const Params learner_params = adapt_learner_params(setup, *db_only);
+  const Params learner_params = adapt_params(setup, "learner", *db_only);
 
   struct Outcome {
     Vec3 target;

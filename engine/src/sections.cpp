@@ -52,7 +52,11 @@ const std::map<std::string, Schema>& engine_sections() {
                        "start; one transaction per batch",
                        1, 1e6),
         param::integer("threads", 0, "", "worker threads; 0 = every core", 0, 1024),
-        param::integer("seed", 1, "", "run seed: episode i is seeded from (seed, i)", 0, 9e15)}},
+        param::integer("seed", 1, "", "run seed: episode i is seeded from (seed, i)", 0, 9e15),
+        param::text("vision", "",
+                    "vision plugin of the pretraining episodes; empty: the vision section's. "
+                    "`projected` is the exact, fast projection of the same scene through the same "
+                    "cameras, which `rendered` matches within 1 px")}},
       {"eval",
        {param::integer("targets", 200, "", "held-out targets", 1, 1e9),
         param::integer("seed", 7, "",
@@ -79,7 +83,12 @@ const std::map<std::string, Schema>& engine_sections() {
                     "what the loop does when the database has no datum for the key: hold the "
                     "last goal, or use the nearest datum in the search area",
                     {"hold", "neighbour"}),
-        param::integer("search_window", 2, "cells", "search area for on_miss: neighbour", 0, 20)}},
+        param::integer("search_window", 2, "cells", "search area for on_miss: neighbour", 0, 20),
+        param::text("on_lost", "hold",
+                    "what the loop does when a camera loses the ball: hold the last goal, or "
+                    "head back to the home pose (where the whole target box is in view) until "
+                    "both cameras see it again",
+                    {"hold", "home"})}},
       {"report",
        {param::text("dir", "out",
                     "folder for figures (PNG), traces (CSV) and summaries (JSON), "

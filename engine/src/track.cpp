@@ -94,6 +94,8 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
   const Grid grid(setup.rig());
 
   robot.home();
+  const Vec3 home_tip = robot.state().tip_mm;
+  const bool go_home_when_lost = p.text("on_lost") == "home";
   TrackSummary s;
   s.speed_mm_s = p.number("speed_mm_s");
   const double t0 = robot.state().time_s;
@@ -131,7 +133,10 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
       // stream the goal and go on: no waiting for the arm to settle
       if (deviation) robot.set_goal(state.tip_mm + *deviation);
     } else {
-      sample.lookup = 'l';  // hold the last goal until the cameras see the ball again
+      sample.lookup = 'l';
+      // hand-eye cameras close to the ball see little around it: backing off toward home
+      // widens the view until both see it again
+      if (go_home_when_lost) robot.set_goal(home_tip);
     }
     compute_ms.push_back(
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - c0).count());

@@ -33,9 +33,10 @@ Vec3 sample_target(const Setup& setup, Robot& robot, Rng& rng);
 // the mount pose `mount`.
 bool target_in_view(const CameraRig& rig, const Pose& mount, const Vec3& target, double radius_mm);
 
-// Parameters for the learner plugin `plugin` taken from the config's learner section: the keys
-// the two share are copied, the rest are the plugin's defaults (evaluation runs database_only
-// with the search window and stop_J of whatever learner the config names).
-Params adapt_learner_params(const Setup& setup, const PluginInfo& plugin);
+// Parameters for plugin `plugin` in place of the one the config's `section` names: the keys the
+// two share (same name and type) are copied, the rest are the plugin's defaults. Evaluation
+// runs database_only with the search window and stop_J of whatever learner the config names;
+// pretraining may run the projected vision in place of the rendered one.
+Params adapt_params(const Setup& setup, const std::string& section, const PluginInfo& plugin);
 
 }  // namespace calfree::engine
