@@ -2,6 +2,7 @@
 #include "commands.hpp"
 
 #include <calfree/engine/loader.hpp>
+#include <calfree/learning/database_file.hpp>
 
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -53,6 +54,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s\n", e.what());
     return 2;
   } catch (const engine::PluginError& e) {
+    std::fprintf(stderr, "%s\n", e.what());
+    return 2;
+  } catch (const DatabaseRefused& e) {
     std::fprintf(stderr, "%s\n", e.what());
     return 2;
   } catch (const cli::UsageError& e) {

@@ -1,0 +1,12 @@
+# The jobs end to end through the calfree program with the real plugins: pretraining's
+# reproducibility for any thread count, interruption and --resume, evaluation and tracking.
+add_executable(jobs_test jobs_test.cpp)
+target_include_directories(jobs_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(jobs_test PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json)
+target_compile_definitions(jobs_test PRIVATE
+  CALFREE_BIN="$<TARGET_FILE:calfree>"
+  TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp"
+  CALFREE_CONFIGS="${PROJECT_SOURCE_DIR}/configs")
+add_dependencies(jobs_test calfree)
+calfree_warnings(jobs_test)
+gtest_discover_tests(jobs_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

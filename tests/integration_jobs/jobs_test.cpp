@@ -1,0 +1,135 @@
+// pretrain / eval / track / db through the calfree program, with the real plugins (Bullet PA-10,
+// projected and rendered cameras, the learners, SQLite).
+#include <support/process.hpp>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <csignal>
+#include <filesystem>
+#include <thread>
+
+using calfree::test::run;
+using calfree::test::write_file;
+using ::testing::HasSubstr;
+
+namespace {
+
+const std::string kBin = CALFREE_BIN;
+const std::filesystem::path kDir = std::filesystem::path(TEST_TMP);
+
+std::string config(const std::string& name, const std::string& robot) {
+  return write_file(kDir / name, "include: " + std::string(CALFREE_CONFIGS) + "/sim.yaml\n"
+                                 "robot: {plugin: " + robot + "}\n"
+                                 "vision: {plugin: projected}\n"
+                                 "pretrain: {vision: '', batch: 25}\n");
+}
+
+std::string db(const std::string& name) {
+  const auto p = (kDir / name).string();
+  for (const char* ext : {"", "-wal", "-shm"}) std::filesystem::remove(p + ext);
+  return p;
+}
+
+std::string export_csv(const std::string& path) {
+  const auto r = run(kBin + " db export " + path + " --csv");
+  EXPECT_EQ(r.status, 0) << r.err;
+  return r.out;
+}
+
+TEST(Pretrain, SameDatabaseForOneAndTwoThreads) {
+  const auto cfg = config("mock.yaml", "mock");
+  const auto one = db("one.db"), two = db("two.db");
+  auto r = run(kBin + " pretrain -c " + cfg + " -n 400 --threads 1 --no-report --json --db " + one);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  for (const char* key :
+       {"episodes", "cells", "wall_s", "episodes_per_s", "hit", "neighbour", "cold", "failed"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  EXPECT_EQ(j["episodes"], 400);
+  EXPECT_GT(j["cells"].get<int>(), 50);
+  r = run(kBin + " pretrain -c " + cfg + " -n 400 --threads 2 --no-report --db " + two);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const std::string a = export_csv(one), b = export_csv(two);
+  EXPECT_GT(a.size(), 1000u);
+  EXPECT_EQ(a, b);
+}
+
+TEST(Pretrain, PA10SameDatabaseForOneAndTwoThreads) {
+  const auto cfg = config("pa10.yaml", "bullet_pa10");
+  const auto one = db("pa10_one.db"), two = db("pa10_two.db");
+  ASSERT_EQ(run(kBin + " pretrain -c " + cfg + " -n 100 -t 1 --no-report --db " + one).status, 0);
+  ASSERT_EQ(run(kBin + " pretrain -c " + cfg + " -n 100 -t 2 --no-report --db " + two).status, 0);
+  EXPECT_EQ(export_csv(one), export_csv(two));
+}
+
+TEST(Pretrain, InterruptedRunResumesToTheSameDatabase) {
+  const auto cfg = config("pa10r.yaml", "bullet_pa10");
+  const auto full = db("full.db"), part = db("part.db");
+  ASSERT_EQ(run(kBin + " pretrain -c " + cfg + " -n 600 --no-report --db " + full).status, 0);
+  // SIGTERM in the middle: the run stops after its current batch, everything merged committed
+  const auto r = run("(" + kBin + " pretrain -c " + cfg + " -n 600 --no-report --json --db " +
+                     part + " & pid=$!; sleep 1.5; kill -TERM $pid; wait $pid; echo status=$?)");
+  EXPECT_THAT(r.out, ::testing::AnyOf(HasSubstr("status=130"), HasSubstr("status=0")));
+  const auto s = run(kBin + " db stats " + part + " --json");
+  ASSERT_EQ(s.status, 0) << s.err;
+  const auto resumed = run(kBin + " pretrain -c " + cfg + " --resume --no-report --db " + part);
+  ASSERT_EQ(resumed.status, 0) << resumed.err;
+  EXPECT_EQ(export_csv(full), export_csv(part));
+}
+
+TEST(Pretrain, ResumeRefusesAnotherSeed) {
+  const auto cfg = config("seed.yaml", "mock");
+  const auto p = db("seed.db");
+  ASSERT_EQ(run(kBin + " pretrain -c " + cfg + " -n 50 --seed 3 --no-report --db " + p).status, 0);
+  const auto r = run(kBin + " pretrain -c " + cfg + " --resume --seed 4 --no-report --db " + p);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, HasSubstr("--resume: the run used seed 3, not 4"));
+}
+
+TEST(Eval, ReportsRatesOnHeldOutTargets) {
+  const auto cfg = config("eval.yaml", "mock");
+  const auto p = db("eval.db");
+  ASSERT_EQ(run(kBin + " pretrain -c " + cfg + " -n 1500 --no-report --db " + p).status, 0);
+  const auto r = run(kBin + " eval -c " + cfg + " --json -n 100 --db " + p);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  for (const char* key : {"hit_rate", "neighbour_rate", "miss_rate", "mean_final_J",
+                          "mean_tip_error_mm", "p95_tip_error_mm", "mean_moves"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  const double sum = j["hit_rate"].get<double>() + j["neighbour_rate"].get<double>() +
+                     j["miss_rate"].get<double>();
+  EXPECT_NEAR(sum, 1.0, 1e-9);
+  EXPECT_GT(j["hit_rate"].get<double>(), 0.5);
+  EXPECT_EQ(j["regions"].size(), 8u);
+}
+
+TEST(Track, FollowsTheBallOnTheRenderedCameras) {
+  const auto cfg = config("track.yaml", "bullet_pa10");
+  const auto p = db("track.db");
+  ASSERT_EQ(run(kBin + " pretrain -c " + cfg + " -n 1500 --no-report --db " + p).status, 0);
+  const auto out = (kDir / "track_report").string();
+  const auto r = run(kBin + " track -c " + cfg + " --set vision.plugin=rendered -d 4 --json --db " +
+                     p + " --report " + out);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_NEAR(j["loop_hz"].get<double>(), 100, 1);
+  EXPECT_GT(j["db_hit_rate"].get<double>(), 0.5);
+  EXPECT_LT(j["mean_error_mm"].get<double>(), 150);  // it follows the ball (it starts 300 away)
+  EXPECT_TRUE(std::filesystem::exists(out + "/tracking.png"));
+  EXPECT_TRUE(std::filesystem::exists(out + "/track.csv"));
+}
+
+TEST(Database, ForeignFileIsRefusedAndKept) {
+  const auto cfg = config("bad.yaml", "mock");
+  const auto p = write_file(kDir / "notes.db", "not a database\n");
+  const auto r = run(kBin + " pretrain -c " + cfg + " -n 5 --no-report --db " + p);
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("notes.db"));
+  std::ifstream in(p);
+  std::string text((std::istreambuf_iterator<char>(in)), {});
+  EXPECT_EQ(text, "not a database\n");
+}
+
+}  // namespace
