@@ -27,3 +27,13 @@ calfree_learning_test(strategy_test
 calfree_learning_test(pa10_integration_test
   LINK calfree_learning_test_support
   PLUGINS bullet_pa10 rendered spsa neighbour_spsa database_only)
+
+# calfree reach and calfree db through the program itself
+add_executable(learning_cli_test cli_test.cpp)
+target_include_directories(learning_cli_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(learning_cli_test PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json)
+target_compile_definitions(learning_cli_test PRIVATE CALFREE_BIN="$<TARGET_FILE:calfree>")
+add_dependencies(learning_cli_test calfree calfree_plugin_mock calfree_plugin_projected
+                 calfree_plugin_spsa calfree_plugin_neighbour_spsa calfree_plugin_database_only)
+calfree_warnings(learning_cli_test)
+gtest_discover_tests(learning_cli_test DISCOVERY_TIMEOUT 60)

@@ -1,0 +1,142 @@
+// calfree reach and calfree db end to end, through the built program with the embedded default
+// config (mock robot, projected vision, neighbour_spsa).
+#include <support/process.hpp>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+namespace {
+
+namespace fs = std::filesystem;
+using calfree::test::run;
+
+const std::string kBin = CALFREE_BIN;
+
+class CliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("calfree-learning-cli-" + std::to_string(::getpid()) + "-" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  fs::path dir_;
+};
+
+std::string slurp(const std::string& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+TEST_F(CliTest, ReachLearnsThenHitsAndPrintsExactlyTheEpisodeFields) {
+  const std::string db = path("r.db");
+  auto r = run(kBin + " reach --target 700,50,650 --db " + db + " --json --trace " + path("t.csv"));
+  ASSERT_EQ(r.status, 0) << r.err << r.out;
+  auto j = nlohmann::json::parse(r.out);
+  std::set<std::string> keys;
+  for (const auto& [k, v] : j.items()) keys.insert(k);
+  EXPECT_EQ(keys, (std::set<std::string>{"pattern", "moves", "observations", "final_J", "success",
+                                         "deviation_mm", "tip_error_mm"}));
+  EXPECT_EQ(j["pattern"], "cold");
+  EXPECT_EQ(j["success"], true);
+  EXPECT_GT(j["moves"].get<int>(), 2);
+  EXPECT_LT(j["final_J"].get<double>(), 50);
+  EXPECT_EQ(j["deviation_mm"].size(), 3u);
+  // the trace: a header and one row per observation
+  const std::string trace = slurp(path("t.csv"));
+  EXPECT_EQ(
+      trace.rfind("index,time_s,action,complete,tip_x_mm,tip_y_mm,tip_z_mm,J_px,ax,ay,bx,by\n", 0),
+      0u);
+  EXPECT_EQ(static_cast<int>(std::count(trace.begin(), trace.end(), '\n')),
+            j["observations"].get<int>() + 1);
+  EXPECT_NE(trace.find("\n0,"), std::string::npos);
+  EXPECT_NE(trace.find(",start,1,"), std::string::npos) << trace.substr(0, 300);
+
+  // the same target again: the database knows it
+  r = run(kBin + " reach --target 700,50,650 --db " + db + " --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["pattern"], "hit");
+  EXPECT_EQ(j["success"], true);
+  // and the real-time mode, which learns nothing
+  const std::string before = slurp(db);
+  r = run(kBin + " reach --target 700,50,650 --db " + db +
+          " --set learner.plugin=database_only --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["pattern"], "hit");
+  EXPECT_EQ(slurp(db), before);
+
+  // a target out of view: no move, exit 1, a reason
+  r = run(kBin + " reach --target 300,0,600 --db " + db);
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.out.find("at the start"), std::string::npos) << r.out;
+}
+
+TEST_F(CliTest, DbStatsExportAndMerge) {
+  const std::string a = path("a.db"), b = path("b.db");
+  ASSERT_EQ(run(kBin + " reach --target 700,50,650 --db " + a).status, 0);
+  ASSERT_EQ(run(kBin + " reach --target 760,-40,600 --db " + b).status, 0);
+
+  auto r = run(kBin + " db stats " + a + " --json --check");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto s = nlohmann::json::parse(r.out);
+  EXPECT_GT(s["cells"].get<int>(), 1);
+  EXPECT_GE(s["samples"].get<int>(), s["cells"].get<int>());
+  EXPECT_EQ(s["key_space"], 260 * 260);
+  EXPECT_EQ(s["meta"]["reach_episodes"], "1");
+  r = run(kBin + " db stats " + a);
+  EXPECT_NE(r.out.find("grid         13 x 20"), std::string::npos) << r.out;
+
+  // export: stable text, one row per cell; JSON the same rows
+  r = run(kBin + " db export " + a + " --csv");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(static_cast<int>(std::count(r.out.begin(), r.out.end(), '\n')),
+            s["cells"].get<int>() + 1);
+  ASSERT_EQ(run(kBin + " db export " + a + " -o " + path("a.csv")).status, 0);
+  EXPECT_EQ(slurp(path("a.csv")), r.out);
+  r = run(kBin + " db export " + a + " --json");
+  EXPECT_EQ(nlohmann::json::parse(r.out).size(), s["cells"].get<std::size_t>());
+
+  // merge: a new file; never over an existing one
+  r = run(kBin + " db merge " + a + " " + b + " -o " + path("m.db") + " --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto m = nlohmann::json::parse(r.out);
+  EXPECT_EQ(m["cells"].get<int>(),
+            m["cells_a"].get<int>() + m["cells_b"].get<int>() - m["shared"].get<int>());
+  r = run(kBin + " db merge " + a + " " + b + " -o " + a);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("already exists"), std::string::npos) << r.err;
+}
+
+TEST_F(CliTest, RefusedFilesExitWith2AndStayAsTheyAre) {
+  { std::ofstream(path("text.db")) << "not a database\n"; }
+  for (const std::string cmd : {" db stats ", " db export "}) {
+    const auto r = run(kBin + cmd + path("text.db"));
+    EXPECT_EQ(r.status, 2) << cmd;
+    EXPECT_NE(r.err.find("not a calfree database"), std::string::npos) << r.err;
+  }
+  auto r = run(kBin + " reach --target 700,50,650 --db " + path("text.db"));
+  EXPECT_EQ(r.status, 2);
+  EXPECT_EQ(slurp(path("text.db")), "not a database\n");
+  r = run(kBin + " db stats " + path("none.db"));
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("no such database file"), std::string::npos) << r.err;
+  // a database of another grid
+  ASSERT_EQ(run(kBin + " reach --target 700,50,650 --db " + path("g.db")).status, 0);
+  r = run(kBin + " reach --target 700,50,650 --db " + path("g.db") + " --set cameras.grid.rows=10");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("made for a 13 x 20 grid, this config uses 10 x 20"), std::string::npos)
+      << r.err;
+}
+
+}  // namespace
