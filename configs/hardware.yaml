@@ -1,10 +1,17 @@
 # The hardware config: configs/sim.yaml with the real arm and the real cameras. Only the robot
-# and vision sections differ; the cameras (rig and grid), learner and database are the
-# simulation's, so a database pretrained in simulation runs here unchanged.
+# and vision sections differ (and pretrain.vision, a simulation shortcut); the cameras (rig and
+# grid), learner and database are the simulation's, so a database pretrained in simulation runs
+# here unchanged (its fingerprint is the cameras').
 #
 # With no arm at hand, `calfree twin` stands in for it (docs/serial-protocol.md):
 #   calfree twin --config configs/sim.yaml --serial-link /tmp/calfree-arm --http 127.0.0.1:8090
-#   calfree move --config configs/hardware.yaml --set robot.port=/tmp/calfree-arm --by 10,0,0
+#   calfree reach --config configs/hardware.yaml --set robot.port=/tmp/calfree-arm
+#   calfree track --config configs/hardware.yaml --set robot.port=/tmp/calfree-arm
+# and the paper's online establishment of the database on the arm (Fig. 7), one new target per
+# episode (start the twin with --target-on-home; on the real arm a person moves the ball):
+#   calfree pretrain --config configs/hardware.yaml --set robot.port=/tmp/calfree-arm -t 1
+# A twin on another port: --set 'vision.sources=[http://127.0.0.1:PORT/camera/0.mjpg,
+# http://127.0.0.1:PORT/camera/1.mjpg]'.
 include: sim.yaml
 robot:
   plugin: serial
@@ -19,3 +26,8 @@ vision:
   sources:
     - http://127.0.0.1:8090/camera/0.mjpg
     - http://127.0.0.1:8090/camera/1.mjpg
+pretrain:
+  # sim.yaml pretrains through `projected`, which needs a simulated scene; on the arm every
+  # episode sees through the cameras above. One arm: one worker (-t 1).
+  vision: ""
+  threads: 1

@@ -6,10 +6,15 @@
 //   calfree twin --config configs/sim.yaml --serial-link /tmp/calfree-arm --http 127.0.0.1:8090
 //   calfree reach --config configs/hardware.yaml --set robot.port=/tmp/calfree-arm
 //
-// Fault injection flags (--drop-every, --corrupt-every, ...) make the device misbehave for
-// tests. Runs until SIGINT/SIGTERM or --duration; removes the symlink on the way out.
+// --target-on-home re-places the ball at a new seeded random position, in view of both cameras
+// from home, every time the device executes a home command: on hardware, pretraining leaves the
+// target to the world, and this is the twin's world (one target per episode, as the paper's
+// Fig. 7 establishes the database). Fault injection flags (--drop-every, --corrupt-every, ...)
+// make the device misbehave for tests. Runs until SIGINT/SIGTERM or --duration; removes the symlink
+// on the way out.
 #include "commands.hpp"
 
+#include <calfree/engine/episode.hpp>
 #include <calfree/scene.hpp>
 #include <calfree/twin/mjpeg_server.hpp>
 #include <calfree/twin/pty.hpp>
@@ -63,6 +68,8 @@ void add_twin_command(CLI::App& app, Runner& runner) {
     bool no_http = false;
     double fps = 25;
     std::string target;
+    bool target_on_home = false;
+    std::uint64_t target_seed = 1;
     double duration_s = 0;
     bool json = false;
     twin::DeviceFaults faults;
@@ -86,11 +93,20 @@ void add_twin_command(CLI::App& app, Runner& runner) {
   cmd->add_option("--target", opts->target,
                   "place the target ball at X,Y,Z mm (default: where the config puts it); "
                   "POST /target?x=&y=&z= moves it later");
+  cmd->add_flag("--target-on-home", opts->target_on_home,
+                "every home command re-places the ball at a random position (seeded, drawn "
+                "from the config's targets box, --set targets.min_mm=... / max_mm=...) that both "
+                "cameras see from home: varied targets for `calfree pretrain` on the twin");
+  cmd->add_option("--target-seed", opts->target_seed,
+                  "seed of --target-on-home: the Nth home draws from episode_seed(seed, N)")
+      ->capture_default_str();
   cmd->add_option("--duration", opts->duration_s,
                   "stop after this many seconds (0: run until "
                   "Ctrl-C)")
       ->check(CLI::NonNegativeNumber);
-  cmd->add_flag("--json", opts->json, "print {serial_link, device, cameras} as JSON once ready");
+  cmd->add_flag(
+      "--json", opts->json,
+      "print {serial_link, device, cameras, target_mm, target_on_home} as JSON once ready");
   auto& f = opts->faults;
   cmd->add_option("--drop-every", f.drop_every, "fault: drop every Nth reply")
       ->check(CLI::NonNegativeNumber)
@@ -127,6 +143,8 @@ void add_twin_command(CLI::App& app, Runner& runner) {
       if (!scene)
         throw UsageError("twin: robot plugin '" + setup->plugin("robot").name +
                          "' has no simulated scene; give a simulation config (configs/sim.yaml)");
+      if (target && opts->target_on_home)
+        throw UsageError("twin: --target and --target-on-home exclude each other");
       if (target) scene->set_target(*target);
       std::unique_ptr<Vision> vision;
       if (!opts->no_http) {
@@ -143,6 +161,25 @@ void add_twin_command(CLI::App& app, Runner& runner) {
       twin::DeviceOptions dopt;
       dopt.name = "calfree twin (" + setup->plugin("robot").name + ")";
       dopt.faults = opts->faults;
+      std::uint64_t homes = 0;  // draws of --target-on-home so far
+      auto place_random = [&] {
+        // the robot is at home here (the mount pose the cameras see targets from)
+        Rng rng(episode_seed(opts->target_seed, homes++));
+        const Vec3 p = engine::sample_target(*setup, *robot, rng);
+        scene->set_target(p);
+        return p;
+      };
+      if (opts->target_on_home) {
+        // check the targets box now (ConfigError, exit 2) and place the first ball
+        robot->home();
+        place_random();
+        dopt.after_home = [&](const MoveResult& r) {
+          if (r.status != MoveStatus::Reached && r.status != MoveStatus::Clamped) return;
+          const Vec3 p = place_random();
+          spdlog::info("twin: home #{}: target ball placed at ({:.1f}, {:.1f}, {:.1f}) mm",
+                       homes - 1, p.x(), p.y(), p.z());
+        };
+      }
       twin::SerialDevice device(*robot, link.release_master(), dopt);
 
       // camera 0 renders both views; camera 1 takes the second of that pair, so a pair is
@@ -182,7 +219,8 @@ void add_twin_command(CLI::App& app, Runner& runner) {
         print_json({{"serial_link", link.link_path()},
                     {"device", link.slave_path()},
                     {"cameras", cams},
-                    {"target_mm", to_json(scene->target())}});
+                    {"target_mm", to_json(scene->target())},
+                    {"target_on_home", opts->target_on_home}});
       } else {
         std::printf("serial link: %s -> %s\n", link.link_path().c_str(), link.slave_path().c_str());
         if (server)

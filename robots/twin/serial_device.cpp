@@ -1,5 +1,7 @@
 #include <calfree/twin/serial_device.hpp>
 
+#include <spdlog/spdlog.h>
+
 #include <poll.h>
 #include <unistd.h>
 
@@ -333,6 +335,13 @@ Frame SerialDevice::execute_motion(const Frame& f) {
     std::lock_guard lock(robot_mu_);
     if (f.type == MsgType::Home) {
       r = robot_.home();
+      if (opt_.after_home) {
+        try {
+          opt_.after_home(r);
+        } catch (const std::exception& e) {
+          spdlog::error("twin: after home: {}", e.what());  // the device keeps serving
+        }
+      }
     } else if (f.type == MsgType::MoveRel) {
       r = robot_.move_by(m->mm);
     } else if (m->mode == MoveMode::Stream) {

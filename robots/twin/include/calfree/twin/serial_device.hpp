@@ -19,6 +19,7 @@
 #include <atomic>
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <mutex>
 #include <random>
 #include <string>
@@ -47,6 +48,10 @@ struct DeviceOptions {
   double max_step_s = 0.05;  // longest advance() per tick of the serving loop
   bool ack_motion = true;    // send Busy when a motion command is accepted
   std::uint64_t seed = 1;    // of the noise bytes
+  // Called after every home command the robot executed (not for retransmissions), with the
+  // robot's result and robot_mutex() held, before the reply is sent: what the world does when
+  // the arm is home (the twin's --target-on-home puts the target ball somewhere new).
+  std::function<void(const MoveResult&)> after_home;
 };
 
 class SerialDevice {
