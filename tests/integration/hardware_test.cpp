@@ -1,0 +1,283 @@
+// The hardware path end to end (issue 7): the real `calfree twin` in the background (the
+// simulated PA-10 as a serial device on a pseudo-terminal, its rendered cameras as MJPEG over
+// loopback), and the real `calfree reach | track | pretrain` on the UNCHANGED configs/hardware.yaml
+// with only --set overrides of the port and the stream URLs, and a temporary database. Then the
+// faults: a line that dies mid-episode, a drive fault, a device that stops answering.
+//
+// Every wait is bounded (a command that hangs is killed and fails its test), and the twin is
+// stopped on every path (Child's destructor).
+#include "process.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <set>
+#include <thread>
+
+namespace {
+
+namespace fs = std::filesystem;
+using calfree::test::Child;
+using calfree::test::Result;
+using calfree::test::run_for;
+using nlohmann::json;
+using ::testing::HasSubstr;
+
+const std::string kBin = CALFREE_BIN;
+const std::string kConfigs = CALFREE_CONFIGS;
+// bounds for a loaded 2-core machine, several times what the steps take here
+constexpr double kStartupTimeout = 60;
+constexpr double kReachTimeout = 120;
+constexpr double kTrackTimeout = 150;
+constexpr double kPretrainTimeout = 200;
+constexpr double kFaultTimeout = 60;  // a fault ends a run in seconds: 4 replies of 0.5 s at most
+
+// A fresh folder for the test that is running.
+fs::path test_dir() {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  const fs::path d =
+      fs::path(TEST_TMP) / (std::string(info->test_suite_name()) + "." + info->name());
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+// The simulation the twin serves: the PA-10 in Bullet (kinematic) with rendered cameras,
+// configs/sim.yaml's rig, so its images are what hardware.yaml's cameras expect.
+std::string twin_config(const fs::path& dir) {
+  const auto p = dir / "twin.yaml";
+  std::ofstream(p) << "include: " << kConfigs << "/sim.yaml\n"
+                   << "robot: {plugin: bullet_pa10, dynamics: kinematic}\n"
+                   << "vision: {plugin: rendered}\n";
+  return p.string();
+}
+
+// `calfree twin` on a pty symlink in `dir` and a free loopback port (the twin picks it: no race)
+class Twin {
+ public:
+  Twin(const fs::path& dir, const std::vector<std::string>& flags) : link_((dir / "arm").string()) {
+    std::vector<std::string> argv = {
+        kBin,          "twin",  "--config", twin_config(dir), "--serial-link", link_, "--http",
+        "127.0.0.1:0", "--fps", "100",      "--json"};
+    argv.insert(argv.end(), flags.begin(), flags.end());
+    child_ = std::make_unique<Child>(argv, dir, dir / "twin.out", dir / "twin.err");
+    // ready once it has printed its JSON (the link and the cameras are up by then)
+    const auto end =
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(kStartupTimeout);
+    while (std::chrono::steady_clock::now() < end && child_->running()) {
+      const std::string out = child_->out();
+      if (!out.empty()) {
+        try {
+          ready_ = json::parse(out);
+          break;
+        } catch (const json::parse_error&) {
+        }
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  }
+  bool ready() const { return !ready_.is_null(); }
+  std::string why_not() { return "twin did not come up; stderr:\n" + child_->err(); }
+  const json& info() const { return ready_; }
+
+  // The unchanged configs/hardware.yaml pointed at this twin, and a database.
+  std::vector<std::string> hardware(const std::string& command, const std::string& db) const {
+    const auto& cams = ready_.at("cameras");
+    return {kBin,
+            command,
+            "--config",
+            kConfigs + "/hardware.yaml",
+            "--set",
+            "robot.port=" + link_,
+            "--set",
+            "vision.sources=[" + cams.at(0).get<std::string>() + "," +
+                cams.at(1).get<std::string>() + "]",
+            "--db",
+            db};
+  }
+  // Stops the twin (SIGTERM) and returns what it logged.
+  std::string stop() {
+    child_->terminate();
+    return child_->err();
+  }
+
+ private:
+  std::string link_;
+  std::unique_ptr<Child> child_;
+  json ready_;
+};
+
+std::vector<std::string> operator+(std::vector<std::string> a, const std::vector<std::string>& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
+
+std::string describe(const Result& r) {
+  return "exit " + std::to_string(r.status) + (r.timed_out ? " (killed: it hung)" : "") +
+         " after " + std::to_string(r.wall_s) + " s\nstdout:\n" + r.out + "\nstderr:\n" + r.err;
+}
+
+// A database with committed cells, pretrained in simulation through the same cameras (its
+// fingerprint is the rig's, so hardware.yaml takes it).
+std::string seeded_db(const fs::path& dir) {
+  const std::string db = (dir / "seed.db").string();
+  const Result r = run_for({kBin, "pretrain", "--config", twin_config(dir), "-n", "100", "-t", "1",
+                            "--no-report", "--db", db},
+                           dir, kPretrainTimeout);
+  EXPECT_EQ(r.status, 0) << describe(r);
+  return db;
+}
+
+json db_stats(const fs::path& dir, const std::string& db) {
+  const Result r = run_for({kBin, "db", "stats", db, "--check", "--json"}, dir, 60);
+  EXPECT_EQ(r.status, 0) << describe(r);
+  return r.status == 0 ? json::parse(r.out) : json();
+}
+
+TEST(Hardware, ReachesTheTargetOverSerialAndMjpeg) {
+  const auto dir = test_dir();
+  Twin twin(dir, {"--target", "750,50,650"});
+  ASSERT_TRUE(twin.ready()) << twin.why_not();
+  const std::string db = (dir / "reach.db").string();
+  const Result r =
+      run_for(twin.hardware("reach", db) + std::vector<std::string>{"--json"}, dir, kReachTimeout);
+  ASSERT_EQ(r.status, 0) << describe(r);
+  const json j = json::parse(r.out);
+  EXPECT_TRUE(j["success"].get<bool>());
+  EXPECT_LT(j["final_J"].get<double>(), 50) << "stop_J of the learner";
+  EXPECT_GT(j["moves"].get<int>(), 0);
+  // no ground truth on hardware: the tip error is unknown
+  EXPECT_TRUE(j["tip_error_mm"].is_null());
+  // the arm moved toward the ball (300 mm ahead of the home tip): the deviation says so
+  EXPECT_GT(j["deviation_mm"][0].get<double>(), 150);
+  // and the database learnt from it
+  const json s = db_stats(dir, db);
+  EXPECT_GT(s["cells"].get<int>(), 0);
+  EXPECT_EQ(s["meta"]["reach_episodes"], "1");
+  EXPECT_THAT(r.err, HasSubstr("connected to 'calfree twin (bullet_pa10)'"));
+  const std::string log = twin.stop();
+  EXPECT_THAT(log, ::testing::ContainsRegex("served [0-9]+ frames, [1-9][0-9]* moves"));
+}
+
+TEST(Hardware, TracksFromTheDatabase) {
+  const auto dir = test_dir();
+  const std::string db = seeded_db(dir);
+  Twin twin(dir, {});  // the ball where the twin's config puts it
+  ASSERT_TRUE(twin.ready()) << twin.why_not();
+  const auto report = (dir / "report").string();
+  const Result r =
+      run_for(twin.hardware("track", db) +
+                  std::vector<std::string>{"--duration", "3", "--json", "--report", report},
+              dir, kTrackTimeout);
+  ASSERT_EQ(r.status, 0) << describe(r);
+  const json j = json::parse(r.out);
+  EXPECT_EQ(j["cycles"], 300);  // 3 s at track.rate_hz = 100
+  EXPECT_GT(j["db_hit_rate"].get<double>(), 0);
+  EXPECT_GT(j["loop_hz"].get<double>(), 0);
+  EXPECT_TRUE(std::isfinite(j["mean_J"].get<double>()));
+  EXPECT_TRUE(fs::exists(report + "/tracking.png"));
+  // the database drove the arm: the tip left home (450, 0, 600) toward the ball
+  std::ifstream csv(report + "/track.csv");
+  std::string line, last;
+  while (std::getline(csv, line))
+    if (!line.empty()) last = line;
+  ASSERT_FALSE(last.empty());
+  const double x = std::stod(last.substr(last.find(',') + 1));
+  EXPECT_GT(x, 500) << last;
+}
+
+TEST(Hardware, PretrainsOnlineWithANewTargetEveryEpisode) {
+  const auto dir = test_dir();
+  Twin twin(dir, {"--target-on-home", "--target-seed", "5"});
+  ASSERT_TRUE(twin.ready()) << twin.why_not();
+  EXPECT_TRUE(twin.info()["target_on_home"].get<bool>());
+  const std::string db = (dir / "online.db").string();
+  const auto report = (dir / "report").string();
+  const Result r = run_for(
+      twin.hardware("pretrain", db) +
+          std::vector<std::string>{"--threads", "1", "-n", "5", "--json", "--report", report},
+      dir, kPretrainTimeout);
+  ASSERT_EQ(r.status, 0) << describe(r);
+  const json j = json::parse(r.out);
+  EXPECT_EQ(j["episodes"], 5);
+  EXPECT_EQ(j["failed"], 0);
+  EXPECT_EQ(j["threads"], 1);
+  EXPECT_GT(j["cells"].get<int>(), 0);
+  const json s = db_stats(dir, db);
+  EXPECT_EQ(s["cells"], j["cells"]);
+  EXPECT_EQ(s["meta"]["episodes_done"], "5");
+  EXPECT_TRUE(fs::exists(report + "/learning_curve.png"));
+  // the twin put the ball somewhere new at each episode's home
+  const std::string log = twin.stop();
+  const std::regex placed(R"(home #\d+: target ball placed at (\([^)]*\)))");
+  std::set<std::string> targets;
+  int homes = 0;
+  for (std::sregex_iterator it(log.begin(), log.end(), placed), end; it != end; ++it, ++homes)
+    targets.insert((*it)[1]);
+  EXPECT_EQ(homes, 5) << log;
+  EXPECT_EQ(targets.size(), 5u) << log;
+}
+
+TEST(Hardware, TwinRefusesTwoTargetPlacements) {
+  const auto dir = test_dir();
+  const Result r =
+      run_for({kBin, "twin", "--config", twin_config(dir), "--serial-link", (dir / "arm").string(),
+               "--no-http", "--target", "700,0,600", "--target-on-home"},
+              dir, kStartupTimeout);
+  EXPECT_EQ(r.status, 2) << describe(r);
+  EXPECT_THAT(r.err, HasSubstr("--target and --target-on-home exclude each other"));
+  EXPECT_FALSE(fs::exists(dir / "arm"));
+}
+
+// The faults: reach ends with a clear message and exit 1, sends no move after the fault, and
+// the database keeps what was committed before.
+struct FaultCase {
+  const char* name;
+  std::vector<std::string> flags;
+  const char* message;  // in the reach line
+};
+
+void PrintTo(const FaultCase& c, std::ostream* os) { *os << c.name; }
+
+class HardwareFault : public ::testing::TestWithParam<FaultCase> {};
+
+TEST_P(HardwareFault, EndsTheRunCleanly) {
+  const FaultCase& fc = GetParam();
+  const auto dir = test_dir();
+  const std::string db = seeded_db(dir);
+  const json before = db_stats(dir, db);
+  ASSERT_GT(before.value("cells", 0), 0);
+  Twin twin(dir, std::vector<std::string>{"--target", "750,50,650"} + fc.flags);
+  ASSERT_TRUE(twin.ready()) << twin.why_not();
+
+  const Result r = run_for(twin.hardware("reach", db), dir, kFaultTimeout);
+  EXPECT_FALSE(r.timed_out) << describe(r);
+  EXPECT_EQ(r.status, 1) << describe(r);
+  EXPECT_THAT(r.out, HasSubstr("not reached")) << describe(r);
+  EXPECT_THAT(r.out, HasSubstr(std::string("robot fault: ") + fc.message)) << describe(r);
+  EXPECT_THAT(r.out, HasSubstr("0 samples stored")) << describe(r);
+  EXPECT_THAT(r.err, HasSubstr("arm stopped, no further moves")) << describe(r);
+
+  // everything committed is still there, and the file is sound (SQLite integrity check)
+  const json after = db_stats(dir, db);
+  EXPECT_EQ(after["cells"], before["cells"]);
+  EXPECT_EQ(after["samples"], before["samples"]);
+  EXPECT_EQ(after["meta"], before["meta"]);
+  // the device executed the home and the 4 moves it was told to serve, nothing after the fault
+  const std::string log = twin.stop();
+  EXPECT_THAT(log, HasSubstr(" 5 moves")) << log;
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Faults, HardwareFault,
+    ::testing::Values(FaultCase{"DisconnectMidEpisode", {"--disconnect-after", "5"}, "line lost"},
+                      FaultCase{"DeviceFault", {"--fault-after", "5"}, "device fault: drive fault"},
+                      FaultCase{"StalledReplies", {"--stall-after", "5"}, "no valid reply"}),
+    [](const ::testing::TestParamInfo<FaultCase>& i) { return std::string(i.param.name); });
+
+}  // namespace
