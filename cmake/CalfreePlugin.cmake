@@ -1,11 +1,11 @@
-# calfree_add_plugin(NAME SOURCES src... [LINK target...])
+# calfree_add_plugin(NAME SOURCES src... [LINK target...] [NO_INSTALL])
 #
 # Builds a calfree plugin: a shared module `calfree-NAME.so` linked against calfree::sdk,
 # written into CALFREE_PLUGIN_OUTPUT_DIR (default: the current build folder) and installed into
 # the plugin folder of the prefix. The same helper builds the in-tree plugins and plugins built
 # out of tree against an installed calfree (find_package(calfree)).
 function(calfree_add_plugin name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;LINK" ${ARGN})
+  cmake_parse_arguments(ARG "NO_INSTALL" "" "SOURCES;LINK" ${ARGN})
   if(NOT ARG_SOURCES)
     message(FATAL_ERROR "calfree_add_plugin(${name}): SOURCES is required")
   endif()
@@ -29,5 +29,7 @@ function(calfree_add_plugin name)
     VISIBILITY_INLINES_HIDDEN ON
     BUILD_RPATH_USE_ORIGIN ON
     INSTALL_RPATH "$ORIGIN/../..")
-  install(TARGETS ${target} LIBRARY DESTINATION "${CALFREE_PLUGIN_SUBDIR}")
+  if(NOT ARG_NO_INSTALL)
+    install(TARGETS ${target} LIBRARY DESTINATION "${CALFREE_PLUGIN_SUBDIR}")
+  endif()
 endfunction()

@@ -2,7 +2,7 @@
 # loader at exactly one of them.
 set(bad_root "${CMAKE_CURRENT_BINARY_DIR}/bad_plugins")
 function(bad_plugin case name source)
-  calfree_add_plugin(${name} SOURCES ${source})
+  calfree_add_plugin(${name} SOURCES ${source} NO_INSTALL)
   set_target_properties(calfree_plugin_${name} PROPERTIES
     LIBRARY_OUTPUT_DIRECTORY "${bad_root}/${case}")
   set(bad_targets ${bad_targets} calfree_plugin_${name} PARENT_SCOPE)
