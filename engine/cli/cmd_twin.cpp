@@ -16,13 +16,9 @@
 
 #include <calfree/engine/episode.hpp>
 #include <calfree/scene.hpp>
-#include <calfree/twin/mjpeg_server.hpp>
-#include <calfree/twin/pty.hpp>
-#include <calfree/twin/serial_device.hpp>
+#include <calfree/twin/hardware_twin.hpp>
 
 #include <spdlog/spdlog.h>
-
-#include <opencv2/core.hpp>
 
 #include <atomic>
 #include <chrono>
@@ -51,11 +47,6 @@ std::pair<std::string, int> parse_http(const std::string& text) {
   if (port < 0 || port > 65535)
     throw UsageError("--http: port must be 0..65535, got '" + text.substr(colon + 1) + "'");
   return {text.substr(0, colon), port};
-}
-
-cv::Mat to_mat(const Image& img) {
-  if (img.empty()) return {};
-  return cv::Mat(img.height, img.width, CV_8UC3, const_cast<std::uint8_t*>(img.bgr.data())).clone();
 }
 
 }  // namespace
@@ -157,8 +148,13 @@ void add_twin_command(CLI::App& app, Runner& runner) {
                            "' renders no images; use --set vision.plugin=rendered, or --no-http");
       }
 
-      twin::PtyLink link(opts->serial_link);
-      twin::DeviceOptions dopt;
+      twin::TwinOptions to;
+      to.serial_link = opts->serial_link;
+      to.http = !opts->no_http;
+      to.mjpeg.host = http.first;
+      to.mjpeg.port = http.second;
+      to.mjpeg.fps = opts->fps;
+      twin::DeviceOptions& dopt = to.device;
       dopt.name = "calfree twin (" + setup->plugin("robot").name + ")";
       dopt.faults = opts->faults;
       std::uint64_t homes = 0;  // draws of --target-on-home so far
@@ -180,34 +176,12 @@ void add_twin_command(CLI::App& app, Runner& runner) {
                        homes - 1, p.x(), p.y(), p.z());
         };
       }
-      twin::SerialDevice device(*robot, link.release_master(), dopt);
-
-      // camera 0 renders both views; camera 1 takes the second of that pair, so a pair is
-      // rendered from one robot state (the producer asks 0 then 1 in one thread)
-      std::array<Image, 2> pair;
-      std::unique_ptr<twin::MjpegServer> server;
-      if (!opts->no_http) {
-        twin::MjpegOptions mo;
-        mo.host = http.first;
-        mo.port = http.second;
-        mo.fps = opts->fps;
-        auto source = [&](int index) -> cv::Mat {
-          if (index == 0) {
-            std::lock_guard lock(device.robot_mutex());
-            vision->observe();
-            if (!vision->last_images(pair)) return {};
-          }
-          return to_mat(pair[static_cast<std::size_t>(index)]);
-        };
-        auto move_target = [&](const Vec3& p) {
-          std::lock_guard lock(device.robot_mutex());
-          scene->set_target(p);
-          spdlog::info("twin: target ball moved to ({}, {}, {}) mm", p.x(), p.y(), p.z());
-          return true;
-        };
-        server = std::make_unique<twin::MjpegServer>(source, mo, move_target);
-      }
-      device.start();
+      const Vec3 first_target = scene->target();  // read before the device thread runs
+      twin::HardwareTwin hw(*robot, vision.get(), to);
+      const twin::PtyLink& link = hw.link();
+      twin::MjpegServer* server = hw.server();
+      hw.start();
+      twin::SerialDevice& device = hw.device();
 
       if (opts->faults.any()) spdlog::warn("twin: fault injection is on");
       spdlog::info("twin: serial device '{}' at {} -> {}", dopt.name, link.link_path(),
@@ -219,7 +193,7 @@ void add_twin_command(CLI::App& app, Runner& runner) {
         print_json({{"serial_link", link.link_path()},
                     {"device", link.slave_path()},
                     {"cameras", cams},
-                    {"target_mm", to_json(scene->target())},
+                    {"target_mm", to_json(first_target)},
                     {"target_on_home", opts->target_on_home}});
       } else {
         std::printf("serial link: %s -> %s\n", link.link_path().c_str(), link.slave_path().c_str());
@@ -247,8 +221,7 @@ void add_twin_command(CLI::App& app, Runner& runner) {
       }
       std::signal(SIGINT, SIG_DFL);
       std::signal(SIGTERM, SIG_DFL);
-      if (server) server->stop();
-      device.stop();
+      hw.stop();
       const auto c = device.counters();
       spdlog::info("twin: served {} frames, {} moves ({} retransmissions answered from cache)",
                    c.frames, c.executed_moves, c.retransmits_served);
