@@ -122,6 +122,8 @@ Schema BulletPa10::schema() {
              1000),
       vec3("workspace.min_mm", {400, -350, 330}, "mm", "lower corner of the box the tip stays in"),
       vec3("workspace.max_mm", {1050, 350, 900}, "mm", "upper corner of the box the tip stays in"),
+      number("path_step_mm", 20, "mm",
+             "moves follow the tip's straight line through IK waypoints this far apart", 0.1, 1e4),
       number("max_move_mm", 300, "mm", "largest single move_by", 1e-3, inf),
       text("out_of_box", "clamp",
            "a move leaving the box or longer than max_move_mm: clamp (cut to it, status "
@@ -134,7 +136,9 @@ Schema BulletPa10::schema() {
              "IK orientation residual that counts as solved", 1e-6, 10),
       number("ik.orientation_weight_mm", 200, "mm",
              "length that one radian of orientation error weighs in IK", 1e-3, 1e5),
-      number("ik.damping_mm", 10, "mm", "largest damped-least-squares damping (at a singularity)",
+      number("ik.damping_mm", 10, "mm",
+             "largest damped-least-squares damping, reached at a singularity (it grows as the "
+             "smallest singular value falls below 3x this)",
              0, 1e4),
       number("ik.posture_gain", 0.2, "",
              "null-space pull toward the home posture, fraction per IK iteration", 0, 1),
@@ -192,6 +196,7 @@ BulletPa10::BulletPa10(const Params& p)
       max_move_mm_(p.number("max_move_mm")),
       refuse_(p.text("out_of_box") == "refuse"),
       collision_step_m_(p.number("collision.step_mm") / 1000),
+      path_step_m_(p.number("path_step_mm") / 1000),
       check_collisions_(p.flag("collision.self") || p.flag("collision.world")),
       table_(p.flag("table.enabled")),
       table_min_mm_(p.vec3("table.min_mm")),
@@ -425,54 +430,91 @@ MoveResult BulletPa10::move_to(const Vec3& goal_m, MoveStatus ok_status, std::st
   Pose goal = Pose::Identity();
   goal.linear() = tip_home_.linear();
   goal.translation() = goal_m;
-  const IkResult ik = ik_->solve(q_, goal, q_home_);
-  if (!ik.ok) {
-    MoveResult r;
-    r.status = MoveStatus::Unreachable;
-    r.tip_mm = tip_m(q_) * 1000;
-    r.commanded_mm = goal_m * 1000;
-    r.ik_iterations = ik.iterations;
-    std::ostringstream os;
-    os << "no joint solution for " << mm_text(goal_m * 1000);
-    if (ik_options_.hold_orientation)
-      os << " with the tool orientation held (best: " << ik.position_error_m * 1000 << " mm, "
-         << ik.orientation_error_rad / kDeg << " deg off";
-    else
-      os << " (best: " << ik.position_error_m * 1000 << " mm off";
-    os << " after " << ik.iterations
-       << " iterations: out of reach, joint limits or a singularity); not moved";
-    r.message = os.str();
-    return r;
+  // IK at points along the tip's straight line, each from the last solution: the tip follows
+  // the line with the tool held (the arm moves between waypoints in joint space, path_step_mm
+  // apart), and each solve is a small step, which keeps DLS far from its local minima.
+  const Vec3 start = tip_m(q_);
+  const int n = std::max(1, static_cast<int>(std::ceil((goal_m - start).norm() / path_step_m_)));
+  std::vector<Eigen::VectorXd> path{q_};
+  int iterations = 0;
+  IkResult ik;
+  for (int i = 1; i <= n; ++i) {
+    Pose wp = goal;
+    wp.translation() = start + (goal_m - start) * (static_cast<double>(i) / n);
+    ik = ik_->solve(path.back(), wp, q_home_);
+    iterations += ik.iterations;
+    // A waypoint out of reach (the line crosses a corner the arm cannot hold the tool in) is
+    // passed as near as the arm gets: the path hugs the edge of the reachable space and stays
+    // on the arm's current branch. Only the goal itself must be solved exactly.
+    // A chain that falls a whole step behind the line has left the reach for good.
+    if (!ik.ok && (i == n || ik.position_error_m > path_step_m_)) break;
+    path.push_back(ik.q);
   }
-  return run_joints(ik.q, goal_m, ok_status, std::move(note), ik.iterations);
+  if (!ik.ok) {
+    // The line leaves the arm's reach on the way (or the DLS stalled): the goal alone, solved
+    // from here and then from home, is reached in joint space if it is reachable at all.
+    path.resize(1);
+    for (const Eigen::VectorXd* from : {&q_, &q_home_}) {
+      ik = ik_->solve(*from, goal, q_home_);
+      iterations += ik.iterations;
+      if (ik.ok) break;
+    }
+    if (!ik.ok) {
+      MoveResult r;
+      r.status = MoveStatus::Unreachable;
+      r.tip_mm = tip_m(q_) * 1000;
+      r.commanded_mm = goal_m * 1000;
+      r.ik_iterations = iterations;
+      std::ostringstream os;
+      os << "no joint solution for " << mm_text(goal_m * 1000);
+      if (ik_options_.hold_orientation)
+        os << " with the tool orientation held (best: " << ik.position_error_m * 1000 << " mm, "
+           << ik.orientation_error_rad / kDeg << " deg off";
+      else
+        os << " (best: " << ik.position_error_m * 1000 << " mm off";
+      os << "; out of reach, joint limits or a singularity); not moved";
+      r.message = os.str();
+      return r;
+    }
+    path.push_back(ik.q);
+  }
+  return run_path(std::move(path), goal_m, ok_status, std::move(note), iterations);
 }
 
-MoveResult BulletPa10::run_joints(const Eigen::VectorXd& q_goal, const Vec3& goal_m,
-                                  MoveStatus ok_status, std::string note, int ik_iterations) {
+MoveResult BulletPa10::run_path(std::vector<Eigen::VectorXd> path, const Vec3& goal_m,
+                                MoveStatus ok_status, std::string note, int ik_iterations) {
   MoveResult r;
   r.commanded_mm = goal_m * 1000;
   r.ik_iterations = ik_iterations;
-  const Eigen::VectorXd q0 = q_;
 
-  // Check the joint path for collisions before moving; stop at the last free pose.
-  Eigen::VectorXd q_end = q_goal;
+  // Check the joint path for collisions before moving, at steps of collision.step_mm of the
+  // fastest point of the arm; a path that would collide ends at the last free pose.
   std::string hit;
   if (check_collisions_) {
-    const std::vector<ContactPair> before = checker_->contacts(q0);
-    const int samples =
-        std::max(1, static_cast<int>(std::ceil(sweep_m(q0, q_goal) / collision_step_m_)));
-    for (int i = 1; i <= samples; ++i) {
-      const Eigen::VectorXd qs = q0 + (q_goal - q0) * (static_cast<double>(i) / samples);
-      ContactPair first;
-      if (has_new(checker_->contacts(qs), before, &first)) {
-        q_end = q0 + (q_goal - q0) * (static_cast<double>(i - 1) / samples);
-        hit = describe({first});
-        break;
+    const std::vector<ContactPair> before = checker_->contacts(path.front());
+    std::vector<Eigen::VectorXd> free{path.front()};
+    for (std::size_t i = 1; i < path.size() && hit.empty(); ++i) {
+      const Eigen::VectorXd& a = path[i - 1];
+      const Eigen::VectorXd& b = path[i];
+      const int samples =
+          std::max(1, static_cast<int>(std::ceil(sweep_m(a, b) / collision_step_m_)));
+      for (int k = 1; k <= samples; ++k) {
+        ContactPair first;
+        if (has_new(checker_->contacts(a + (b - a) * (static_cast<double>(k) / samples)), before,
+                    &first)) {
+          if (k > 1) free.push_back(a + (b - a) * (static_cast<double>(k - 1) / samples));
+          hit = describe({first});
+          break;
+        }
       }
+      if (hit.empty()) free.push_back(b);
     }
+    path = std::move(free);
   }
-
-  const JointTrajectory traj(q0, q_end, vmax_, speed_fraction_, accel_, dt_);
+  Eigen::VectorXd weights(chain_.dof());
+  for (int j = 0; j < chain_.dof(); ++j) weights[j] = chain_.reach(j);
+  const JointTrajectory traj(std::move(path), weights, vmax_, speed_fraction_, accel_, dt_);
+  const Eigen::VectorXd& q_end = traj.end();
   bool stopped = false;
   if (dynamics_ == Dynamics::Kinematic) {
     q_ = q_cmd_ = q_end;
@@ -539,7 +581,7 @@ MoveResult BulletPa10::run_joints(const Eigen::VectorXd& q_goal, const Vec3& goa
 MoveResult BulletPa10::home() {
   if (!fault_.empty()) return fault_result();
   streaming_ = false;
-  return run_joints(q_home_, tip_home_.translation(), MoveStatus::Reached, "", 0);
+  return run_path({q_, q_home_}, tip_home_.translation(), MoveStatus::Reached, "", 0);
 }
 
 void BulletPa10::stop() {

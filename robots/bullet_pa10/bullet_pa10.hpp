@@ -3,14 +3,24 @@
 // home orientation, as the paper's servo driver does.
 //
 // The URDF is read with urdfdom and built into a btMultiBody (revolute joints with limits,
-// masses, inertias, collision shapes). move_by() solves damped-least-squares IK (Eigen), then
-// follows a quintic joint trajectory within the velocity limits: through btMultiBodyJointMotor
-// in `dynamics: full`, by setting the joints directly in `dynamics: kinematic` (fast, for
-// pretraining; same results up to the settle tolerance). Before a move runs, its joint path is
-// checked for collisions (arm against table and floor, and against itself) at steps of
+// masses, inertias, collision shapes). move_by() solves damped-least-squares IK (Eigen) at
+// waypoints path_step_mm apart on the tip's straight line, each from the last solution; a
+// waypoint the arm cannot reach with the tool held is passed as near as it gets, and where that
+// fails the goal alone is solved and reached in joint space. The arm then follows a
+// quintic-timed joint trajectory through the waypoints within the velocity limits: through
+// btMultiBodyJointMotor in `dynamics: full`, by setting the joints directly in
+// `dynamics: kinematic` (fast, for pretraining; same results up to the settle tolerance).
+// MoveResult::ik_iterations counts every IK iteration of the move. Before a move runs, its joint
+// path is checked for collisions (arm against table and floor, and against itself) at steps of
 // `collision.step_mm`; a move that would collide stops at the last free pose and reports
-// Collision. In full mode the physics contacts are watched as well. World frame = robot base
-// frame; all positions in the interface are mm.
+// Collision. In full mode the physics contacts are watched as well. Streamed goals (set_goal)
+// are followed joint by joint within the velocity and acceleration limits as advance() steps
+// the world. World frame = robot base frame; all positions in the interface are mm.
+//
+// Known limit of the PA-10-7C with the tool held along +x: the wrist point (190 mm behind the
+// tip) must stay 359 mm from the shoulder (E1 <= 136 deg), so the corner x < ~530, |y| < ~150,
+// z < ~490 mm of the working region x 500..950, y -250..250, z 400..800 (0.6 % of it) is
+// unreachable (Unreachable, arm not moved).
 //
 // Config keys of `robot: {plugin: bullet_pa10, ...}` (defaults in brackets; the schema() doc
 // strings are the reference, docs/config.md is generated from them):
@@ -32,6 +42,7 @@
 //   settle.speed_mm_s [2]      ... and slower than this, mm/s
 //   settle.timeout_s [2]       time allowed after the trajectory's end to settle, s
 //   workspace.min_mm [400, -350, 330], workspace.max_mm [1050, 350, 900]: tip box, mm
+//   path_step_mm [20]          IK waypoints along the tip's straight line this far apart, mm
 //   max_move_mm [300]          largest single move_by, mm
 //   out_of_box [clamp]         clamp | refuse: a move leaving the box (or longer than
 //                              max_move_mm) is cut to it (Clamped) or not made (Unreachable)
@@ -111,8 +122,9 @@ class BulletPa10 final : public Robot, public SimScene {
 
  private:
   MoveResult move_to(const Vec3& goal_m, MoveStatus ok_status, std::string note);
-  MoveResult run_joints(const Eigen::VectorXd& q_goal, const Vec3& goal_m, MoveStatus ok_status,
-                        std::string note, int ik_iterations);
+  // Runs a joint path (waypoints from q_): collision check, then the trajectory.
+  MoveResult run_path(std::vector<Eigen::VectorXd> path, const Vec3& goal_m, MoveStatus ok_status,
+                      std::string note, int ik_iterations);
   bool step_once();  // one time step of the world with the current commands; false on fault
   void update_target();
   Vec3 tip_m(const Eigen::VectorXd& q) const;
@@ -140,6 +152,7 @@ class BulletPa10 final : public Robot, public SimScene {
   double max_move_mm_;
   bool refuse_;
   double collision_step_m_;
+  double path_step_m_;
   bool check_collisions_;
 
   // streaming

@@ -4,6 +4,8 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <stdexcept>
 
 namespace calfree::bullet_pa10 {
 
@@ -50,6 +52,8 @@ IkResult Ik::solve(const Eigen::VectorXd& q0, const Pose& goal, const Eigen::Vec
   e_.resize(m);
   Eigen::VectorXd dq(n), fixed(n), g(n), er(m);
   std::vector<bool> active(n);
+  double best = std::numeric_limits<double>::infinity();
+  int best_it = 0;
 
   for (int it = 0;; ++it) {
     chain_.tip_jacobian(q, bodies_, tip, J6_);
@@ -64,6 +68,15 @@ IkResult Ik::solve(const Eigen::VectorXd& q0, const Pose& goal, const Eigen::Vec
       return r;
     }
     if (it == opt_.max_iterations) return r;
+    // stalled (a goal out of reach or against the limits): no new best by 0.1 % for 15
+    // iterations; a slow but real convergence near a singularity improves far faster
+    const double err = r.position_error_m + w * r.orientation_error_rad;
+    if (err < 0.999 * best) {
+      best = err;
+      best_it = it;
+    } else if (it - best_it >= 15) {
+      return r;
+    }
 
     J_.topRows<3>() = J6_.topRows<3>();
     e_.head<3>() = clamp_norm(ep, opt_.max_step_m);
@@ -131,38 +144,65 @@ IkResult Ik::solve(const Eigen::VectorXd& q0, const Pose& goal, const Eigen::Vec
       }
       if (!changed) break;
     }
+    // bound the joint step: near a singularity the damped step can still be large
+    const double big = dq.cwiseAbs().maxCoeff();
+    if (big > opt_.max_step_joint_rad) dq *= opt_.max_step_joint_rad / big;
     q = (q + dq).cwiseMax(lo_).cwiseMin(hi_);
   }
 }
 
-JointTrajectory::JointTrajectory(const Eigen::VectorXd& q0, const Eigen::VectorXd& q1,
+JointTrajectory::JointTrajectory(std::vector<Eigen::VectorXd> waypoints,
+                                 const Eigen::VectorXd& weights,
                                  const Eigen::VectorXd& velocity_limits, double speed_fraction,
                                  double accel_rad_s2, double time_step_s)
-    : q0_(q0), dq_(q1 - q0), dt_(time_step_s) {
-  // quintic s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5: peak ds/dtau 1.875, peak |d2s/dtau2| 5.7735
-  double T = 0;
-  for (int j = 0; j < dq_.size(); ++j) {
-    const double d = std::abs(dq_[j]);
-    T = std::max(T, 1.875 * d / (speed_fraction * velocity_limits[j]));
-    T = std::max(T, std::sqrt(5.7735 * d / accel_rad_s2));
+    : pts_(std::move(waypoints)), dt_(time_step_s) {
+  if (pts_.empty()) throw std::invalid_argument("JointTrajectory: no waypoints");
+  // s grows with the weighted joint distance; segments without motion take no time
+  s_.assign(pts_.size(), 0.0);
+  for (std::size_t i = 1; i < pts_.size(); ++i)
+    s_[i] = s_[i - 1] + (pts_[i] - pts_[i - 1]).cwiseAbs().dot(weights.cwiseMax(1e-6));
+  const double total = s_.back();
+  if (!(total > 1e-12)) {
+    pts_ = {pts_.back()};
+    s_ = {1.0};
+    steps_ = 0;
+    return;
   }
-  steps_ =
-      dq_.cwiseAbs().maxCoeff() > 0 ? std::max(1, static_cast<int>(std::ceil(T / dt_ - 1e-9))) : 0;
+  for (double& v : s_) v /= total;
+  // quintic s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5: peak ds/dtau 1.875, peak |d2s/dtau2| 5.7735;
+  // on a segment dq/ds is constant, so each joint's speed is |dq/ds| ds/dt
+  double T = 0;
+  for (std::size_t i = 1; i < pts_.size(); ++i) {
+    const double ds = s_[i] - s_[i - 1];
+    if (ds <= 0) continue;
+    for (int j = 0; j < pts_[i].size(); ++j) {
+      const double slope = std::abs(pts_[i][j] - pts_[i - 1][j]) / ds;
+      T = std::max(T, 1.875 * slope / (speed_fraction * velocity_limits[j]));
+      T = std::max(T, std::sqrt(5.7735 * slope / accel_rad_s2));
+    }
+  }
+  steps_ = std::max(1, static_cast<int>(std::ceil(T / dt_ - 1e-9)));
 }
 
 void JointTrajectory::at(int k, Eigen::VectorXd& q, Eigen::VectorXd& qd) const {
   if (steps_ == 0 || k >= steps_) {
-    q = q0_ + dq_;
-    qd.setZero(dq_.size());
+    q = pts_.back();
+    qd.setZero(q.size());
     return;
   }
   const double T = steps_ * dt_;
   const double tau = static_cast<double>(std::max(k, 0)) / steps_;
   const double t2 = tau * tau, t3 = t2 * tau;
   const double s = t3 * (10 - 15 * tau + 6 * t2);
-  const double ds = 30 * t2 * (1 - 2 * tau + t2) / T;
-  q = q0_ + s * dq_;
-  qd = ds * dq_;
+  const double sdot = 30 * t2 * (1 - 2 * tau + t2) / T;
+  // the segment holding s (waypoints are few: a linear search is fine)
+  std::size_t i = 1;
+  while (i + 1 < pts_.size() && s_[i] < s) ++i;
+  const double ds = s_[i] - s_[i - 1];
+  const double u = ds > 0 ? std::clamp((s - s_[i - 1]) / ds, 0.0, 1.0) : 1.0;
+  q = pts_[i - 1] + u * (pts_[i] - pts_[i - 1]);
+  qd = ds > 0 ? Eigen::VectorXd((pts_[i] - pts_[i - 1]) * (sdot / ds))
+              : Eigen::VectorXd::Zero(q.size());
 }
 
 }  // namespace calfree::bullet_pa10

@@ -10,6 +10,7 @@
 #include "chain.hpp"
 
 #include <Eigen/Core>
+#include <vector>
 
 namespace calfree::bullet_pa10 {
 
@@ -26,6 +27,7 @@ struct IkOptions {
   bool hold_orientation = true;       // false: position only (arms with fewer than 6 joints)
   double max_step_m = 0.05;           // task error handled per iteration, at most
   double max_step_rad = 0.3;
+  double max_step_joint_rad = 0.2;  // largest change of any joint per iteration
 };
 
 struct IkResult {
@@ -57,27 +59,28 @@ class Ik {
   Eigen::VectorXd e_;
 };
 
-// A point-to-point joint move along a straight line in joint space with a quintic (minimum
-// jerk) time law: zero velocity and acceleration at both ends. Duration: the shortest whole
-// number of time steps that keeps every joint within speed_fraction of its velocity limit and
-// under accel_rad_s2.
+// A joint move along a polyline of waypoints (the IK solutions of points on the tip's straight
+// line, or just start and end), with a quintic (minimum jerk) time law along it: zero velocity
+// and acceleration at both ends. The path parameter grows with `weights`-weighted joint distance
+// (a bound on how far any point of the arm moves), so the tip's speed is about even. Duration:
+// the shortest whole number of time steps that keeps every joint within speed_fraction of its
+// velocity limit and under accel_rad_s2 on every segment.
 class JointTrajectory {
  public:
   JointTrajectory() = default;
-  JointTrajectory(const Eigen::VectorXd& q0, const Eigen::VectorXd& q1,
+  JointTrajectory(std::vector<Eigen::VectorXd> waypoints, const Eigen::VectorXd& weights,
                   const Eigen::VectorXd& velocity_limits, double speed_fraction,
                   double accel_rad_s2, double time_step_s);
   int steps() const { return steps_; }
   double duration() const { return steps_ * dt_; }
   // Position and velocity at step k (0 .. steps()).
   void at(int k, Eigen::VectorXd& q, Eigen::VectorXd& qd) const;
-  // Position at path fraction s in [0, 1] (geometry only).
-  Eigen::VectorXd at_fraction(double s) const { return q0_ + s * dq_; }
-  const Eigen::VectorXd& start() const { return q0_; }
-  Eigen::VectorXd end() const { return q0_ + dq_; }
+  const Eigen::VectorXd& start() const { return pts_.front(); }
+  const Eigen::VectorXd& end() const { return pts_.back(); }
 
  private:
-  Eigen::VectorXd q0_, dq_;
+  std::vector<Eigen::VectorXd> pts_;
+  std::vector<double> s_;  // path parameter at each waypoint, 0 .. 1
   int steps_ = 0;
   double dt_ = 0;
 };

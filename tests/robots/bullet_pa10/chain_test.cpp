@@ -120,7 +120,7 @@ TEST(Chain, BulletMultibodyMatchesTheChain) {
   // The btMultiBody (COM frames, principal axes, Bullet's joint conventions) must put every
   // body where the chain's own forward kinematics does.
   for (const std::string& file : {kModels + "/pa10_7c.urdf", kModels + "/pa10_6c.urdf",
-                                 test::data_dir() + "/test_arm.urdf"}) {
+                                  test::data_dir() + "/test_arm.urdf"}) {
     const Chain c = Chain::from_file(file, "tip", "tip");
     WorldOptions wo;
     Rng rng(3);
@@ -299,25 +299,32 @@ TEST(Ik, OutOfReachIsNotOk) {
   EXPECT_GT(r.position_error_m, 0.5);
 }
 
-TEST(JointTrajectory, KeepsVelocityLimitsAndEndsExactly) {
-  Eigen::VectorXd q0(3), q1(3), vmax(3);
+TEST(JointTrajectory, PassesItsWaypointsWithinVelocityLimitsAndEndsExactly) {
+  Eigen::VectorXd q0(3), q1(3), q2(3), vmax(3), weights(3);
   q0 << 0, 1, -1;
-  q1 << 0.5, 0.8, 1;
+  q1 << 0.5, 0.8, 0;
+  q2 << 0.6, 0.8, 1;
   vmax << 1, 0.5, 2;
+  weights << 1, 1, 1;
   const double dt = 0.002;
-  const JointTrajectory t(q0, q1, vmax, 0.5, 100, dt);
+  const JointTrajectory t({q0, q1, q2}, weights, vmax, 0.5, 100, dt);
   ASSERT_GT(t.steps(), 0);
   Eigen::VectorXd q, qd, prev = q0;
+  double closest_to_q1 = 1e9;
   for (int k = 1; k <= t.steps(); ++k) {
     t.at(k, q, qd);
     for (int j = 0; j < 3; ++j) {
-      EXPECT_LE(std::abs(qd[j]), 0.5 * vmax[j] + 1e-12);
-      EXPECT_LE(std::abs(q[j] - prev[j]) / dt, 0.5 * vmax[j] + 1e-9);
+      EXPECT_LE(std::abs(qd[j]), 0.5 * vmax[j] + 1e-9) << "step " << k;
+      EXPECT_LE(std::abs(q[j] - prev[j]) / dt, 0.5 * vmax[j] + 1e-9) << "step " << k;
     }
+    closest_to_q1 = std::min(closest_to_q1, (q - q1).norm());
     prev = q;
   }
-  EXPECT_TRUE(q.isApprox(q1, 1e-15));
+  EXPECT_TRUE(q.isApprox(q2, 1e-15));
   EXPECT_EQ(qd.norm(), 0);
+  EXPECT_LT(closest_to_q1, 0.01);  // the path goes through the middle waypoint
+  // no motion: no time
+  EXPECT_EQ(JointTrajectory({q0, q0}, weights, vmax, 0.5, 100, dt).steps(), 0);
 }
 
 }  // namespace

@@ -256,7 +256,10 @@ TEST(BulletPa10, OutOfReachIsUnreachableAndDoesNotMove) {
     EXPECT_EQ(m.status, MoveStatus::Unreachable) << mode;
     EXPECT_CONTAINS(m.message, "no joint solution");
     EXPECT_EQ(r.joints(), q);
-    EXPECT_EQ(m.ik_iterations, 100);
+    // the waypoint chain stops a step behind the line; the goal alone is tried from here and
+    // from home, each within ik.max_iterations
+    EXPECT_GT(m.ik_iterations, 0);
+    EXPECT_LE(m.ik_iterations, 3 * 100);
     // and the arm still moves afterwards
     EXPECT_EQ(r.move_by(Vec3(20, 0, 0)).status, MoveStatus::Reached);
   }
