@@ -189,6 +189,14 @@ void add_track_command(CLI::App& app, Runner& runner) {
                 "print {mean_error_mm, p95_error_mm, mean_J, db_hit_rate, loop_hz, cycle_ms}");
   cmd->add_option("--report", o->report, "folder for the figure and trace (default: report.dir)");
   cmd->add_flag("--no-report", o->no_report, "write no figure");
+  cmd->add_option("--save-frames", o->run.save_frames_dir,
+                  "write both camera streams as PNG sequences into DIR (a_%06d.png, b_...); "
+                  "replay them with `vision: {plugin: captured, sources: [DIR/a_%06d.png, ...]}`");
+  cmd->add_option("--record", o->run.record_dir,
+                  "write both camera streams as MJPEG videos into DIR (a.avi, b.avi)");
+  cmd->add_flag("--view", o->run.view,
+                "live window: both cameras, the grid, the detections and J (skipped with a "
+                "message where there is no display)");
   cmd->callback([&runner, o] {
     runner = [o] {
       auto setup = load_setup(o->config);

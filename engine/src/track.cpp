@@ -1,6 +1,8 @@
 #include <calfree/engine/progress.hpp>
 #include <calfree/engine/runs.hpp>
 #include <calfree/scene.hpp>
+#include <calfree/vision/live_view.hpp>
+#include <calfree/vision/recorder.hpp>
 
 #include <algorithm>
 #include <chrono>
@@ -93,6 +95,16 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
   Trajectory path(p);
   const Grid grid(setup.rig());
 
+  // what people at the robot see: recordings and the live window (skipped without a display)
+  std::unique_ptr<vision::Recorder> frames, video;
+  if (!options.save_frames_dir.empty())
+    frames = std::make_unique<vision::Recorder>(options.save_frames_dir, vision::RecordFormat::Png);
+  if (!options.record_dir.empty())
+    video = std::make_unique<vision::Recorder>(options.record_dir, vision::RecordFormat::Video,
+                                               p.number("rate_hz"));
+  std::unique_ptr<vision::LiveView> view;
+  if (options.view) view = std::make_unique<vision::LiveView>(setup.rig());
+
   robot.home();
   const Vec3 home_tip = robot.state().tip_mm;
   const bool go_home_when_lost = p.text("on_lost") == "home";
@@ -108,6 +120,9 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
     if (scene) scene->set_target(path.at(t, period));
     const auto c0 = std::chrono::steady_clock::now();
     const Observation obs = session.vision->observe();
+    if (frames) frames->write(*session.vision);
+    if (video) video->write(*session.vision);
+    if (view && view->active() && !view->show(*session.vision, obs)) view.reset();  // closed
     const RobotState state = robot.state();
     TrackSample sample;
     sample.time_s = state.time_s - t0;

@@ -20,10 +20,13 @@ const std::string kBin = CALFREE_BIN;
 const std::filesystem::path kDir = std::filesystem::path(TEST_TMP);
 
 std::string config(const std::string& name, const std::string& robot) {
-  return write_file(kDir / name, "include: " + std::string(CALFREE_CONFIGS) + "/sim.yaml\n"
-                                 "robot: {plugin: " + robot + "}\n"
-                                 "vision: {plugin: projected}\n"
-                                 "pretrain: {vision: '', batch: 25}\n");
+  return write_file(kDir / name, "include: " + std::string(CALFREE_CONFIGS) +
+                                     "/sim.yaml\n"
+                                     "robot: {plugin: " +
+                                     robot +
+                                     "}\n"
+                                     "vision: {plugin: projected}\n"
+                                     "pretrain: {vision: '', batch: 25}\n");
 }
 
 std::string db(const std::string& name) {
@@ -110,8 +113,10 @@ TEST(Track, FollowsTheBallOnTheRenderedCameras) {
   const auto p = db("track.db");
   ASSERT_EQ(run(kBin + " pretrain -c " + cfg + " -n 1500 --no-report --db " + p).status, 0);
   const auto out = (kDir / "track_report").string();
+  const auto frames = (kDir / "track_frames").string();
+  std::filesystem::remove_all(frames);
   const auto r = run(kBin + " track -c " + cfg + " --set vision.plugin=rendered -d 4 --json --db " +
-                     p + " --report " + out);
+                     p + " --report " + out + " --save-frames " + frames);
   ASSERT_EQ(r.status, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_NEAR(j["loop_hz"].get<double>(), 100, 1);
@@ -119,6 +124,9 @@ TEST(Track, FollowsTheBallOnTheRenderedCameras) {
   EXPECT_LT(j["mean_error_mm"].get<double>(), 150);  // it follows the ball (it starts 300 away)
   EXPECT_TRUE(std::filesystem::exists(out + "/tracking.png"));
   EXPECT_TRUE(std::filesystem::exists(out + "/track.csv"));
+  // what the cameras saw, one PNG per camera and cycle
+  EXPECT_TRUE(std::filesystem::exists(frames + "/a_000000.png"));
+  EXPECT_TRUE(std::filesystem::exists(frames + "/b_000399.png"));
 }
 
 TEST(Database, ForeignFileIsRefusedAndKept) {

@@ -87,6 +87,9 @@ struct TrackOptions {
   std::optional<double> duration_s;  // default: track.duration_s
   std::string db_path;               // default: database.path
   bool quiet = false;
+  std::string save_frames_dir;  // both camera streams as PNG sequences (DIR/a_%06d.png, b_...)
+  std::string record_dir;       // both camera streams as MJPEG videos (DIR/a.avi, b.avi)
+  bool view = false;            // live window with both cameras, the grid, detections and J
 };
 
 struct TrackSample {
