@@ -10,6 +10,7 @@
 #include <map>
 #include <random>
 #include <sstream>
+#include <stdexcept>
 
 #ifndef CALFREE_MODELS_REL
 #define CALFREE_MODELS_REL "../../../share/calfree/models"
@@ -589,6 +590,7 @@ void BulletPa10::stop() {
   stream_ik_pending_ = false;
   q_cmd_ = q_;
   v_cmd_ = Eigen::VectorXd::Zero(q_.size());
+  if (!physics_) qd_ = v_cmd_;  // kinematic: stops at once; full: the motors brake
 }
 
 void BulletPa10::do_set_goal(const Vec3& tip_mm) {
@@ -666,9 +668,19 @@ void BulletPa10::stream_step() {
 }
 
 void BulletPa10::advance(double dt_s) {
+  if (std::isnan(dt_s) || std::isinf(dt_s))
+    throw std::invalid_argument("advance: time step is not finite");
   if (!(dt_s > 0) || !fault_.empty()) return;
   pending_s_ += dt_s;
   while (pending_s_ >= dt_ * (1 - 1e-9)) {
+    if (!physics_ && !streaming_) {
+      // kinematic and at rest: nothing moves but the clock (and the target with it)
+      const double steps = std::floor(pending_s_ / dt_ + 1e-9);
+      time_s_ += steps * dt_;
+      pending_s_ -= steps * dt_;
+      update_target();
+      break;
+    }
     pending_s_ -= dt_;
     stream_step();
     if (!step_once()) return;

@@ -12,6 +12,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <thread>
 
 namespace calfree::bullet_pa10 {
@@ -375,6 +376,22 @@ TEST(BulletPa10, NewestStreamedGoalWinsAndStopHolds) {
   EXPECT_EQ(r.state().tip_mm, held);
   EXPECT_FALSE(r.state().moving);
   r.stop();  // any number of times
+}
+
+TEST(BulletPa10, AdvanceLetsRobotTimePass) {
+  for (const std::string& mode : kModes) {
+    BulletPa10 r(make_params({{"dynamics", mode}}));
+    const Vec3 tip = r.state().tip_mm;
+    for (int i = 0; i < 10; ++i) r.advance(1.0 / 30);       // a control period of 33.3 ms
+    EXPECT_NEAR(r.state().time_s, 1.0 / 3, 0.002) << mode;  // whole 2 ms steps
+    EXPECT_LT((r.state().tip_mm - tip).norm(), 0.05) << mode << ": the arm holds still";
+    EXPECT_THROW(r.advance(std::numeric_limits<double>::infinity()), std::invalid_argument);
+    r.advance(-1);  // no time
+    EXPECT_NEAR(r.state().time_s, 1.0 / 3, 0.002);
+  }
+  BulletPa10 k(make_params({{"dynamics", std::string("kinematic")}}));
+  k.advance(3600);  // an hour at rest passes at once
+  EXPECT_NEAR(k.state().time_s, 3600, 1e-6);
 }
 
 TEST(BulletPa10, StreamingIntoTheTableStops) {
