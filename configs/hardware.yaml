@@ -26,6 +26,9 @@ vision:
   sources:
     - http://127.0.0.1:8090/camera/0.mjpg
     - http://127.0.0.1:8090/camera/1.mjpg
+  # network cameras buffer every frame sent while nobody looked (a long move: seconds of them);
+  # drain all of them, or the observation after the move shows the arm before it
+  drain_max_frames: 1000
 pretrain:
   # sim.yaml pretrains through `projected`, which needs a simulated scene; on the arm every
   # episode sees through the cameras above. One arm: one worker (-t 1).

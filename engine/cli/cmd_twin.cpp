@@ -57,6 +57,7 @@ void add_twin_command(CLI::App& app, Runner& runner) {
     std::string serial_link;
     std::string http = "127.0.0.1:8090";
     bool no_http = false;
+    bool no_camera_sync = false;
     double fps = 25;
     std::string target;
     bool target_on_home = false;
@@ -78,6 +79,10 @@ void add_twin_command(CLI::App& app, Runner& runner) {
                   "HOST:PORT of the camera server; loopback unless told otherwise")
       ->capture_default_str();
   cmd->add_flag("--no-http", opts->no_http, "serve no cameras (serial device only)");
+  cmd->add_flag("--no-camera-sync", opts->no_camera_sync,
+                "reply to a move at once; by default a move's reply waits until both cameras have "
+                "published a frame rendered after it (up to 2 frames), as a real arm reports done "
+                "once settled, so no observation after the reply shows the arm before the move");
   cmd->add_option("--fps", opts->fps, "camera frames per second")
       ->check(CLI::Range(0.1, 200.0))
       ->capture_default_str();
@@ -154,6 +159,7 @@ void add_twin_command(CLI::App& app, Runner& runner) {
       to.mjpeg.host = http.first;
       to.mjpeg.port = http.second;
       to.mjpeg.fps = opts->fps;
+      to.camera_sync = !opts->no_camera_sync;
       twin::DeviceOptions& dopt = to.device;
       dopt.name = "calfree twin (" + setup->plugin("robot").name + ")";
       dopt.faults = opts->faults;

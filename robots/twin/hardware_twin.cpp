@@ -28,6 +28,12 @@ HardwareTwin::HardwareTwin(Robot& robot, Vision* vision, TwinOptions options)
     if (!vision_->last_images(pair_))
       throw std::invalid_argument("twin: the vision renders no images");
   }
+  if (options.http && options.camera_sync) {
+    const double wait_s = 2.0 / options.mjpeg.fps + 1.0;  // a round, plus a loaded machine
+    options.device.after_motion = [this, wait_s] {
+      if (server_) server_->wait_fresh_frames(wait_s);
+    };
+  }
   device_ = std::make_unique<SerialDevice>(robot_, link_.release_master(), options.device);
   if (!options.http) return;
   options.mjpeg.cameras = 2;

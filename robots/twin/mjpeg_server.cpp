@@ -152,6 +152,10 @@ void MjpegServer::produce(std::stop_token st) {
   auto next = clock::now();
   const std::vector<int> params{cv::IMWRITE_JPEG_QUALITY, std::clamp(opt_.jpeg_quality, 0, 100)};
   while (!st.stop_requested() && !stopping_) {
+    {
+      std::lock_guard lock(mu_);
+      ++rounds_started_;
+    }
     for (int i = 0; i < opt_.cameras; ++i) {
       cv::Mat img;
       try {
@@ -169,12 +173,25 @@ void MjpegServer::produce(std::stop_token st) {
       }
       ++produced_;
     }
+    {
+      std::lock_guard lock(mu_);
+      ++rounds_done_;
+    }
     cv_.notify_all();
     next += period;
     const auto now = clock::now();
     if (next < now) next = now;  // a slow source: do not try to catch up
     std::this_thread::sleep_until(next);
   }
+}
+
+bool MjpegServer::wait_fresh_frames(double timeout_s) {
+  std::unique_lock lock(mu_);
+  // a round under way may have begun before the call: the one after it is fresh
+  const std::uint64_t want = rounds_started_ + 1;
+  const bool done = cv_.wait_for(lock, std::chrono::duration<double>(timeout_s),
+                                 [&] { return stopping_ || rounds_done_ >= want; });
+  return done && !stopping_;
 }
 
 std::shared_ptr<const std::vector<std::uint8_t>> MjpegServer::wait_frame(int index,

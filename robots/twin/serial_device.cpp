@@ -352,6 +352,7 @@ Frame SerialDevice::execute_motion(const Frame& f) {
       r = robot_.move_by(m->mm - robot_.state().tip_mm);
     }
   }
+  if (opt_.after_motion) opt_.after_motion();
   switch (r.status) {
     case MoveStatus::Reached:
     case MoveStatus::Clamped: {

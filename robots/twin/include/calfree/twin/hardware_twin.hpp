@@ -27,6 +27,12 @@ struct TwinOptions {
   bool http = true;         // serve the cameras
   MjpegOptions mjpeg;       // cameras is always 2
   DeviceOptions device;
+  // Motion replies wait until both cameras have published a frame rendered after the move (up
+  // to 2 frame periods), as a real arm reports done once settled while its cameras stream: an
+  // observation right after the reply cannot show the arm before the move. Off: replies come at
+  // once, and a frame rendered before the move may still be on its way (measured: 1 in 40
+  // observations after a home at 25 fps; bench/robots/serial/hardware_figures).
+  bool camera_sync = true;
 };
 
 class HardwareTwin {

@@ -59,6 +59,9 @@ class MjpegServer {
   std::string stream_url(int index) const;
   std::string snapshot_url(int index) const;
   std::uint64_t frames_produced() const { return produced_.load(); }
+  // Waits until every camera has published a frame whose production began after this call (the
+  // next full round of the producer); false on timeout or when stopping.
+  bool wait_fresh_frames(double timeout_s);
   std::uint64_t frames_sent() const { return sent_.load(); }
 
  private:
@@ -78,6 +81,7 @@ class MjpegServer {
   std::mutex mu_;
   std::condition_variable cv_;
   std::vector<Slot> slots_;
+  std::uint64_t rounds_started_ = 0, rounds_done_ = 0;  // producer rounds (all cameras), under mu_
   std::atomic<bool> stopping_{false};
   std::atomic<std::uint64_t> produced_{0}, sent_{0};
   std::jthread producer_, listener_;

@@ -52,6 +52,10 @@ struct DeviceOptions {
   // robot's result and robot_mutex() held, before the reply is sent: what the world does when
   // the arm is home (the twin's --target-on-home puts the target ball somewhere new).
   std::function<void(const MoveResult&)> after_home;
+  // Called after every waited motion (relative, absolute, home; not streamed goals) the robot
+  // executed, without robot_mutex(), before the reply is sent: HardwareTwin waits here until its
+  // cameras have published a frame of the arm after the move.
+  std::function<void()> after_motion;
 };
 
 class SerialDevice {
