@@ -280,4 +280,40 @@ INSTANTIATE_TEST_SUITE_P(
                       FaultCase{"StalledReplies", {"--stall-after", "5"}, "no valid reply"}),
     [](const ::testing::TestParamInfo<FaultCase>& i) { return std::string(i.param.name); });
 
+// Disabled until the engine stops its jobs at a robot fault (today pretrain runs the remaining
+// episodes against the faulted robot, records them as done and exits 0; track runs its cycles to
+// the end and exits 0). Wanted: the run ends at the fault with exit 1 and the driver's reason;
+// pretrain commits the episodes before the faulted one and records only those as done, so
+// --resume redoes the rest once the arm is fixed.
+TEST(Hardware, DISABLED_PretrainStopsAtARobotFault) {
+  const auto dir = test_dir();
+  // the line dies during the second episode (the first, to the ball of home #1, takes fewer
+  // than 150 moves)
+  Twin twin(dir, {"--target-on-home", "--disconnect-after", "150"});
+  ASSERT_TRUE(twin.ready()) << twin.why_not();
+  const std::string db = (dir / "online.db").string();
+  const Result r = run_for(twin.hardware("pretrain", db) +
+                               std::vector<std::string>{"--threads", "1", "-n", "5", "--no-report"},
+                           dir, kPretrainTimeout);
+  EXPECT_FALSE(r.timed_out) << describe(r);
+  EXPECT_EQ(r.status, 1) << describe(r);
+  EXPECT_THAT(r.out + r.err, HasSubstr("robot fault")) << describe(r);
+  const json s = db_stats(dir, db);
+  EXPECT_GT(s["cells"].get<int>(), 0);
+  EXPECT_LT(std::stoi(s["meta"]["episodes_done"].get<std::string>()), 5);
+}
+
+TEST(Hardware, DISABLED_TrackStopsAtARobotFault) {
+  const auto dir = test_dir();
+  const std::string db = seeded_db(dir);
+  Twin twin(dir, {"--fault-after", "20"});
+  ASSERT_TRUE(twin.ready()) << twin.why_not();
+  const Result r = run_for(
+      twin.hardware("track", db) + std::vector<std::string>{"--duration", "3", "--no-report"}, dir,
+      kTrackTimeout);
+  EXPECT_FALSE(r.timed_out) << describe(r);
+  EXPECT_EQ(r.status, 1) << describe(r);
+  EXPECT_THAT(r.out + r.err, HasSubstr("robot fault")) << describe(r);
+}
+
 }  // namespace
