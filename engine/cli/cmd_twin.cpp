@@ -10,8 +10,9 @@
 // from home, every time the device executes a home command: on hardware, pretraining leaves the
 // target to the world, and this is the twin's world (one target per episode, as the paper's
 // Fig. 7 establishes the database). Fault injection flags (--drop-every, --corrupt-every, ...)
-// make the device misbehave for tests. Runs until SIGINT/SIGTERM or --duration; removes the symlink
-// on the way out.
+// make the device misbehave for tests. A move's reply waits for a camera frame of the arm after
+// the move (--no-camera-sync: at once), so an observation after the reply is never stale. Runs
+// until SIGINT/SIGTERM or --duration; removes the symlink on the way out.
 #include "commands.hpp"
 
 #include <calfree/engine/episode.hpp>
@@ -75,8 +76,10 @@ void add_twin_command(CLI::App& app, Runner& runner) {
   cmd->add_option("--serial-link", opts->serial_link,
                   "path of the symlink to the pseudo-terminal (the driver's robot.port)")
       ->required();
-  cmd->add_option("--http", opts->http,
-                  "HOST:PORT of the camera server; loopback unless told otherwise")
+  cmd->add_option(
+         "--http", opts->http,
+         "HOST:PORT of the camera server (port 0: any free port, printed); loopback unless "
+         "told otherwise")
       ->capture_default_str();
   cmd->add_flag("--no-http", opts->no_http, "serve no cameras (serial device only)");
   cmd->add_flag("--no-camera-sync", opts->no_camera_sync,
