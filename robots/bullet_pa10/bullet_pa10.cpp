@@ -668,7 +668,7 @@ void BulletPa10::stream_step() {
 }
 
 void BulletPa10::advance(double dt_s) {
-  if (std::isnan(dt_s) || std::isinf(dt_s))
+  if (!std::isfinite(dt_s))
     throw std::invalid_argument("advance: time step is not finite");
   if (!(dt_s > 0) || !fault_.empty()) return;
   pending_s_ += dt_s;
