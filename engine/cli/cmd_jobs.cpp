@@ -93,6 +93,13 @@ void add_pretrain_command(CLI::App& app, Runner& runner) {
             static_cast<long long>(s.failed),
             s.interrupted ? " (interrupted: continue with --resume)" : "");
       }
+      if (!s.fault.empty()) {
+        std::fprintf(stderr,
+                     "calfree: robot fault: %s; pretraining stopped after %lld episodes, "
+                     "all committed\n",
+                     s.fault.c_str(), static_cast<long long>(s.done));
+        return 1;
+      }
       return s.interrupted ? 130 : 0;
     };
   });
@@ -222,6 +229,11 @@ void add_track_command(CLI::App& app, Runner& runner) {
             "J %.1f px; database hits %.1f%%; %.3f ms compute per cycle\n",
             static_cast<long long>(s.cycles), s.loop_hz, s.mean_error_mm, s.p95_error_mm, s.mean_J,
             100 * s.db_hit_rate, s.cycle_ms);
+      }
+      if (!s.fault.empty()) {
+        std::fprintf(stderr, "calfree: robot fault: %s; tracking stopped after %lld cycles\n",
+                     s.fault.c_str(), static_cast<long long>(s.cycles));
+        return 1;
       }
       return 0;
     };

@@ -48,6 +48,7 @@ EpisodeRun run_episode(const Setup& setup, Session& session, const Database& db,
     run.result.message = e.what();
   }
   robot.stop();
+  run.robot_fault = robot.state().fault;
   run.result.moves = env.moves();
   run.result.observations = env.observations();
   if (std::isnan(run.result.tip_error_mm))

@@ -122,7 +122,7 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
   std::int64_t done = done_before;
   std::vector<std::optional<EpisodeRun>> examples(3);  // hit, neighbour, cold
 
-  while (done < target && !stop.load()) {
+  while (done < target && !stop.load() && sum.fault.empty()) {
     // batches are aligned to the start of the run, whatever the interruptions
     const std::int64_t end = std::min(target, run_start + ((done - run_start) / batch + 1) * batch);
     std::vector<EpisodeRun> runs(static_cast<std::size_t>(end - done));
@@ -146,9 +146,17 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
     std::set<Key> touched;
     BatchStats b;
     double moves = 0;
+    std::int64_t merged_end = end;
     for (std::size_t k = 0; k < runs.size(); ++k) {
       EpisodeRun& r = runs[k];
       const std::int64_t index = first + static_cast<std::int64_t>(k);
+      if (!r.robot_fault.empty()) {
+        // a faulted robot sends nothing more: keep what came before, record where it stopped
+        sum.fault = r.robot_fault;
+        merged_end = index;
+        runs.resize(k);
+        break;
+      }
       for (const auto& sample : r.result.samples) {
         db.add(sample, index);
         touched.insert(sample.key);
@@ -175,8 +183,8 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
     }
     std::vector<std::pair<Key, Cell>> cells;
     for (const Key& k : touched) cells.emplace_back(k, *db.find(k));
-    file.commit_cells(cells, {{"episodes_done", std::to_string(end)}});
-    done = end;
+    file.commit_cells(cells, {{"episodes_done", std::to_string(merged_end)}});
+    done = merged_end;
     b.end = done;
     b.mean_moves = runs.empty() ? 0 : moves / static_cast<double>(runs.size());
     b.cells = static_cast<std::int64_t>(db.size());

@@ -124,6 +124,10 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
     if (video) video->write(*session.vision);
     if (view && view->active() && !view->show(*session.vision, obs)) view.reset();  // closed
     const RobotState state = robot.state();
+    if (!state.fault.empty()) {
+      s.fault = state.fault;  // a faulted robot takes no more goals
+      break;
+    }
     TrackSample sample;
     sample.time_s = state.time_s - t0;
     sample.tip_mm = state.tip_mm;
@@ -173,7 +177,7 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
   robot.stop();
   progress.update(cycles);
   progress.finish();
-  s.cycles = cycles;
+  s.cycles = static_cast<std::int64_t>(s.samples.size());
   const double robot_time = robot.state().time_s - t0;
   s.loop_hz = robot_time > 0 ? static_cast<double>(cycles) / robot_time : 0;
   s.cycle_ms = percentile(compute_ms, 0.5);

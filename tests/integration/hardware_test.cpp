@@ -285,7 +285,7 @@ INSTANTIATE_TEST_SUITE_P(
 // the end and exits 0). Wanted: the run ends at the fault with exit 1 and the driver's reason;
 // pretrain commits the episodes before the faulted one and records only those as done, so
 // --resume redoes the rest once the arm is fixed.
-TEST(Hardware, DISABLED_PretrainStopsAtARobotFault) {
+TEST(Hardware, PretrainStopsAtARobotFault) {
   const auto dir = test_dir();
   // the line dies during the second episode (the first, to the ball of home #1, takes fewer
   // than 150 moves)
@@ -303,7 +303,7 @@ TEST(Hardware, DISABLED_PretrainStopsAtARobotFault) {
   EXPECT_LT(std::stoi(s["meta"]["episodes_done"].get<std::string>()), 5);
 }
 
-TEST(Hardware, DISABLED_TrackStopsAtARobotFault) {
+TEST(Hardware, TrackStopsAtARobotFault) {
   const auto dir = test_dir();
   const std::string db = seeded_db(dir);
   Twin twin(dir, {"--fault-after", "20"});
