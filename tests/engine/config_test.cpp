@@ -27,8 +27,13 @@ calfree::Schema schema() {
           param::required(param::text("port", "", "serial device"))};
 }
 
+// Each test writes into a folder of its own: ctest runs the tests of this file in parallel.
+std::filesystem::path test_dir() {
+  return kDir / ::testing::UnitTest::GetInstance()->current_test_info()->name();
+}
+
 std::string error_of(const std::string& yaml, const std::vector<std::string>& sets = {}) {
-  const auto file = calfree::test::write_file(kDir / "c.yaml", yaml);
+  const auto file = calfree::test::write_file(test_dir() / "c.yaml", yaml);
   try {
     Config::load_file(file, sets).section("robot", schema(), {"plugin"});
   } catch (const ConfigError& e) {
@@ -38,8 +43,8 @@ std::string error_of(const std::string& yaml, const std::vector<std::string>& se
 }
 
 TEST(Config, ValidSectionFillsDefaults) {
-  const auto file =
-      calfree::test::write_file(kDir / "ok.yaml", "robot:\n  plugin: x\n  port: /dev/ttyS0\n");
+  const auto file = calfree::test::write_file(test_dir() / "ok.yaml",
+                                              "robot:\n  plugin: x\n  port: /dev/ttyS0\n");
   const auto p = Config::load_file(file).section("robot", schema(), {"plugin"});
   EXPECT_EQ(p.text("port"), "/dev/ttyS0");
   EXPECT_DOUBLE_EQ(p.number("speed_mm_s"), 100);
@@ -84,33 +89,34 @@ TEST(Config, MissingRequiredKeyPointsAtSection) {
 }
 
 TEST(Config, YamlSyntaxErrorHasLocation) {
-  EXPECT_THAT(error_of("robot:\n  port: [a, b\n"), MatchesRegex(".*c.yaml:[0-9]+:[0-9]+: YAML error.*"));
+  EXPECT_THAT(error_of("robot:\n  port: [a, b\n"),
+              MatchesRegex(".*c.yaml:[0-9]+:[0-9]+: YAML error.*"));
 }
 
 TEST(Config, IncludeAndOverride) {
-  calfree::test::write_file(kDir / "base.yaml",
+  calfree::test::write_file(test_dir() / "base.yaml",
                             "robot:\n  plugin: x\n  port: /dev/a\n  count: 2\n  limits:\n    "
                             "max_mm: 10\n");
-  const auto file = calfree::test::write_file(kDir / "top.yaml",
+  const auto file = calfree::test::write_file(test_dir() / "top.yaml",
                                               "include: base.yaml\nrobot:\n  count: 4\n");
-  const auto p = Config::load_file(file, {"robot.limits.max_mm=20"})
-                     .section("robot", schema(), {"plugin"});
-  EXPECT_EQ(p.text("port"), "/dev/a");          // from the include
-  EXPECT_EQ(p.integer("count"), 4);             // overridden by the including file
+  const auto p =
+      Config::load_file(file, {"robot.limits.max_mm=20"}).section("robot", schema(), {"plugin"});
+  EXPECT_EQ(p.text("port"), "/dev/a");              // from the include
+  EXPECT_EQ(p.integer("count"), 4);                 // overridden by the including file
   EXPECT_DOUBLE_EQ(p.number("limits.max_mm"), 20);  // overridden by --set
   EXPECT_EQ(p.where("limits.max_mm"), "--set robot.limits.max_mm");
   EXPECT_THAT(p.where("port"), HasSubstr("base.yaml:3:"));
 }
 
 TEST(Config, ChangingThePluginDropsIncludedKeys) {
-  calfree::test::write_file(kDir / "sim.yaml", "robot:\n  plugin: sim\n  model: pa10\n");
+  calfree::test::write_file(test_dir() / "sim.yaml", "robot:\n  plugin: sim\n  model: pa10\n");
   const auto file = calfree::test::write_file(
-      kDir / "hw.yaml", "include: sim.yaml\nrobot:\n  plugin: x\n  port: /dev/b\n");
+      test_dir() / "hw.yaml", "include: sim.yaml\nrobot:\n  plugin: x\n  port: /dev/b\n");
   const auto c = Config::load_file(file);
   EXPECT_EQ(c.find("robot.model"), nullptr);
   EXPECT_EQ(c.section("robot", schema(), {"plugin"}).text("port"), "/dev/b");
   // the same through --set
-  const auto c2 = Config::load_file((kDir / "sim.yaml").string(), {"robot.plugin=x"});
+  const auto c2 = Config::load_file((test_dir() / "sim.yaml").string(), {"robot.plugin=x"});
   EXPECT_EQ(c2.find("robot.model"), nullptr);
 }
 
@@ -118,12 +124,12 @@ TEST(Config, BadSetAndIncludeCycle) {
   EXPECT_THAT(error_of("robot:\n  port: a\n", {"nonsense"}), HasSubstr("expected KEY=VALUE"));
   EXPECT_THAT(error_of("robot:\n  port: a\n", {"robot.count=x"}),
               HasSubstr("--set robot.count: robot.count: expected an integer"));
-  calfree::test::write_file(kDir / "loop_a.yaml", "include: loop_b.yaml\n");
-  calfree::test::write_file(kDir / "loop_b.yaml", "include: loop_a.yaml\n");
+  calfree::test::write_file(test_dir() / "loop_a.yaml", "include: loop_b.yaml\n");
+  calfree::test::write_file(test_dir() / "loop_b.yaml", "include: loop_a.yaml\n");
   EXPECT_THROW(
       {
         try {
-          Config::load_file((kDir / "loop_a.yaml").string());
+          Config::load_file((test_dir() / "loop_a.yaml").string());
         } catch (const ConfigError& e) {
           EXPECT_THAT(e.what(), HasSubstr("include cycle"));
           throw;
@@ -134,7 +140,7 @@ TEST(Config, BadSetAndIncludeCycle) {
 
 TEST(Config, MissingFile) {
   try {
-    Config::load_file((kDir / "nope.yaml").string());
+    Config::load_file((test_dir() / "nope.yaml").string());
     FAIL() << "no error";
   } catch (const ConfigError& e) {
     EXPECT_THAT(e.what(), HasSubstr("nope.yaml: cannot open config"));
