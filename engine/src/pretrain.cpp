@@ -26,37 +26,55 @@ DatabaseFile open_database(const Setup& setup, const std::string& path) {
 
 namespace {
 
-// One Session per worker thread, made on first use in that thread; pretrain.vision may put
-// another vision plugin in place of the config's.
+// A plugin put in place of the one a config section names, with its adapted parameters.
+struct Override {
+  const PluginInfo* plugin = nullptr;
+  Params params;
+};
+
+// One Session per worker thread, made on first use in that thread, with the vision and learner
+// replaced where an override is given (pretrain.vision; evaluation's database_only).
 class SessionPool {
  public:
-  explicit SessionPool(const Setup& setup) : setup_(setup) {
-    const std::string name = setup.params("pretrain").text("vision");
-    if (!name.empty() && name != setup.plugin("vision").name) {
-      vision_ = &setup.plugins().require(PluginKind::Vision, name,
-                                         setup.params("pretrain").where("vision"));
-      vision_params_ = adapt_params(setup, "vision", *vision_);
-    }
-  }
+  SessionPool(const Setup& setup, Override vision, Override learner = {})
+      : setup_(setup), vision_(std::move(vision)), learner_(std::move(learner)) {}
   Session& local() {
     auto& slot = sessions_.local();
     if (!slot) {
       slot = std::make_unique<Session>(setup_.make_session());
-      if (vision_) {
+      if (vision_.plugin) {
         slot->vision.reset();
-        slot->vision = setup_.plugins().make_vision(*vision_, vision_params_,
+        slot->vision = setup_.plugins().make_vision(*vision_.plugin, vision_.params,
                                                     VisionContext{setup_.rig(), *slot->robot});
       }
+      if (learner_.plugin)
+        slot->learner = setup_.plugins().make_learner(*learner_.plugin, learner_.params);
     }
     return *slot;
   }
 
  private:
   const Setup& setup_;
-  const PluginInfo* vision_ = nullptr;
-  Params vision_params_;
+  Override vision_, learner_;
   tbb::enumerable_thread_specific<std::unique_ptr<Session>> sessions_;
 };
+
+// pretrain.vision, when it names another plugin than the vision section.
+Override pretrain_vision(const Setup& setup) {
+  const std::string name = setup.params("pretrain").text("vision");
+  if (name.empty() || name == setup.plugin("vision").name) return {};
+  const PluginInfo& plugin =
+      setup.plugins().require(PluginKind::Vision, name, setup.params("pretrain").where("vision"));
+  return {&plugin, adapt_params(setup, "vision", plugin)};
+}
+
+// In simulation the engine homes the robot and places the ball; on hardware the world does (a
+// person, or the twin's --target-on-home), and the episode takes whatever the cameras see.
+std::optional<Vec3> place_target(const Setup& setup, Session& s, Rng& rng) {
+  if (!s.robot->scene()) return std::nullopt;
+  s.robot->home();
+  return sample_target(setup, *s.robot, rng);
+}
 
 std::int64_t meta_int(const DatabaseFile& f, const std::string& key, std::int64_t fallback) {
   const auto v = f.meta(key);
@@ -117,7 +135,7 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
   sum.target = target;
   cv::setNumThreads(1);  // OpenCV's own pool would fight TBB's workers
   tbb::task_arena arena(sum.threads);
-  SessionPool pool(setup);
+  SessionPool pool(setup, pretrain_vision(setup));
   Progress progress("pretrain", target - done_before, options.quiet);
   std::int64_t done = done_before;
   std::vector<std::optional<EpisodeRun>> examples(3);  // hit, neighbour, cold
@@ -132,13 +150,7 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
         const std::uint64_t index = static_cast<std::uint64_t>(first + k);
         Rng rng(episode_seed(seed, index));
         Session& s = pool.local();
-        // in simulation the engine places the ball; on hardware the world does (a person, or
-        // the twin's --target-on-home), and the episode takes whatever the cameras see
-        std::optional<Vec3> t;
-        if (s.robot->scene()) {
-          s.robot->home();
-          t = sample_target(setup, *s.robot, rng);
-        }
+        const std::optional<Vec3> t = place_target(setup, s, rng);
         runs[static_cast<std::size_t>(k)] = run_episode(setup, s, db, rng, t);
       });
     });
@@ -223,7 +235,6 @@ EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& 
   const PluginInfo* db_only = setup.plugins().find("database_only");
   if (!db_only || db_only->kind != PluginKind::Learner)
     throw ConfigError("evaluation needs the learner plugin 'database_only', which was not found");
-  const Params learner_params = adapt_params(setup, "learner", *db_only);
 
   struct Outcome {
     Vec3 target;
@@ -232,24 +243,16 @@ EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& 
   std::vector<Outcome> out(static_cast<std::size_t>(n));
   cv::setNumThreads(1);
   tbb::task_arena arena(resolve_threads(setup, options.threads));
-  tbb::enumerable_thread_specific<std::unique_ptr<Session>> sessions;
+  SessionPool pool(setup, {}, {db_only, adapt_params(setup, "learner", *db_only)});
   Progress progress("eval", n, options.quiet);
   std::atomic<std::int64_t> finished{0};
   arena.execute([&] {
     tbb::parallel_for(std::int64_t{0}, n, [&](std::int64_t i) {
-      auto& slot = sessions.local();
-      if (!slot) {
-        slot = std::make_unique<Session>(setup.make_session());
-        slot->learner = setup.plugins().make_learner(*db_only, learner_params);
-      }
+      Session& s = pool.local();
       Rng rng(episode_seed(seed, static_cast<std::uint64_t>(i)));
-      std::optional<Vec3> t;
-      if (slot->robot->scene()) {
-        slot->robot->home();
-        t = sample_target(setup, *slot->robot, rng);
-      }
+      const std::optional<Vec3> t = place_target(setup, s, rng);
       out[static_cast<std::size_t>(i)] =
-          Outcome{t.value_or(Vec3::Zero()), run_episode(setup, *slot, db, rng, t)};
+          Outcome{t.value_or(Vec3::Zero()), run_episode(setup, s, db, rng, t)};
       ++finished;
     });
   });
