@@ -4,7 +4,8 @@ project(calfree VERSION 0.1.0 DESCRIPTION "Calibration-free hand-eye robot contr
 
 option(CALFREE_BUILD_TESTS "Build the test suite" ON)
 option(CALFREE_BUILD_BENCHMARKS "Build the benchmarks" ON)
-option(CALFREE_SANITIZE "Build with sanitizers: address (ASan+UBSan) or thread (TSan)" "")
+set(CALFREE_SANITIZE "" CACHE STRING "Build with sanitizers: address (ASan+UBSan) or thread (TSan)")
+set_property(CACHE CALFREE_SANITIZE PROPERTY STRINGS "" address thread)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -27,13 +28,14 @@ set(CALFREE_PLUGIN_OUTPUT_DIR "${PROJECT_BINARY_DIR}/${CALFREE_PLUGIN_SUBDIR}")
 set(CMAKE_BUILD_RPATH_USE_ORIGIN ON)
 set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 
-if(CALFREE_SANITIZE STREQUAL "address")
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
-  add_link_options(-fsanitize=address,undefined)
-elseif(CALFREE_SANITIZE STREQUAL "thread")
-  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
-  add_link_options(-fsanitize=thread)
-endif()
+# every target, plugins (dlopen'ed MODULEs) included; docs/sanitizers.md, CMakePresets.json
+include(cmake/CalfreeSanitizers.cmake)
+calfree_sanitizer_flags("${CALFREE_SANITIZE}" CALFREE_SANITIZE_COMPILE CALFREE_SANITIZE_LINK)
+add_compile_options(${CALFREE_SANITIZE_COMPILE})
+add_link_options(${CALFREE_SANITIZE_LINK})
+
+# libFuzzer targets (OFF by default; clang only): fuzz/CalfreeFuzz.cmake, docs/fuzzing.md
+include(fuzz/CalfreeFuzz.cmake)
 
 # ---- dependencies (Debian 12 packages; scripts/install-deps.sh installs them) ----
 find_package(PkgConfig REQUIRED)
@@ -71,6 +73,9 @@ endif()
 if(CALFREE_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
+if(CALFREE_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
+endif()
 
 # ---- install: program, plugins, SDK headers, libraries, CMake package ----
 include(CMakePackageConfigHelpers)
@@ -83,6 +88,6 @@ write_basic_package_version_file("${PROJECT_BINARY_DIR}/calfreeConfigVersion.cma
   COMPATIBILITY SameMinorVersion)
 install(FILES "${PROJECT_BINARY_DIR}/calfreeConfig.cmake"
               "${PROJECT_BINARY_DIR}/calfreeConfigVersion.cmake"
-              cmake/CalfreePlugin.cmake cmake/CalfreeWarnings.cmake
+              cmake/CalfreePlugin.cmake cmake/CalfreeWarnings.cmake cmake/CalfreeSanitizers.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/calfree)
 install(DIRECTORY configs/ DESTINATION ${CMAKE_INSTALL_DATADIR}/calfree/configs)

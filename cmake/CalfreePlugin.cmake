@@ -15,6 +15,13 @@ function(calfree_add_plugin name)
   if(COMMAND calfree_warnings)
     calfree_warnings(${target})
   endif()
+  # out of tree: the sanitizer of the installed calfree (calfreeConfig.cmake); in the tree the
+  # top-level CMakeLists.txt already applies it to every target
+  if(CALFREE_PLUGIN_SANITIZE AND COMMAND calfree_sanitizer_flags)
+    calfree_sanitizer_flags("${CALFREE_PLUGIN_SANITIZE}" compile link)
+    target_compile_options(${target} PRIVATE ${compile})
+    target_link_options(${target} PRIVATE ${link})
+  endif()
   if(NOT CALFREE_PLUGIN_OUTPUT_DIR)
     set(CALFREE_PLUGIN_OUTPUT_DIR "${CMAKE_CURRENT_BINARY_DIR}")
   endif()

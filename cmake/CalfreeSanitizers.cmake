@@ -1,0 +1,23 @@
+# Sanitizer flags for CALFREE_SANITIZE (docs/sanitizers.md):
+#   address  AddressSanitizer + LeakSanitizer + UndefinedBehaviorSanitizer; undefined behaviour
+#            aborts the process (-fno-sanitize-recover), so it fails the test instead of printing
+#   thread   ThreadSanitizer
+# Empty or OFF: no sanitizer. Installed with the CMake package so that calfree_add_plugin() builds
+# out-of-tree plugins with the flags of the calfree they are loaded into.
+function(calfree_sanitizer_flags mode out_compile out_link)
+  if(NOT mode)
+    set(compile "")
+    set(link "")
+  elseif(mode STREQUAL "address")
+    set(compile -fsanitize=address,undefined -fno-sanitize-recover=undefined
+                -fno-omit-frame-pointer)
+    set(link -fsanitize=address,undefined)
+  elseif(mode STREQUAL "thread")
+    set(compile -fsanitize=thread -fno-omit-frame-pointer)
+    set(link -fsanitize=thread)
+  else()
+    message(FATAL_ERROR "CALFREE_SANITIZE=${mode}: expected address, thread or empty")
+  endif()
+  set(${out_compile} "${compile}" PARENT_SCOPE)
+  set(${out_link} "${link}" PARENT_SCOPE)
+endfunction()
