@@ -76,6 +76,27 @@ std::optional<Vec3> place_target(const Setup& setup, Session& s, Rng& rng) {
   return sample_target(setup, *s.robot, rng);
 }
 
+// One pretraining or evaluation episode: place the ball, then run_episode. Whatever the plugins
+// throw while placing is the episode's failure too (a BackendError stops the job, as in
+// run_episode); bad input (ConfigError) ends the job.
+EpisodeRun place_and_run(const Setup& setup, Session& s, const Database& db, Rng& rng) {
+  std::optional<Vec3> t;
+  try {
+    t = place_target(setup, s, rng);
+  } catch (const ConfigError&) {
+    throw;
+  } catch (const std::exception& e) {
+    EpisodeRun run;
+    run.failed = true;
+    run.result.message = e.what();
+    if (dynamic_cast<const BackendError*>(&e))
+      run.robot_fault = std::string("device failure: ") + e.what();
+    spdlog::debug("episode failed: {}", run.result.message);
+    return run;
+  }
+  return run_episode(setup, s, db, rng, t);
+}
+
 std::int64_t meta_int(const DatabaseFile& f, const std::string& key, std::int64_t fallback) {
   const auto v = f.meta(key);
   if (!v) return fallback;
@@ -150,8 +171,7 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
         const std::uint64_t index = static_cast<std::uint64_t>(first + k);
         Rng rng(episode_seed(seed, index));
         Session& s = pool.local();
-        const std::optional<Vec3> t = place_target(setup, s, rng);
-        runs[static_cast<std::size_t>(k)] = run_episode(setup, s, db, rng, t);
+        runs[static_cast<std::size_t>(k)] = place_and_run(setup, s, db, rng);
       });
     });
     // merge in episode order
@@ -196,6 +216,10 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
     std::vector<std::pair<Key, Cell>> cells;
     for (const Key& k : touched) cells.emplace_back(k, *db.find(k));
     file.commit_cells(cells, {{"episodes_done", std::to_string(merged_end)}});
+    // the batch is on disk now; --log-level debug shows it (the crash-safety test reads it):
+    // K counts batches from the run's start, E = episodes_done as stored, C = cells stored
+    spdlog::debug("committed batch {} episodes {} cells {}", (first - run_start) / batch + 1,
+                  merged_end, db.size());
     done = merged_end;
     b.end = done;
     b.mean_moves = runs.empty() ? 0 : moves / static_cast<double>(runs.size());

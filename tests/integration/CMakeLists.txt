@@ -2,6 +2,7 @@
 # real `calfree twin` in the background, configs/hardware.yaml unchanged but for --set of the
 # port and the stream URLs), its faults included. The twin needs the plugins of the simulation.
 add_executable(hardware_test hardware_test.cpp)
+target_include_directories(hardware_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(hardware_test PRIVATE GTest::gtest_main GTest::gmock nlohmann_json::nlohmann_json)
 target_compile_definitions(hardware_test PRIVATE
   CALFREE_BIN="$<TARGET_FILE:calfree>"

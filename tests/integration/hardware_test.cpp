@@ -6,7 +6,7 @@
 //
 // Every wait is bounded (a command that hangs is killed and fails its test), and the twin is
 // stopped on every path (Child's destructor).
-#include "process.hpp"
+#include <support/process.hpp>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>

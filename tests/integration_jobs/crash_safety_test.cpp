@@ -1,0 +1,206 @@
+// Crash safety of pretraining (issue 8): `calfree pretrain` is killed with SIGKILL at random
+// moments (delays drawn from a fixed seed), many times. After every kill the database file must
+// open, pass SQLite's integrity check, and hold every batch the run reported committed (the
+// `committed batch K episodes E cells C` lines of --log-level debug, printed after the commit
+// returned); `--resume` then carries the run on. Each finished run must equal an uninterrupted
+// run byte for byte (`calfree db export`).
+//
+// The real plugins (Bullet PA-10, projected cameras, neighbour_spsa, SQLite), small batches.
+#include <support/process.hpp>
+
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+
+#include <csignal>
+#include <filesystem>
+#include <optional>
+#include <random>
+#include <regex>
+#include <string>
+#include <thread>
+
+namespace {
+
+namespace fs = std::filesystem;
+using calfree::test::Child;
+using calfree::test::Result;
+using calfree::test::run_for;
+
+const std::string kBin = CALFREE_BIN;
+constexpr int kKills = 24;        // SIGKILLs in all
+constexpr int kEpisodes = 400;    // per run
+constexpr double kTimeout = 120;  // any command that takes longer than this has hung
+
+// What the file says after a kill, read through the SQLite C API (not through calfree).
+struct FileState {
+  bool exists = false;
+  std::string integrity;                // PRAGMA integrity_check: "ok" when sound
+  std::optional<long long> done;        // meta episodes_done
+  std::optional<long long> run_target;  // meta episodes_target: a run is recorded
+  long long cells = -1;
+};
+
+FileState inspect(const std::string& path) {
+  FileState s;
+  s.exists = fs::exists(path);
+  if (!s.exists) return s;
+  sqlite3* db = nullptr;
+  // read-only: the next `calfree pretrain --resume` finds the file as the kill left it
+  if (sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
+    s.integrity = std::string("cannot open: ") + sqlite3_errmsg(db);
+    sqlite3_close(db);
+    return s;
+  }
+  auto query = [&](const char* sql, auto&& row) {
+    sqlite3_stmt* st = nullptr;
+    if (sqlite3_prepare_v2(db, sql, -1, &st, nullptr) != SQLITE_OK) {
+      s.integrity = std::string(sql) + ": " + sqlite3_errmsg(db);
+      return;
+    }
+    while (sqlite3_step(st) == SQLITE_ROW) row(st);
+    sqlite3_finalize(st);
+  };
+  std::string integrity;
+  query("PRAGMA integrity_check", [&](sqlite3_stmt* st) {
+    integrity += reinterpret_cast<const char*>(sqlite3_column_text(st, 0));
+  });
+  if (s.integrity.empty()) s.integrity = integrity;
+  query("SELECT key, value FROM meta WHERE key IN ('episodes_done', 'episodes_target')",
+        [&](sqlite3_stmt* st) {
+          const std::string key = reinterpret_cast<const char*>(sqlite3_column_text(st, 0));
+          const long long v = std::stoll(reinterpret_cast<const char*>(sqlite3_column_text(st, 1)));
+          (key == "episodes_done" ? s.done : s.run_target) = v;
+        });
+  query("SELECT count(*) FROM cells",
+        [&](sqlite3_stmt* st) { s.cells = sqlite3_column_int64(st, 0); });
+  sqlite3_close(db);
+  return s;
+}
+
+// The last `committed batch K episodes E cells C` line of a run's stderr.
+struct Committed {
+  int lines = 0;
+  long long episodes = -1, cells = -1;
+};
+
+Committed last_committed(const std::string& err) {
+  static const std::regex line(R"(committed batch (\d+) episodes (\d+) cells (\d+)\n)");
+  Committed c;
+  for (std::sregex_iterator it(err.begin(), err.end(), line), end; it != end; ++it) {
+    ++c.lines;
+    c.episodes = std::stoll((*it)[2]);
+    c.cells = std::stoll((*it)[3]);
+  }
+  return c;
+}
+
+class CrashSafety : public calfree::test::TempDirTest {
+ protected:
+  std::string config() {
+    return calfree::test::write_file(dir_ / "pa10.yaml",
+                                     "include: " CALFREE_CONFIGS
+                                     "/sim.yaml\n"
+                                     "robot: {plugin: bullet_pa10}\n"
+                                     "vision: {plugin: projected}\n"
+                                     "pretrain: {vision: '', batch: 10, seed: 11}\n");
+  }
+  std::vector<std::string> pretrain(const std::string& db, bool resume) {
+    std::vector<std::string> argv = {kBin, "--log-level", "debug",       "pretrain", "-c", config(),
+                                     "-t", "2",           "--no-report", "--db",     db};
+    if (resume) {
+      argv.push_back("--resume");
+    } else {
+      argv.push_back("-n");
+      argv.push_back(std::to_string(kEpisodes));
+    }
+    return argv;
+  }
+  std::string export_csv(const std::string& db) {
+    const Result r = run_for({kBin, "db", "export", db, "--csv"}, dir_, kTimeout);
+    EXPECT_EQ(r.status, 0) << r.err;
+    return r.out;
+  }
+};
+
+TEST_F(CrashSafety, KilledPretrainingKeepsEveryReportedBatchAndResumesToTheSameDatabase) {
+  const std::string reference_db = path("reference.db");
+  const Result full = run_for(pretrain(reference_db, false), dir_, kTimeout);
+  ASSERT_EQ(full.status, 0) << full.err;
+  // the uninterrupted run reports every batch: 400 episodes in batches of 10
+  const Committed all = last_committed(full.err);
+  EXPECT_EQ(all.lines, kEpisodes / 10);
+  EXPECT_EQ(all.episodes, kEpisodes);
+  const std::string reference = export_csv(reference_db);
+  ASSERT_GT(reference.size(), 1000u);
+
+  // the kill moments: drawn from a fixed seed, scaled to how long an uninterrupted run takes on
+  // this machine now (so kills land at the same stages of a run on a fast or a loaded machine)
+  std::mt19937_64 rng(20261213);
+  std::uniform_real_distribution<double> delay_s(0.0, 0.45 * full.wall_s);
+  int kills = 0, runs = 0, mid_run_kills = 0, kills_before_a_commit = 0;
+  while (kills < kKills) {
+    // one run, killed again and again until an incarnation finishes it
+    const std::string db = path("run" + std::to_string(++runs) + ".db");
+    long long done_before = 0;
+    for (int incarnation = 0;; ++incarnation) {
+      const bool resume = inspect(db).run_target.has_value();
+      const std::string tag = db + "." + std::to_string(incarnation);
+      std::optional<int> status;
+      double delay = 0;
+      {
+        Child c(pretrain(db, resume), dir_, tag + ".out", tag + ".err");
+        if (kills < kKills) {
+          delay = delay_s(rng);
+          status = c.wait_for(delay);
+          if (!status) {
+            status = c.kill(SIGKILL);
+            ++kills;
+          }
+        } else {
+          status = c.wait_for(kTimeout);
+        }
+        ASSERT_TRUE(status) << "pretraining hung: " << c.err();
+      }
+      const std::string err = calfree::test::read_text(tag + ".err");
+      const Committed reported = last_committed(err);
+      const FileState file = inspect(db);
+      SCOPED_TRACE("run " + std::to_string(runs) + ", incarnation " + std::to_string(incarnation) +
+                   (resume ? " (--resume)" : "") + ", killed after " + std::to_string(delay) +
+                   " s, exit " + std::to_string(*status) + "\nstderr:\n" + err);
+      ASSERT_TRUE(*status == 0 || *status == 128 + SIGKILL);
+      // a path is either absent or a complete database; only a kill before the file was made
+      // leaves none
+      if (!file.exists) {
+        EXPECT_EQ(reported.lines, 0);
+        continue;
+      }
+      ASSERT_EQ(file.integrity, "ok");
+      ASSERT_TRUE(file.done.has_value() || reported.lines == 0);
+      const long long done = file.done.value_or(0);
+      // every batch reported committed is in the file (later ones may be too: the kill can land
+      // between the commit and its line)
+      EXPECT_GE(done, reported.episodes);
+      EXPECT_GE(file.cells, reported.cells);
+      EXPECT_GE(done, done_before) << "the file lost committed episodes";
+      EXPECT_TRUE(done % 10 == 0 || done == kEpisodes) << "not a batch boundary: " << done;
+      if (*status != 0 && done > 0 && done < kEpisodes) ++mid_run_kills;
+      if (*status != 0 && reported.lines == 0) ++kills_before_a_commit;
+      done_before = done;
+      if (*status == 0) {
+        EXPECT_EQ(done, kEpisodes);
+        break;
+      }
+    }
+    // the run, killed and resumed, reached the uninterrupted run's database
+    EXPECT_EQ(export_csv(db), reference) << db;
+  }
+  EXPECT_EQ(kills, kKills);
+  // most kills landed in the middle of a run, with batches committed before them and after
+  EXPECT_GE(mid_run_kills, kKills / 3);
+  RecordProperty("kills_before_a_commit", kills_before_a_commit);
+  RecordProperty("reference_run_s", std::to_string(full.wall_s));
+  RecordProperty("runs", runs);
+  RecordProperty("mid_run_kills", mid_run_kills);
+}
+
+}  // namespace
