@@ -19,6 +19,12 @@ namespace {
 constexpr std::uint32_t kApplicationId = 0x43464442;  // "CFDB"
 constexpr const char* kApplication = "calfree";
 constexpr int kBusyTimeoutMs = 5000;
+// Keys index cells relative to the tip in 16 bits (Database::put), so no grid has more cells
+// across; a larger value in a file is damage (and would overflow Database::key_space()).
+constexpr long long kMaxGridCells = 32768;
+// Far beyond any pretraining (one sample per episode and cell), and small enough that counts
+// add up (merge, samples()) without overflowing int64.
+constexpr std::int64_t kMaxCellCount = std::int64_t{1} << 40;
 const char* const kReserved[] = {"application", "schema_version", "grid_rows", "grid_cols",
                                  "fingerprint"};
 
@@ -65,6 +71,12 @@ class Stmt {
       if (msg.rfind("no such table", 0) == 0)
         refuse(DatabaseRefused::Reason::NotCalfree, path,
                "not a calfree database (an SQLite file without calfree's tables); left as it is");
+      // calfree's statements are fixed; one that does not compile against the file means the
+      // file is not what it claims (a column missing, a schema format SQLite cannot read)
+      if ((rc & 0xff) == SQLITE_ERROR)
+        refuse(DatabaseRefused::Reason::Damaged, path,
+               "damaged database (" + one_line(msg) +
+                   "); refusing to use it, the file is left as it is");
       sqlite_fail(db, rc, path, std::string("cannot prepare \"") + sql + "\"");
     }
   }
@@ -196,6 +208,8 @@ void check_cell(const Key& k, const Cell& c) {
   for (int v : {k.ax, k.ay, k.bx, k.by})
     if (v < -32768 || v > 32767) throw std::invalid_argument("cell key index out of range");
   if (c.count < 1) throw std::invalid_argument("cell with count < 1 cannot be stored");
+  if (c.count > kMaxCellCount)
+    throw std::invalid_argument("cell with count over 2^40 cannot be stored");
   if (!c.mean_mm.allFinite() || !c.m2.allFinite() || !std::isfinite(c.best_J))
     throw std::invalid_argument("cell with a non-finite value cannot be stored");
 }
@@ -338,11 +352,14 @@ void DatabaseFile::read_meta() {
   };
   schema_version_ = static_cast<int>(integer("schema_version"));
   if (schema_version_ != kDatabaseSchemaVersion) return;  // the rest may mean other things
-  grid_.rows = static_cast<int>(integer("grid_rows"));
-  grid_.cols = static_cast<int>(integer("grid_cols"));
-  if (grid_.rows < 1 || grid_.cols < 1)
+  // checked before narrowing to int: 2^32 + 13 rows must not read as 13
+  const long long rows = integer("grid_rows"), cols = integer("grid_cols");
+  if (rows < 1 || cols < 1 || rows > kMaxGridCells || cols > kMaxGridCells)
     refuse(DatabaseRefused::Reason::Damaged, path_,
-           "damaged database (grid " + grid_text(grid_) + "); left as it is");
+           "damaged database (grid " + std::to_string(rows) + " x " + std::to_string(cols) +
+               "); left as it is");
+  grid_.rows = static_cast<int>(rows);
+  grid_.cols = static_cast<int>(cols);
   auto fp = all.find("fingerprint");
   if (fp == all.end())
     refuse(DatabaseRefused::Reason::Damaged, path_,
@@ -463,8 +480,8 @@ Database DatabaseFile::load() const {
     c.count = s.integer(10);
     c.best_J = s.number(11);
     c.updated = s.integer(12);
-    bool ok = c.count >= 1 && c.mean_mm.allFinite() && c.m2.allFinite() &&
-              (c.m2.array() >= 0).all() && std::isfinite(c.best_J);
+    bool ok = c.count >= 1 && c.count <= kMaxCellCount && c.mean_mm.allFinite() &&
+              c.m2.allFinite() && (c.m2.array() >= 0).all() && std::isfinite(c.best_J);
     for (int i = 0; i < 13; ++i) ok = ok && s.type(i) != SQLITE_NULL && s.type(i) != SQLITE_TEXT;
     for (auto v : idx) ok = ok && v >= -32768 && v <= 32767;
     if (!ok)

@@ -15,6 +15,10 @@ std::shared_ptr<const engine::Setup> load_setup(const ConfigOptions& options) {
   return engine::Setup::load(options.config, options.sets);
 }
 
-void print_json(const nlohmann::json& j) { std::cout << j.dump(2) << std::endl; }
+// Bytes that are not UTF-8 (a Latin-1 file name, a meta value of a foreign file) print as U+FFFD
+// instead of aborting the command with nlohmann's type_error.
+void print_json(const nlohmann::json& j) {
+  std::cout << j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << std::endl;
+}
 
 }  // namespace calfree::cli

@@ -54,9 +54,9 @@ void prepare_plplot() {
   if (g_keeper == nullptr) g_keeper = new plstream();
 }
 
-// cmap0 slots
-constexpr PLINT kWhite = 0, kInk = 1, kGrid = 2, kFrame = 3, kMuted = 4, kLegendBg = 5,
-                kSeries0 = 6;
+// cmap0 slots (slot 0, kWhite, is never named; clang warns about an unused constant)
+[[maybe_unused]] constexpr PLINT kWhite = 0, kInk = 1, kGrid = 2, kFrame = 3, kMuted = 4,
+                                 kLegendBg = 5, kSeries0 = 6;
 constexpr int kNumPalette = static_cast<int>(kPalette.size());
 
 // The Cairo driver works at 72 dpi: one pixel is one point.

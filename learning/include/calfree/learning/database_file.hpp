@@ -95,7 +95,7 @@ class DatabaseFile {
 
   // One transaction: inserts or replaces `cells` and sets `meta`. Throws std::logic_error on a
   // read-only file, std::invalid_argument for a reserved meta key (application, schema_version,
-  // grid_rows, grid_cols, fingerprint) or a cell with count < 1.
+  // grid_rows, grid_cols, fingerprint) or a cell with a count outside [1, 2^40].
   void commit_cells(const std::vector<std::pair<Key, Cell>>& cells, const MetaValues& meta = {});
   // One transaction: the file then holds exactly the cells of `db` (same grid required) and the
   // given meta values on top of the stored ones.
