@@ -2,25 +2,75 @@
 #include <calfree/engine/sections.hpp>
 #include <calfree/scene.hpp>
 
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include <cmath>
+#include <cstdlib>
+#include <stdexcept>
 
 namespace calfree::engine {
 
 namespace {
-bool garbage(const EpisodeResult& r) {
+
+// A learner's result is kept only when every number in it is finite and every key is one a
+// camera image can produce (|x| <= cols, |y| <= rows: the target at most an image away from the
+// tip); anything else would poison the database.
+bool garbage(const EpisodeResult& r, GridSize grid) {
+  auto in_range = [&](const Key& k) {
+    return std::abs(k.ax) <= grid.cols && std::abs(k.bx) <= grid.cols &&
+           std::abs(k.ay) <= grid.rows && std::abs(k.by) <= grid.rows;
+  };
   for (const auto& s : r.samples)
-    if (!s.deviation_mm.allFinite() || !std::isfinite(s.final_J)) return true;
+    if (!s.deviation_mm.allFinite() || !std::isfinite(s.final_J) || !in_range(s.key)) return true;
   return !r.deviation_mm.allFinite();
 }
+
+// The vision plugin as the episode sees it: a marker reported visible must sit at a finite pixel
+// position inside its image; a plugin that says otherwise has failed (and its numbers would turn
+// into keys and J).
+class CheckedVision final : public Vision {
+ public:
+  CheckedVision(Vision& inner, const CameraRig& rig) : inner_(inner), rig_(rig) {}
+  Observation observe() override {
+    Observation obs = inner_.observe();
+    for (int c = 0; c < 2; ++c) {
+      const CameraModel& cam = rig_.cameras[c];
+      const CameraView& v = obs.cameras[c];
+      for (const auto* m : {&v.tip, &v.target}) {
+        if (!m->visible) continue;
+        if (!m->px.allFinite() || !cam.in_image(m->px, 0.0))
+          throw std::runtime_error(
+              fmt::format("vision plugin returned the {} of camera {} at ({}, {}) px, outside the "
+                          "{} x {} image",
+                          m == &v.tip ? "tip" : "target", "AB"[c], m -> px.x(), m->px.y(),
+                          cam.width, cam.height));
+      }
+    }
+    return obs;
+  }
+  bool last_images(std::array<Image, 2>& out) const override { return inner_.last_images(out); }
+
+ private:
+  Vision& inner_;
+  const CameraRig& rig_;
+};
+
+void fail(EpisodeRun& run, const std::string& why) {
+  run.failed = true;
+  run.result.success = false;
+  run.result.samples.clear();
+  run.result.message = why;
+}
+
 }  // namespace
 
 EpisodeRun run_episode(const Setup& setup, Session& session, const Database& db, Rng& rng,
                        const std::optional<Vec3>& target) {
   EpisodeRun run;
   Robot& robot = *session.robot;
-  Environment env(robot, *session.vision, setup.rig(), make_limits(setup.params("episode")));
+  CheckedVision vision(*session.vision, setup.rig());
+  Environment env(robot, vision, setup.rig(), make_limits(setup.params("episode")));
   try {
     const MoveResult home = robot.home();
     if (home.status == MoveStatus::Fault)
@@ -33,22 +83,28 @@ EpisodeRun run_episode(const Setup& setup, Session& session, const Database& db,
       run.target = target;
     }
     run.result = session.learner->run(env, db, rng);
-    if (garbage(run.result)) {
-      run.failed = true;
-      run.result.success = false;
-      run.result.samples.clear();
-      run.result.message = "learner returned non-finite values; episode discarded";
-    }
+    if (garbage(run.result, setup.rig().grid))
+      fail(run, "learner returned non-finite values or impossible keys; episode discarded");
   } catch (const ConfigError&) {
     throw;  // bad input, not an episode failure
+  } catch (const BackendError& e) {
+    // the device (arm, camera, line) failed: no later episode can run, so the job stops here,
+    // like at a robot fault
+    fail(run, e.what());
+    run.robot_fault = std::string("device failure: ") + e.what();
   } catch (const std::exception& e) {
-    run.failed = true;
-    run.result.success = false;
-    run.result.samples.clear();
-    run.result.message = e.what();
+    // anything else a plugin throws (a simulated plugin's bug, a refused non-finite move) ends
+    // this episode only
+    fail(run, e.what());
   }
-  robot.stop();
-  run.robot_fault = robot.state().fault;
+  try {
+    robot.stop();
+    if (run.robot_fault.empty()) run.robot_fault = robot.state().fault;
+  } catch (const std::exception& e) {
+    // stop() and state() promise not to throw; a robot that does cannot be trusted any further
+    if (!run.failed) fail(run, e.what());
+    if (run.robot_fault.empty()) run.robot_fault = std::string("robot failure: ") + e.what();
+  }
   run.result.moves = env.moves();
   run.result.observations = env.observations();
   if (std::isnan(run.result.tip_error_mm))

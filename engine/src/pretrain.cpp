@@ -230,7 +230,7 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
     sum.miss += b.miss;
     sum.failed += b.failed;
     sum.curve.push_back(b);
-    const double n = static_cast<double>(done - done_before);
+    const double n = static_cast<double>(std::max<std::int64_t>(1, done - done_before));
     progress.update(done - done_before,
                     "cells " + std::to_string(db.size()) + ", hit " +
                         std::to_string(static_cast<int>(100 * sum.hit / n)) + "% nbr " +

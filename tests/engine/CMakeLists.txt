@@ -2,7 +2,7 @@
 # loader at exactly one of them.
 set(bad_root "${CMAKE_CURRENT_BINARY_DIR}/bad_plugins")
 function(bad_plugin case name source)
-  calfree_add_plugin(${name} SOURCES ${source} NO_INSTALL)
+  calfree_add_plugin(${name} SOURCES ${source} NO_INSTALL ${ARGN})
   set_target_properties(calfree_plugin_${name} PROPERTIES
     LIBRARY_OUTPUT_DIRECTORY "${bad_root}/${case}")
   set(bad_targets ${bad_targets} calfree_plugin_${name} PARENT_SCOPE)
@@ -19,11 +19,15 @@ bad_plugin(duplicate dup_one bad_plugins/manifest.cpp)
 target_compile_definitions(calfree_plugin_dup_one PRIVATE BAD_CASE=0 BAD_NAME="twin_name")
 bad_plugin(duplicate dup_two bad_plugins/manifest.cpp)
 target_compile_definitions(calfree_plugin_dup_two PRIVATE BAD_CASE=0 BAD_NAME="twin_name")
+# plugins that work, then fail mid-episode where their config says (the engine's fault handling)
+bad_plugin(faulty faulty_robot bad_plugins/faulty_robot.cpp)
+bad_plugin(faulty faulty_vision bad_plugins/faulty_vision.cpp LINK calfree_projected_impl)
 # a file with a plugin's name that is not a shared library at all
 file(MAKE_DIRECTORY "${bad_root}/not_shared")
 file(WRITE "${bad_root}/not_shared/calfree-text.so" "this is not an ELF file\n")
 
-add_executable(engine_test config_test.cpp loader_test.cpp cli_test.cpp)
+add_executable(engine_test config_test.cpp loader_test.cpp cli_test.cpp plugin_fault_test.cpp
+                           ball_filter_test.cpp)
 target_include_directories(engine_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(engine_test PRIVATE calfree::engine GTest::gtest_main
                       nlohmann_json::nlohmann_json)
@@ -31,8 +35,11 @@ target_compile_definitions(engine_test PRIVATE
   CALFREE_BIN="$<TARGET_FILE:calfree>"
   BAD_PLUGIN_ROOT="${bad_root}"
   PLUGIN_DIR="${CALFREE_PLUGIN_OUTPUT_DIR}"
-  TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
-add_dependencies(engine_test calfree calfree_plugin_mock ${bad_targets})
+  TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp"
+  CALFREE_CONFIGS="${PROJECT_SOURCE_DIR}/configs")
+add_dependencies(engine_test calfree calfree_plugin_mock calfree_plugin_projected
+                 calfree_plugin_neighbour_spsa calfree_plugin_spsa calfree_plugin_database_only
+                 ${bad_targets})
 calfree_warnings(engine_test)
 gtest_discover_tests(engine_test DISCOVERY_TIMEOUT 60)
 
