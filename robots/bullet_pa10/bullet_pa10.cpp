@@ -301,7 +301,15 @@ BulletPa10::~BulletPa10() = default;
 // ---------------------------------------------------------------------------------------------
 // helpers
 
-Vec3 BulletPa10::tip_m(const Eigen::VectorXd& q) const { return chain_.tip_pose(q).translation(); }
+// state(), tip_marker() and every move ask for the tip of the same joints again and again: the
+// last answer is kept (same joints, same value) and the scratch poses are reused.
+Vec3 BulletPa10::tip_m(const Eigen::VectorXd& q) const {
+  if (q.size() == tip_q_.size() && q == tip_q_) return tip_;
+  chain_.body_poses(q, tip_bodies_);
+  tip_ = chain_.frame_pose(tip_bodies_, chain_.tip()).translation();
+  tip_q_ = q;
+  return tip_;
+}
 
 bool BulletPa10::inside_box(const Vec3& p) const {
   return (p.array() >= box_min_mm_.array()).all() && (p.array() <= box_max_mm_.array()).all();
@@ -490,6 +498,8 @@ MoveResult BulletPa10::run_path(std::vector<Eigen::VectorXd> path, const Vec3& g
 
   // Check the joint path for collisions before moving, at steps of collision.step_mm of the
   // fastest point of the arm; a path that would collide ends at the last free pose.
+  // Samples the checker proves free from the gaps at the last checked pose skip the query:
+  // they have no contact at all, so the outcome is the same with far fewer queries.
   std::string hit;
   if (check_collisions_) {
     const std::vector<ContactPair> before = checker_->contacts(path.front());
@@ -500,9 +510,10 @@ MoveResult BulletPa10::run_path(std::vector<Eigen::VectorXd> path, const Vec3& g
       const int samples =
           std::max(1, static_cast<int>(std::ceil(sweep_m(a, b) / collision_step_m_)));
       for (int k = 1; k <= samples; ++k) {
+        const Eigen::VectorXd x = a + (b - a) * (static_cast<double>(k) / samples);
+        if (checker_->proven_free(x)) continue;
         ContactPair first;
-        if (has_new(checker_->contacts(a + (b - a) * (static_cast<double>(k) / samples)), before,
-                    &first)) {
+        if (has_new(checker_->contacts(x), before, &first)) {
           if (k > 1) free.push_back(a + (b - a) * (static_cast<double>(k - 1) / samples));
           hit = describe({first});
           break;

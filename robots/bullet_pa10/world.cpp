@@ -19,6 +19,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace calfree::bullet_pa10 {
 namespace {
@@ -106,6 +107,113 @@ void collect(btDispatcher& d, double tolerance, std::vector<ContactPair>& out) {
   out.erase(std::unique(out.begin(), out.end()), out.end());
 }
 
+// A capsule (segment a-b, radius r) holding a collision primitive, in its body's frame.
+struct Capsule {
+  Vec3 a = Vec3::Zero(), b = Vec3::Zero();
+  double r = 0;
+};
+
+Capsule bounding_capsule(const Primitive& p) {
+  Capsule c;
+  Vec3 half = Vec3::Zero();  // along the primitive's own axes
+  switch (p.kind) {
+    case VisualShape::Kind::Sphere:
+      c.r = p.size.x();
+      break;
+    case VisualShape::Kind::Cylinder:
+      half.z() = 0.5 * p.size.z();
+      c.r = p.size.x();
+      break;
+    case VisualShape::Kind::Box: {
+      // along the longest axis, wide enough for the cross-section's corners
+      int k = 0;
+      p.size.maxCoeff(&k);
+      half[k] = 0.5 * p.size[k];
+      c.r = 0.5 * std::hypot(p.size[(k + 1) % 3], p.size[(k + 2) % 3]);
+      break;
+    }
+  }
+  c.a = p.origin * (-half);
+  c.b = p.origin * half;
+  return c;
+}
+
+// An oriented box holding a collision primitive: centre, axes (columns), half extents.
+struct Obb {
+  Vec3 c = Vec3::Zero();
+  Eigen::Matrix3d axes = Eigen::Matrix3d::Identity();
+  Vec3 half = Vec3::Zero();
+};
+
+Obb bounding_box(const Primitive& p) {
+  Obb o;
+  o.c = p.origin.translation();
+  o.axes = p.origin.linear();
+  switch (p.kind) {
+    case VisualShape::Kind::Sphere:
+      o.half = Vec3::Constant(p.size.x());
+      break;
+    case VisualShape::Kind::Cylinder:
+      o.half = Vec3(p.size.x(), p.size.x(), 0.5 * p.size.z());
+      break;
+    case VisualShape::Kind::Box:
+      o.half = 0.5 * p.size;
+      break;
+  }
+  return o;
+}
+
+// A lower bound of the distance between two oriented boxes: the largest gap between their
+// shadows on the face normals of both and on the line through the centres.
+double box_gap(const Obb& x, const Obb& y) {
+  const Vec3 t = y.c - x.c;
+  auto gap = [&](const Vec3& l) {
+    return std::abs(t.dot(l)) - (x.axes.transpose() * l).cwiseAbs().dot(x.half) -
+           (y.axes.transpose() * l).cwiseAbs().dot(y.half);
+  };
+  double g = -std::numeric_limits<double>::infinity();
+  for (int i = 0; i < 3; ++i) g = std::max({g, gap(x.axes.col(i)), gap(y.axes.col(i))});
+  const double n = t.norm();
+  if (n > 1e-12) g = std::max(g, gap(t / n));
+  return g;
+}
+
+// Distance between segments p1-q1 and p2-q2 (Ericson, Real-Time Collision Detection 5.1.9).
+double segment_distance(const Vec3& p1, const Vec3& q1, const Vec3& p2, const Vec3& q2) {
+  constexpr double eps = 1e-18;
+  const Vec3 d1 = q1 - p1, d2 = q2 - p2, r = p1 - p2;
+  const double a = d1.squaredNorm(), e = d2.squaredNorm(), f = d2.dot(r);
+  double s = 0, t = 0;
+  if (a <= eps && e <= eps) return r.norm();
+  if (a <= eps) {
+    t = std::clamp(f / e, 0.0, 1.0);
+  } else {
+    const double c = d1.dot(r);
+    if (e <= eps) {
+      s = std::clamp(-c / a, 0.0, 1.0);
+    } else {
+      const double b = d1.dot(d2), denom = a * e - b * b;
+      s = denom > eps ? std::clamp((b * f - c * e) / denom, 0.0, 1.0) : 0.0;
+      t = (b * s + f) / e;
+      if (t < 0) {
+        t = 0;
+        s = std::clamp(-c / a, 0.0, 1.0);
+      } else if (t > 1) {
+        t = 1;
+        s = std::clamp((b - c) / a, 0.0, 1.0);
+      }
+    }
+  }
+  return ((p1 + d1 * s) - (p2 + d2 * t)).norm();
+}
+
+// Distance between the box of segment a-b and the axis-aligned box (min, max): a lower bound of
+// the segment's distance to the box.
+double box_distance(const Vec3& a, const Vec3& b, const Box3& box) {
+  const Vec3 lo = a.cwiseMin(b), hi = a.cwiseMax(b);
+  return (box.min - hi).cwiseMax(lo - box.max).cwiseMax(0.0).norm();
+}
+
 }  // namespace
 
 std::string object_name(const Chain& chain, int id) {
@@ -131,6 +239,52 @@ struct CollisionChecker::Impl {
   std::vector<std::unique_ptr<btCollisionObject>> bodies;  // index = body; null: no geometry
   std::vector<Pose> poses;
   std::vector<ContactPair> pairs;
+
+  // The bound that answers most queries without Bullet: every watched pair (the ones Bullet's
+  // groups, masks and ignore lists let through), with a bounding capsule and a bounding box of
+  // each primitive on both sides. Shapes lie inside both, so a bound above the slack means
+  // Bullet would report no contact for the pair.
+  struct Watched {
+    int a, b;   // body indices, a > b; b may be kFloor or kTable
+    int first;  // joints first .. a-1 move body a relative to b
+  };
+  std::vector<std::vector<Capsule>> capsules;  // per body, body frame
+  std::vector<std::vector<Capsule>> placed;    // per body, base frame (scratch)
+  std::vector<std::vector<Obb>> boxes;         // per body, body frame
+  std::vector<std::vector<Obb>> placed_boxes;  // per body, base frame (scratch)
+  Obb floor_obb, table_obb;
+  std::vector<Watched> watched;
+  Eigen::VectorXd last_q;               // pose of the last query
+  std::vector<double> margin;           // per watched pair: gap at last_q less the slack, m
+  bool all_apart = false;               // every margin > 0 at last_q
+  mutable std::vector<double> closing;  // scratch: closing[k] = sum_{j<k} |dq_j| reach_j
+  long bullet_queries = 0;
+
+  // Lower bound of the distance between the shapes of a watched pair, from `placed` and
+  // `placed_boxes`: per pair of primitives, the better of the capsule and the box bound.
+  double gap(const Watched& w) const {
+    double d = std::numeric_limits<double>::infinity();
+    const bool world = w.b == kFloor || w.b == kTable;
+    for (std::size_t i = 0; i < placed[w.a].size(); ++i) {
+      const Capsule& x = placed[w.a][i];
+      const Obb& xb = placed_boxes[w.a][i];
+      if (world) {
+        const Box3& box = w.b == kFloor ? floor_ : opt.table_box;
+        double g = box_distance(x.a, x.b, box) - x.r;
+        if (g <= kClearSlack) g = std::max(g, box_gap(xb, w.b == kFloor ? floor_obb : table_obb));
+        d = std::min(d, g);
+        continue;
+      }
+      for (std::size_t k = 0; k < placed[w.b].size(); ++k) {
+        const Capsule& y = placed[w.b][k];
+        double g = segment_distance(x.a, x.b, y.a, y.b) - x.r - y.r;
+        if (g <= kClearSlack) g = std::max(g, box_gap(xb, placed_boxes[w.b][k]));
+        d = std::min(d, g);
+      }
+    }
+    return d;
+  }
+  Box3 floor_ = floor_box();
 
   Impl(const Chain& c, const WorldOptions& o) : chain(c), opt(o) {
     world.getDispatchInfo().m_deterministicOverlappingPairs = true;
@@ -172,6 +326,33 @@ struct CollisionChecker::Impl {
       else
         world.addCollisionObject(bodies[b].get(), kGroupArm, kGroupEnv | kGroupBase | kGroupArm);
     }
+    capsules.resize(n);
+    placed.resize(n);
+    boxes.resize(n);
+    placed_boxes.resize(n);
+    for (int b = 0; b < n; ++b)
+      for (const auto& p : c.bodies()[b].collisions) {
+        capsules[b].push_back(bounding_capsule(p));
+        boxes[b].push_back(bounding_box(p));
+      }
+    for (auto [obb, box] :
+         {std::pair{&floor_obb, floor_box()}, std::pair{&table_obb, o.table_box}}) {
+      obb->c = 0.5 * (box.min + box.max);
+      obb->half = 0.5 * (box.max - box.min);
+    }
+    for (int b = 1; b < n; ++b) {
+      if (!bodies[b]) continue;
+      // joints before the pair's lower body carry both sides along: they cannot close the gap
+      if (o.world_collision) {
+        watched.push_back({b, kFloor, 0});
+        if (o.table) watched.push_back({b, kTable, 0});
+      }
+      for (int a = 0; a < b; ++a)
+        if (bodies[a] && o.self_collision && !c.collision_exempt(a, b))
+          watched.push_back({b, a, a});
+    }
+    margin.assign(watched.size(), 0.0);
+    closing.assign(c.dof() + 1, 0.0);
   }
 
   ~Impl() {
@@ -187,6 +368,30 @@ CollisionChecker::~CollisionChecker() = default;
 const std::vector<ContactPair>& CollisionChecker::contacts(const Eigen::VectorXd& q) {
   Impl& s = *impl_;
   s.chain.body_poses(q, s.poses);
+  // Shapes lie inside their capsules, so capsules apart by more than the slack mean shapes
+  // apart, which Bullet reports as no contact: skip it.
+  for (std::size_t b = 0; b < s.capsules.size(); ++b) {
+    s.placed[b].resize(s.capsules[b].size());
+    s.placed_boxes[b].resize(s.boxes[b].size());
+    const Pose& pose = s.poses[b];
+    for (std::size_t i = 0; i < s.capsules[b].size(); ++i) {
+      const Capsule& c = s.capsules[b][i];
+      s.placed[b][i] = {pose * c.a, pose * c.b, c.r};
+      const Obb& o = s.boxes[b][i];
+      s.placed_boxes[b][i] = {pose * o.c, pose.linear() * o.axes, o.half};
+    }
+  }
+  s.last_q = q;
+  s.all_apart = true;
+  for (std::size_t i = 0; i < s.watched.size(); ++i) {
+    s.margin[i] = s.gap(s.watched[i]) - kClearSlack;
+    s.all_apart = s.all_apart && s.margin[i] > 0;
+  }
+  if (s.all_apart) {
+    s.pairs.clear();
+    return s.pairs;
+  }
+  ++s.bullet_queries;
   for (std::size_t b = 1; b < s.bodies.size(); ++b)
     if (s.bodies[b]) s.bodies[b]->setWorldTransform(to_bt(s.poses[b]));
   // the arm jumps between poses: start every query from empty contact caches
@@ -196,6 +401,20 @@ const std::vector<ContactPair>& CollisionChecker::contacts(const Eigen::VectorXd
   collect(s.dispatcher, s.opt.tolerance_m, s.pairs);
   return s.pairs;
 }
+
+bool CollisionChecker::proven_free(const Eigen::VectorXd& q) const {
+  const Impl& s = *impl_;
+  if (!s.all_apart || q.size() != s.last_q.size()) return false;
+  // a point of body a moves relative to body b by at most sum_{b<=j<a} |dq_j| reach(j)
+  for (int j = 0; j < q.size(); ++j)
+    s.closing[j + 1] = s.closing[j] + std::abs(q[j] - s.last_q[j]) * s.chain.reach(j);
+  for (std::size_t i = 0; i < s.watched.size(); ++i) {
+    const auto& w = s.watched[i];
+    if (!(s.closing[w.a] - s.closing[w.first] < s.margin[i])) return false;
+  }
+  return true;
+}
+long CollisionChecker::bullet_queries() const { return impl_->bullet_queries; }
 
 // ---------------------------------------------------------------------------------------------
 // PhysicsWorld

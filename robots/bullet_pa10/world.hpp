@@ -46,8 +46,17 @@ class CollisionChecker {
   ~CollisionChecker();
   CollisionChecker(const CollisionChecker&) = delete;
   CollisionChecker& operator=(const CollisionChecker&) = delete;
-  // Pairs in contact with the arm posed at q, sorted.
+  // Pairs in contact with the arm posed at q, sorted. A pose where bounding capsules and boxes
+  // of the shapes keep every watched pair more than kClearSlack apart has no contact and is
+  // answered without asking Bullet.
   const std::vector<ContactPair>& contacts(const Eigen::VectorXd& q);
+  // Whether pose q is free of contacts by the gaps found at the last contacts() query, without
+  // a new one: for every watched pair, the joints between its two sides cannot close its gap
+  // (sum over those joints j of |q_j - q_last_j| * chain.reach(j) stays below it).
+  bool proven_free(const Eigen::VectorXd& q) const;
+  // Queries answered by Bullet (the rest by the bounds), for benchmarks.
+  long bullet_queries() const;
+  static constexpr double kClearSlack = 0.002;  // m
 
  private:
   struct Impl;
