@@ -24,7 +24,7 @@ target_include_directories(calfree_engine PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(calfree_engine PUBLIC calfree::sdk calfree::database_file yaml-cpp
                       TBB::tbb spdlog::spdlog fmt::fmt ${OpenCV_LIBS} ${CMAKE_DL_LIBS}
-                      PRIVATE calfree::plot calfree::vision)
+                      PRIVATE calfree::plot calfree::vision calfree::learning)
 calfree_warnings(calfree_engine)
 
 add_executable(calfree

@@ -65,9 +65,9 @@ const std::map<std::string, Schema>& engine_sections() {
       {"track",
        {param::number("duration_s", 20, "s", "robot time the task runs", 0.01, 1e6),
         param::number("rate_hz", 100, "Hz", "control rate, in robot time", 1, 10000),
-        param::number("warmup_s", 1.0, "s",
-                      "robot time at the start left out of the error figures (the first "
-                      "approach from home)",
+        param::number("warmup_s", 3.0, "s",
+                      "robot time at the start left out of the error figures: the first "
+                      "approach from home (about 1.5 s for the default ball, 300 mm away)",
                       0, 1e6),
         param::text("trajectory", "circle", "path of the ball",
                     {"circle", "line", "random_walk", "waypoints"}),
@@ -79,11 +79,21 @@ const std::map<std::string, Schema>& engine_sections() {
         param::numbers("waypoints_mm", {700, -100, 550, 800, 100, 650, 700, 100, 550}, "mm",
                        "waypoints: x, y, z of each point in turn, visited in a loop"),
         param::integer("seed", 3, "", "seed of the random walk", 0, 9e15),
+        param::number("smoothing_s", 0.1, "s",
+                      "time constant of the filter (alpha-beta) on the ball's position that "
+                      "the database readings give (tip + the cell's move); 0: no filter",
+                      0, 10),
         param::text("on_miss", "neighbour",
                     "what the loop does when the database has no datum for the key: hold the "
-                    "last goal, or use the nearest datum in the search area",
-                    {"hold", "neighbour"}),
+                    "last goal, use the nearest datum in the search area, or take one SPSA "
+                    "iteration with the learner's gains (learner.spsa.*; needs the spsa or "
+                    "neighbour_spsa learner)",
+                    {"hold", "neighbour", "spsa"}),
         param::integer("search_window", 2, "cells", "search area for on_miss: neighbour", 0, 20),
+        param::number("spsa_settle_s", 0.3, "s",
+                      "on_miss: spsa: longest wait for the arm to reach a perturbation before "
+                      "J is taken there",
+                      0.001, 100),
         param::text("on_lost", "hold",
                     "what the loop does when a camera loses the ball: hold the last goal, or "
                     "head back to the home pose (where the whole target box is in view) until "

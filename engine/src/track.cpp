@@ -1,5 +1,7 @@
+#include <calfree/engine/ball_filter.hpp>
 #include <calfree/engine/progress.hpp>
 #include <calfree/engine/runs.hpp>
+#include <calfree/learning/spsa.hpp>
 #include <calfree/scene.hpp>
 #include <calfree/vision/live_view.hpp>
 #include <calfree/vision/recorder.hpp>
@@ -74,6 +76,68 @@ class Trajectory {
   Vec3 walk_, heading_{0, 1, 0};
 };
 
+// on_miss: spsa. The learner's one-sided SPSA iteration (learning/spsa.hpp), run without
+// blocking: from w with J(w), stream the goal w + c s; once the arm is there (or the settle time
+// is over) take J(w + c s) and stream w + dw, dw = -alpha (J(w + c s) - J(w)) / c s; once the arm
+// is there, the iteration is over. While one is under way the loop does not consult the
+// database.
+class StreamingSpsa {
+ public:
+  StreamingSpsa(const Params& learner, std::uint64_t seed, double settle_s)
+      : rng_(seed), settle_s_(settle_s) {
+    if (!learner.has("spsa.c_mm"))
+      throw ConfigError(
+          "track.on_miss: spsa needs a learner with SPSA gains (plugin spsa or neighbour_spsa); "
+          "this learner has none");
+    options_.c_mm = learner.number("spsa.c_mm");
+    options_.alpha = learner.number("spsa.alpha");
+    options_.max_step_mm = learner.number("spsa.max_step_mm");
+  }
+
+  bool busy() const { return phase_ != Phase::Idle; }
+
+  // A miss at w with J(w): starts an iteration; returns the goal to stream.
+  Vec3 start(const Vec3& w, double J, double now_s) {
+    s_ = draw_sign_vector(rng_);
+    w_ = w;
+    J_ = J;
+    return go(Phase::Perturbed, w + options_.c_mm * s_, now_s);
+  }
+
+  // Each cycle while busy(): the goal to stream now, or nothing to keep the current one. `J` is
+  // NaN when the view is incomplete: the iteration is abandoned and the arm returns to w.
+  std::optional<Vec3> step(const Vec3& tip, double J, double now_s) {
+    if (!std::isfinite(J) && phase_ == Phase::Perturbed) return go(Phase::Updated, w_, now_s);
+    if ((tip - goal_).norm() > kArrivedMm && now_s - since_s_ < settle_s_) return std::nullopt;
+    if (phase_ == Phase::Updated) {
+      phase_ = Phase::Idle;
+      return std::nullopt;
+    }
+    Vec3 dw = -options_.alpha * (J - J_) / options_.c_mm * s_;
+    if (options_.max_step_mm > 0 && dw.norm() > options_.max_step_mm)
+      dw *= options_.max_step_mm / dw.norm();
+    return go(Phase::Updated, w_ + dw, now_s);
+  }
+
+ private:
+  enum class Phase { Idle, Perturbed, Updated };
+  static constexpr double kArrivedMm = 0.5;
+
+  Vec3 go(Phase phase, const Vec3& goal, double now_s) {
+    phase_ = phase;
+    goal_ = goal;
+    since_s_ = now_s;
+    return goal;
+  }
+
+  SpsaOptions options_;
+  Rng rng_;
+  double settle_s_;
+  Phase phase_ = Phase::Idle;
+  Vec3 s_, w_, goal_;
+  double J_ = 0, since_s_ = 0;
+};
+
 double percentile(std::vector<double> v, double q) {
   if (v.empty()) return std::nan("");
   std::sort(v.begin(), v.end());
@@ -87,7 +151,13 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
   const double duration = options.duration_s ? *options.duration_s : p.number("duration_s");
   const double period = 1.0 / p.number("rate_hz");
   const double warmup = p.number("warmup_s");
-  const bool neighbour = p.text("on_miss") == "neighbour";
+  BallFilter ball(period, p.number("smoothing_s"));
+  const std::string on_miss = p.text("on_miss");
+  const bool neighbour = on_miss == "neighbour";
+  std::optional<StreamingSpsa> spsa;
+  if (on_miss == "spsa")
+    spsa.emplace(setup.params("learner"), static_cast<std::uint64_t>(p.integer("seed")),
+                 p.number("spsa_settle_s"));
   const int window = static_cast<int>(p.integer("search_window"));
   Session session = setup.make_session();
   Robot& robot = *session.robot;
@@ -139,7 +209,10 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
       sample.J = obs.J();
       ++looked;
       std::optional<Vec3> deviation;
-      if (const Cell* c = db.find(key)) {
+      if (spsa && spsa->busy()) {
+        sample.lookup = 's';
+        if (auto goal = spsa->step(state.tip_mm, sample.J, sample.time_s)) robot.set_goal(*goal);
+      } else if (const Cell* c = db.find(key)) {
         deviation = c->mean_mm;
         sample.lookup = 'h';
         ++hits;
@@ -148,11 +221,17 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
           deviation = nb->cell.mean_mm;
           sample.lookup = 'n';
         }
+      } else if (spsa) {
+        sample.lookup = 's';
+        robot.set_goal(spsa->start(state.tip_mm, sample.J, sample.time_s));
       }
       // stream the goal and go on: no waiting for the arm to settle
-      if (deviation) robot.set_goal(state.tip_mm + *deviation);
+      if (deviation) robot.set_goal(ball.update(state.tip_mm + *deviation));
     } else {
       sample.lookup = 'l';
+      if (spsa && spsa->busy()) {
+        if (auto goal = spsa->step(state.tip_mm, sample.J, sample.time_s)) robot.set_goal(*goal);
+      }
       // hand-eye cameras close to the ball see little around it: backing off toward home
       // widens the view until both see it again
       if (go_home_when_lost) robot.set_goal(home_tip);

@@ -8,6 +8,8 @@
 
 #include <csignal>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <thread>
 
 using calfree::test::run;
@@ -127,6 +129,43 @@ TEST(Track, FollowsTheBallOnTheRenderedCameras) {
   // what the cameras saw, one PNG per camera and cycle
   EXPECT_TRUE(std::filesystem::exists(frames + "/a_000000.png"));
   EXPECT_TRUE(std::filesystem::exists(frames + "/b_000399.png"));
+}
+
+// on_miss: spsa: with nothing in the database the loop still closes in on a ball at rest by
+// SPSA iterations streamed to the arm; on_miss: hold never moves it.
+TEST(Track, SpsaOnMissApproachesTheBallWithAnEmptyDatabase) {
+  const auto cfg = config("track_spsa.yaml", "bullet_pa10");
+  auto final_error = [&](const std::string& on_miss) {
+    const auto p = db("track_spsa_" + on_miss + ".db");
+    const auto out = (kDir / ("track_spsa_" + on_miss)).string();
+    const auto r = run(kBin + " track -c " + cfg + " --set track.on_miss=" + on_miss +
+                       " --set track.speed_mm_s=0 --set track.warmup_s=0 -d 8 --json --db " + p +
+                       " --report " + out);
+    EXPECT_EQ(r.status, 0) << r.err;
+    const auto j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j["db_hit_rate"].get<double>(), 0.0);
+    // the last row of the trace: error_mm is the eighth column
+    std::ifstream csv(out + "/track.csv");
+    std::string line, last;
+    while (std::getline(csv, line)) last = line;
+    std::stringstream row(last);
+    std::string cell;
+    for (int i = 0; i < 8; ++i) std::getline(row, cell, ',');
+    return std::stod(cell);
+  };
+  const double held = final_error("hold");
+  const double spsa = final_error("spsa");
+  EXPECT_NEAR(held, 305.9, 1.0);  // never moved from home
+  EXPECT_LT(spsa, held - 50);
+}
+
+TEST(Track, SpsaOnMissNeedsALearnerWithGains) {
+  const auto cfg = config("track_spsa_dbonly.yaml", "mock");
+  const auto r = run(kBin + " track -c " + cfg +
+                     " --set learner.plugin=database_only --set track.on_miss=spsa -d 1 --db " +
+                     db("track_spsa_dbonly.db"));
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, HasSubstr("on_miss: spsa needs a learner with SPSA gains"));
 }
 
 TEST(Database, ForeignFileIsRefusedAndKept) {

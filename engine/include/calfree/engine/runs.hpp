@@ -99,7 +99,7 @@ struct TrackSample {
   Vec3 ball_mm = Vec3::Zero();  // simulation only (NaN elsewhere)
   double error_mm = 0;          // |tip - ball|, simulation only
   double J = 0;                 // NaN when the target was not seen
-  char lookup = 'm';            // 'h' hit, 'n' neighbour, 'm' miss, 'l' target lost
+  char lookup = 'm';  // 'h' hit, 'n' neighbour, 's' SPSA (on_miss: spsa), 'm' miss, 'l' lost
 };
 
 struct TrackSummary {
