@@ -1,4 +1,5 @@
-// Vision benchmarks. Run:
+// Vision benchmarks: observe() of each backend (rendered, projected, captured replaying a
+// recording), the detector alone, and rendering alone with 1 and 2 threads. Run:
 //   build/bin/vision_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 // and read the _median rows. OpenCV is held to one thread (cv::setNumThreads(1)), as inside the
 // engine's TBB workers; OSMesa rasterises in the calling thread (LP_NUM_THREADS=0, the
@@ -8,10 +9,15 @@
 #include <calfree/scene.hpp>
 #include <calfree/vision/detector.hpp>
 #include <calfree/vision/geometry.hpp>
+#include <calfree/vision/recorder.hpp>
 #include <calfree/vision/renderer.hpp>
 
 #include <opencv2/core.hpp>
 
+#include <unistd.h>
+#include <filesystem>
+
+#include "captured_vision.hpp"
 #include "projected_vision.hpp"
 #include "rendered_vision.hpp"
 
@@ -93,6 +99,49 @@ void BM_ProjectedObserve(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(dut.observe());
 }
 BENCHMARK(BM_ProjectedObserve)->Unit(benchmark::kMicrosecond);
+
+// captured, replaying a recording of the rendered cameras (decode + the same detector, no
+// drain): arg 0 = PNG sequences, 1 = Motion-JPEG videos, as the Recorder writes them. The
+// recording has kFrames frames; the replay is reopened (untimed) before it runs out.
+void BM_CapturedObserve(benchmark::State& state) {
+  constexpr int kFrames = 40;
+  cv::setNumThreads(1);
+  BenchRobot robot;
+  const CameraRig r = rig();
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("calfree-vision-bench-" + std::to_string(::getpid()));
+  const auto format = state.range(0) ? vision::RecordFormat::Video : vision::RecordFormat::Png;
+  std::vector<std::string> sources;
+  {
+    RenderedVision cams(defaults(RenderedVision::schema()), {r, robot});
+    vision::Recorder rec(dir, format, 25);
+    for (int i = 0; i < kFrames; ++i) {
+      robot.set_target(Vec3(700, 60 - 3.0 * i, 650));  // the ball moves: frames differ
+      cams.observe();
+      rec.write(cams);
+    }
+    sources = {rec.source(0), rec.source(1)};
+  }
+  Params p = defaults(CapturedVision::schema());
+  p.set("sources", {sources, "bench", ""});
+  p.set("drain", {std::string("never"), "bench", ""});
+  auto dut = std::make_unique<CapturedVision>(p, VisionContext{r, robot});
+  int left = kFrames;
+  for (auto _ : state) {
+    if (left == 0) {
+      state.PauseTiming();
+      dut.reset();
+      dut = std::make_unique<CapturedVision>(p, VisionContext{r, robot});
+      left = kFrames;
+      state.ResumeTiming();
+    }
+    benchmark::DoNotOptimize(dut->observe());
+    --left;
+  }
+  dut.reset();
+  std::filesystem::remove_all(dir);
+}
+BENCHMARK(BM_CapturedObserve)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 // The detector alone, per 320 x 240 image (both markers); arg 0 = sphere fit, 1 = centroid.
 void BM_Detector(benchmark::State& state) {

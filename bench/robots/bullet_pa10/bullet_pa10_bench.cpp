@@ -1,5 +1,6 @@
 // Benchmarks of the bullet_pa10 backend: the median time of one 50 mm move_by (full dynamics and
-// kinematic), the IK iterations it takes, and its parts (an IK solve, a collision check).
+// kinematic), the IK iterations it takes, and its parts (an IK solve, a collision check answered
+// by the bounds or by Bullet).
 #include "bullet_pa10.hpp"
 #include "world.hpp"
 
@@ -59,19 +60,34 @@ void BM_Ik50mm(benchmark::State& state) {
   state.counters["ik_iterations"] = benchmark::Counter(static_cast<double>(iterations) / n);
 }
 
+// One collision check of the arm against the table, the floor and itself. Arg 0: poses around
+// home (a few mm apart, so every query is a new pose), answered by the bounding capsules and
+// boxes; arg 1: a pose with the forearm in the table, answered by Bullet.
 void BM_CollisionCheck(benchmark::State& state) {
   BulletPa10 robot(params("kinematic"));
   WorldOptions wo;
   wo.table_box = {Vec3(0.35, -0.6, 0), Vec3(1.15, 0.6, 0.25)};
   CollisionChecker checker(robot.chain(), wo);
-  const Eigen::VectorXd q = robot.joints();
-  for (auto _ : state) benchmark::DoNotOptimize(checker.contacts(q).size());
+  Eigen::VectorXd q = robot.joints();
+  if (state.range(0)) {
+    while (checker.contacts(q).empty() && q[1] < 1.5) q[1] += 0.02;  // lean forward into it
+    if (checker.contacts(q).empty()) state.SkipWithError("found no pose touching the table");
+  }
+  std::vector<Eigen::VectorXd> poses(16, q);
+  for (std::size_t i = 0; i < poses.size(); ++i) poses[i][3] += 0.001 * static_cast<double>(i);
+  const long before = checker.bullet_queries();
+  std::size_t i = 0, contacts = 0;
+  for (auto _ : state) contacts += checker.contacts(poses[i++ & 15]).size();
+  state.counters["bullet"] = benchmark::Counter(
+      static_cast<double>(checker.bullet_queries() - before) / static_cast<double>(i));
+  state.counters["contacts"] =
+      benchmark::Counter(static_cast<double>(contacts) / static_cast<double>(i));
 }
 
 BENCHMARK(BM_MoveBy50mm_Full)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_MoveBy50mm_Kinematic)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Ik50mm)->Unit(benchmark::kMicrosecond);
-BENCHMARK(BM_CollisionCheck)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_CollisionCheck)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace calfree::bullet_pa10
