@@ -36,7 +36,7 @@ pretrain:
   # same cameras (rendered and projected agree within 1 px; tests/vision checks it); eval and
   # track then run on the rendered cameras. --set pretrain.vision=rendered renders them too.
   vision: projected
-  episodes: 60000
+  episodes: 20000
   batch: 100
   seed: 1
 eval:

@@ -14,6 +14,9 @@ echo "main-job: config in $out/config.yaml"
 "$bin" pretrain --db "$out/calfree.db" --report "$out" --json > "$out/pretrain.json"
 "$bin" eval --db "$out/calfree.db" --json > "$out/eval.json"
 "$bin" track --db "$out/calfree.db" --report "$out" --json > "$out/track.json"
+# the same task with the ball twice as fast (figure and trace in out/track_fast/)
+"$bin" track --db "$out/calfree.db" --report "$out/track_fast" --json \
+  --set track.speed_mm_s=200 > "$out/track_fast.json"
 "$bin" db stats "$out/calfree.db" --json > "$out/db_stats.json"
 python3 - "$out" <<'PY' || true
 import json, sys, os
@@ -21,6 +24,7 @@ out = sys.argv[1]
 p = json.load(open(os.path.join(out, "pretrain.json")))
 e = json.load(open(os.path.join(out, "eval.json")))
 t = json.load(open(os.path.join(out, "track.json")))
+tf = json.load(open(os.path.join(out, "track_fast.json")))
 lines = [
     "# calfree main job",
     "",
@@ -32,8 +36,11 @@ lines = [
     f"tip error mean {e['mean_tip_error_mm']:.1f} mm, p95 {e['p95_tip_error_mm']:.1f} mm",
     f"- tracking ({t['ball_speed_mm_s']:.0f} mm/s ball, {t['loop_hz']:.0f} Hz): mean error {t['mean_error_mm']:.1f} mm, "
     f"p95 {t['p95_error_mm']:.1f} mm, database hits {100*t['db_hit_rate']:.1f} %, {t['cycle_ms']:.3f} ms compute per cycle",
+    f"- tracking ({tf['ball_speed_mm_s']:.0f} mm/s ball, {tf['loop_hz']:.0f} Hz): mean error {tf['mean_error_mm']:.1f} mm, "
+    f"p95 {tf['p95_error_mm']:.1f} mm, database hits {100*tf['db_hit_rate']:.1f} %, {tf['cycle_ms']:.3f} ms compute per cycle",
     "",
-    "Figures: learning_curve.png, coverage.png, fig10_loci.png, fig11_J.png, tracking.png",
+    "Figures: learning_curve.png, coverage.png, fig10_loci.png, fig11_J.png, tracking.png, "
+    "track_fast/tracking.png",
 ]
 open(os.path.join(out, "summary.md"), "w").write("\n".join(lines) + "\n")
 print("\n".join(lines))

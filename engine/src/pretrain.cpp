@@ -269,18 +269,20 @@ EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& 
   tbb::task_arena arena(resolve_threads(setup, options.threads));
   SessionPool pool(setup, {}, {db_only, adapt_params(setup, "learner", *db_only)});
   Progress progress("eval", n, options.quiet);
-  std::atomic<std::int64_t> finished{0};
-  arena.execute([&] {
-    tbb::parallel_for(std::int64_t{0}, n, [&](std::int64_t i) {
-      Session& s = pool.local();
-      Rng rng(episode_seed(seed, static_cast<std::uint64_t>(i)));
-      const std::optional<Vec3> t = place_target(setup, s, rng);
-      out[static_cast<std::size_t>(i)] =
-          Outcome{t.value_or(Vec3::Zero()), run_episode(setup, s, db, rng, t)};
-      ++finished;
+  // in chunks, so the progress line moves; each target is seeded by its index alone
+  const std::int64_t chunk = 20;
+  for (std::int64_t first = 0; first < n; first += chunk) {
+    arena.execute([&] {
+      tbb::parallel_for(first, std::min(n, first + chunk), [&](std::int64_t i) {
+        Session& s = pool.local();
+        Rng rng(episode_seed(seed, static_cast<std::uint64_t>(i)));
+        const std::optional<Vec3> t = place_target(setup, s, rng);
+        out[static_cast<std::size_t>(i)] =
+            Outcome{t.value_or(Vec3::Zero()), run_episode(setup, s, db, rng, t)};
+      });
     });
-  });
-  progress.update(finished.load());
+    progress.update(std::min(n, first + chunk));
+  }
   progress.finish();
 
   EvalSummary s;
