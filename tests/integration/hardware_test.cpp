@@ -27,6 +27,7 @@ using calfree::test::Result;
 using calfree::test::run_for;
 using nlohmann::json;
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 const std::string kBin = CALFREE_BIN;
 const std::string kConfigs = CALFREE_CONFIGS;
@@ -234,86 +235,135 @@ TEST(Hardware, TwinRefusesTwoTargetPlacements) {
   EXPECT_FALSE(fs::exists(dir / "arm"));
 }
 
-// The faults: reach ends with a clear message and exit 1, sends no move after the fault, and
-// the database keeps what was committed before.
-struct FaultCase {
+// Every fault the twin can inject (robots/twin/include/calfree/twin/serial_device.hpp), during
+// reach, track and pretrain. The driver rides out lost, corrupted, noisy and slow replies (the
+// job ends as without the fault); a device that stops answering, hangs up or latches a drive
+// fault ends the job within seconds with exit 1 and the driver's reason, the device executes no
+// move after the fault, and the database keeps everything committed before it.
+struct TwinFault {
   const char* name;
-  std::vector<std::string> flags;
-  const char* message;  // in the reach line
+  std::string flag;    // the twin's option
+  bool fatal;          // the job ends at the fault
+  const char* reason;  // the driver's reason (fatal faults)
+  bool logged;         // the driver says it recovered ("reply to ... lost; asking the device"):
+                       // for a corrupted reply; a lost one after the device's busy ack is a
+                       // plain status check, and lost replies to queries are resent silently
 };
 
-void PrintTo(const FaultCase& c, std::ostream* os) { *os << c.name; }
+const TwinFault kTwinFaults[] = {
+    {"DroppedReplies", "--drop-every", false, "", false},
+    {"CorruptedReplies", "--corrupt-every", false, "", true},
+    {"NoiseBetweenReplies", "--garbage-every", false, "", false},
+    {"SlowReplies", "--delay", false, "", false},
+    {"StalledDevice", "--stall-after", true, "no valid reply", false},
+    {"Disconnect", "--disconnect-after", true, "line lost", false},
+    {"DriveFault", "--fault-after", true, "device fault: drive fault", false},
+};
 
-class HardwareFault : public ::testing::TestWithParam<FaultCase> {};
+void PrintTo(const TwinFault& f, std::ostream* os) { *os << f.name; }
 
-TEST_P(HardwareFault, EndsTheRunCleanly) {
-  const FaultCase& fc = GetParam();
+using TwinFaultParam = std::tuple<TwinFault, std::string>;  // the fault, the command
+
+class HardwareFault : public ::testing::TestWithParam<TwinFaultParam> {
+ protected:
+  // The value of the fault's option for `command`: recoverable faults sparse enough that each
+  // command meets a few (every 15th final reply; 16 noise bytes before every 5th; 20 ms on
+  // every reply); fatal ones after 5 moves of reach (home + 4), 20 of track (home + streamed
+  // goals) and 150 of pretrain (within the second episode: the first takes fewer).
+  static std::string value(const TwinFault& f, const std::string& command) {
+    if (f.flag == "--drop-every" || f.flag == "--corrupt-every") return "15";
+    if (f.flag == "--garbage-every") return "5";
+    if (f.flag == "--delay") return "0.02";
+    return command == "reach" ? "5" : command == "track" ? "20" : "150";
+  }
+};
+
+TEST_P(HardwareFault, EndsCleanly) {
+  const auto& [fault, command] = GetParam();
   const auto dir = test_dir();
-  const std::string db = seeded_db(dir);
-  const json before = db_stats(dir, db);
-  ASSERT_GT(before.value("cells", 0), 0);
-  Twin twin(dir, std::vector<std::string>{"--target", "750,50,650"} + fc.flags);
+  const std::string n = value(fault, command);
+  const std::string db = command == "pretrain" ? (dir / "online.db").string() : seeded_db(dir);
+  const json before = command == "pretrain" ? json() : db_stats(dir, db);
+  std::vector<std::string> twin_flags = {fault.flag, n};
+  if (command == "reach")
+    twin_flags = twin_flags + std::vector<std::string>{"--target", "750,50,650"};
+  if (command == "pretrain") twin_flags = twin_flags + std::vector<std::string>{"--target-on-home"};
+  Twin twin(dir, twin_flags);
   ASSERT_TRUE(twin.ready()) << twin.why_not();
 
-  const Result r = run_for(twin.hardware("reach", db), dir, kFaultTimeout);
-  EXPECT_FALSE(r.timed_out) << describe(r);
-  EXPECT_EQ(r.status, 1) << describe(r);
-  EXPECT_THAT(r.out, HasSubstr("not reached")) << describe(r);
-  EXPECT_THAT(r.out, HasSubstr(std::string("robot fault: ") + fc.message)) << describe(r);
-  EXPECT_THAT(r.out, HasSubstr("0 samples stored")) << describe(r);
-  EXPECT_THAT(r.err, HasSubstr("arm stopped, no further moves")) << describe(r);
-
-  // everything committed is still there, and the file is sound (SQLite integrity check)
-  const json after = db_stats(dir, db);
-  EXPECT_EQ(after["cells"], before["cells"]);
-  EXPECT_EQ(after["samples"], before["samples"]);
-  EXPECT_EQ(after["meta"], before["meta"]);
-  // the device executed the home and the 4 moves it was told to serve, nothing after the fault
+  // recoverable faults: reach --json says whether it reached; pretrain runs one episode (over
+  // the twin an episode takes seconds), fatal ones three (the fault comes in the second)
+  std::vector<std::string> args;
+  if (command == "reach" && !fault.fatal) args = {"--json"};
+  if (command == "track") args = {"--duration", "2", "--json", "--no-report"};
+  if (command == "pretrain")
+    args = {"--threads", "1", "-n", fault.fatal ? "3" : "1", "--json", "--no-report"};
+  const double timeout = fault.fatal             ? kFaultTimeout
+                         : command == "pretrain" ? kPretrainTimeout
+                         : command == "track"    ? kTrackTimeout
+                                                 : kReachTimeout;
+  const Result r = run_for(twin.hardware(command, db) + args, dir, timeout);
+  ASSERT_FALSE(r.timed_out) << describe(r);
   const std::string log = twin.stop();
-  EXPECT_THAT(log, HasSubstr(" 5 moves")) << log;
-}
+  EXPECT_THAT(log, HasSubstr("fault injection is on")) << log;
 
-INSTANTIATE_TEST_SUITE_P(
-    Faults, HardwareFault,
-    ::testing::Values(FaultCase{"DisconnectMidEpisode", {"--disconnect-after", "5"}, "line lost"},
-                      FaultCase{"DeviceFault", {"--fault-after", "5"}, "device fault: drive fault"},
-                      FaultCase{"StalledReplies", {"--stall-after", "5"}, "no valid reply"}),
-    [](const ::testing::TestParamInfo<FaultCase>& i) { return std::string(i.param.name); });
+  if (!fault.fatal) {
+    // ridden out: the job ends as it would without the fault
+    ASSERT_EQ(r.status, 0) << describe(r);
+    const json j = json::parse(r.out);
+    if (command == "reach") {
+      EXPECT_TRUE(j["success"].get<bool>()) << r.out;
+    }
+    if (command == "track") {
+      EXPECT_EQ(j["cycles"], 200);
+    }
+    if (command == "pretrain") {
+      EXPECT_EQ(j["episodes"], 1);
+      EXPECT_EQ(j["failed"], 0);
+      EXPECT_GT(j["cells"].get<int>(), 0);
+      EXPECT_EQ(db_stats(dir, db)["meta"]["episodes_done"], "1");
+    }
+    // track streams goals: it waits for few replies
+    if (fault.logged && command != "track") {
+      EXPECT_THAT(r.err, HasSubstr("lost; asking the device")) << describe(r);
+    }
+    EXPECT_THAT(r.err, Not(HasSubstr("arm stopped"))) << describe(r);
+    return;
+  }
 
-// Disabled until the engine stops its jobs at a robot fault (today pretrain runs the remaining
-// episodes against the faulted robot, records them as done and exits 0; track runs its cycles to
-// the end and exits 0). Wanted: the run ends at the fault with exit 1 and the driver's reason;
-// pretrain commits the episodes before the faulted one and records only those as done, so
-// --resume redoes the rest once the arm is fixed.
-TEST(Hardware, PretrainStopsAtARobotFault) {
-  const auto dir = test_dir();
-  // the line dies during the second episode (the first, to the ball of home #1, takes fewer
-  // than 150 moves)
-  Twin twin(dir, {"--target-on-home", "--disconnect-after", "150"});
-  ASSERT_TRUE(twin.ready()) << twin.why_not();
-  const std::string db = (dir / "online.db").string();
-  const Result r = run_for(twin.hardware("pretrain", db) +
-                               std::vector<std::string>{"--threads", "1", "-n", "5", "--no-report"},
-                           dir, kPretrainTimeout);
-  EXPECT_FALSE(r.timed_out) << describe(r);
+  // the job ends at the fault, with the reason, and the arm takes no move after it
   EXPECT_EQ(r.status, 1) << describe(r);
-  EXPECT_THAT(r.out + r.err, HasSubstr("robot fault")) << describe(r);
-  const json s = db_stats(dir, db);
-  EXPECT_GT(s["cells"].get<int>(), 0);
-  EXPECT_LT(std::stoi(s["meta"]["episodes_done"].get<std::string>()), 5);
+  EXPECT_THAT(r.out + r.err, HasSubstr(std::string("robot fault: ") + fault.reason)) << describe(r);
+  EXPECT_THAT(r.err, HasSubstr("arm stopped, no further moves")) << describe(r);
+  EXPECT_THAT(log, HasSubstr(" " + n + " moves")) << log;
+  const json after = db_stats(dir, db);  // --check: SQLite's integrity check passes
+  if (command == "reach") {
+    EXPECT_THAT(r.out, HasSubstr("not reached")) << describe(r);
+    EXPECT_THAT(r.out, HasSubstr("0 samples stored")) << describe(r);
+  }
+  if (command == "pretrain") {
+    // the episodes before the faulted one are committed, and only those are recorded as done
+    const std::string done = after["meta"]["episodes_done"].get<std::string>();
+    EXPECT_THAT(r.err, HasSubstr("pretraining stopped after " + done + " episodes, all committed"))
+        << describe(r);
+    EXPECT_LT(std::stoi(done), 3);
+    if (done != "0") {
+      EXPECT_GT(after["cells"].get<int>(), 0);
+    }
+  } else {
+    // reach and track: the database is as it was
+    EXPECT_EQ(after["cells"], before["cells"]);
+    EXPECT_EQ(after["samples"], before["samples"]);
+    EXPECT_EQ(after["meta"], before["meta"]);
+  }
 }
 
-TEST(Hardware, TrackStopsAtARobotFault) {
-  const auto dir = test_dir();
-  const std::string db = seeded_db(dir);
-  Twin twin(dir, {"--fault-after", "20"});
-  ASSERT_TRUE(twin.ready()) << twin.why_not();
-  const Result r = run_for(
-      twin.hardware("track", db) + std::vector<std::string>{"--duration", "3", "--no-report"}, dir,
-      kTrackTimeout);
-  EXPECT_FALSE(r.timed_out) << describe(r);
-  EXPECT_EQ(r.status, 1) << describe(r);
-  EXPECT_THAT(r.out + r.err, HasSubstr("robot fault")) << describe(r);
-}
+INSTANTIATE_TEST_SUITE_P(TwinFaults, HardwareFault,
+                         ::testing::Combine(::testing::ValuesIn(kTwinFaults),
+                                            ::testing::Values("reach", "track", "pretrain")),
+                         [](const ::testing::TestParamInfo<TwinFaultParam>& i) {
+                           return std::string(std::get<0>(i.param).name) + "_" +
+                                  std::get<1>(i.param);
+                         });
 
 }  // namespace
