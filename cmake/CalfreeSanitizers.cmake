@@ -18,6 +18,11 @@ function(calfree_sanitizer_flags mode out_compile out_link)
   else()
     message(FATAL_ERROR "CALFREE_SANITIZE=${mode}: expected address, thread or empty")
   endif()
+  # GCC's manual: sanitizers raise the rate of false -Wmaybe-uninitialized warnings (std::regex
+  # and std::function in libstdc++ 12 under -fsanitize=address), which -Werror would make fatal
+  if(mode)
+    list(APPEND compile $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
+  endif()
   set(${out_compile} "${compile}" PARENT_SCOPE)
   set(${out_link} "${link}" PARENT_SCOPE)
 endfunction()
