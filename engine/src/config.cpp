@@ -44,9 +44,16 @@ void put(std::map<std::string, Leaf>& leaves, const std::string& key, Leaf leaf)
   leaves[key] = std::move(leaf);
 }
 
+// YAML aliases share nodes, so a few lines can name a map of 2^30 keys (each level an alias of the
+// one before, twice); flattening it would never end. No real config comes near this many keys.
+constexpr std::size_t kMaxKeysPerFile = 10000;
+
 void flatten(const YAML::Node& node, const std::string& prefix, const std::string& file,
-             const std::string& base_dir, Parsed& out) {
+             const std::string& base_dir, Parsed& out, std::size_t& keys) {
   for (const auto& kv : node) {
+    if (++keys > kMaxKeysPerFile)
+      throw ConfigError(mark(file, kv.first) + ": more than " + std::to_string(kMaxKeysPerFile) +
+                        " keys in one file (an alias that repeats a map inside itself?)");
     if (!kv.first.IsScalar())
       throw ConfigError(mark(file, kv.first) + ": keys must be plain names");
     const std::string name = kv.first.Scalar();
@@ -56,7 +63,7 @@ void flatten(const YAML::Node& node, const std::string& prefix, const std::strin
     const std::string key = prefix.empty() ? name : prefix + "." + name;
     if (prefix.empty()) out.sections[key] = mark(file, kv.first);
     if (kv.second.IsMap()) {
-      flatten(kv.second, key, file, base_dir, out);
+      flatten(kv.second, key, file, base_dir, out, keys);
     } else {
       put(out.leaves, key, Leaf{kv.second, mark(file, kv.second), base_dir});
     }
@@ -114,6 +121,7 @@ Parsed parse(const YAML::Node& root, const std::string& file, const std::string&
     }
   }
   Parsed mine;
+  std::size_t keys = 0;
   for (const auto& kv : root) {
     if (kv.first.IsScalar() && kv.first.Scalar() == "include") continue;
     Parsed one;
@@ -121,7 +129,7 @@ Parsed parse(const YAML::Node& root, const std::string& file, const std::string&
     if (!kv.first.IsScalar())
       throw ConfigError(mark(file, kv.first) + ": keys must be plain names");
     if (kv.second.IsMap()) {
-      flatten(kv.second, name, file, base_dir, one);
+      flatten(kv.second, name, file, base_dir, one, keys);
     } else {
       put(one.leaves, name, Leaf{kv.second, mark(file, kv.second), base_dir});
     }

@@ -138,6 +138,19 @@ TEST(Config, BadSetAndIncludeCycle) {
       ConfigError);
 }
 
+// A hang that fuzz/config_fuzzer reports (-timeout): each line an alias of the map before it,
+// twice, so 30 short lines name 2^30 keys. Flattening stops at a bound instead.
+TEST(Config, AliasesThatMultiplyAMapAreRefused) {
+  std::string yaml = "robot:\n  port: a\nl0: &l0 {a: 1, b: 2}\n";
+  for (int i = 1; i <= 16; ++i)
+    yaml += "l" + std::to_string(i) + ": &l" + std::to_string(i) + " {a: *l" +
+            std::to_string(i - 1) + ", b: *l" + std::to_string(i - 1) + "}\n";
+  EXPECT_THAT(error_of(yaml),
+              MatchesRegex(".*c.yaml:[0-9]+:[0-9]+: more than 10000 keys in one file .*"));
+  // anchors and aliases themselves stay fine
+  EXPECT_EQ(error_of("base: &b {port: a}\nrobot: *b\n"), "");
+}
+
 TEST(Config, MissingFile) {
   try {
     Config::load_file((test_dir() / "nope.yaml").string());
