@@ -120,6 +120,9 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
                          const std::atomic<bool>& stop) {
   const Params& p = setup.params("pretrain");
   const std::string path = database_path(setup, options.db_path);
+  // refused before open_database() would create the file: a refusal leaves nothing behind
+  if (options.resume && !std::filesystem::exists(path))
+    throw ConfigError(path + ": --resume: no such database file");
   DatabaseFile file = open_database(setup, path);
   Database db = file.load();
 

@@ -114,7 +114,8 @@ const PluginInfo& Setup::plugin(const std::string& section) const {
 }
 
 std::unique_ptr<Robot> Setup::make_robot() const {
-  auto robot = plugins_.make_robot(plugin("robot"), params("robot"));
+  const PluginInfo& info = plugin("robot");  // first: a missing section is a ConfigError
+  auto robot = plugins_.make_robot(info, params("robot"));
   if (SimScene* scene = robot->scene()) check_cameras_see_tip(rig_, *scene, params("cameras"));
   return robot;
 }

@@ -27,7 +27,7 @@ file(MAKE_DIRECTORY "${bad_root}/not_shared")
 file(WRITE "${bad_root}/not_shared/calfree-text.so" "this is not an ELF file\n")
 
 add_executable(engine_test config_test.cpp loader_test.cpp cli_test.cpp plugin_fault_test.cpp
-                           ball_filter_test.cpp)
+                           ball_filter_test.cpp bad_input_test.cpp)
 target_include_directories(engine_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(engine_test PRIVATE calfree::engine GTest::gtest_main
                       nlohmann_json::nlohmann_json)
@@ -39,7 +39,7 @@ target_compile_definitions(engine_test PRIVATE
   CALFREE_CONFIGS="${PROJECT_SOURCE_DIR}/configs")
 add_dependencies(engine_test calfree calfree_plugin_mock calfree_plugin_projected
                  calfree_plugin_neighbour_spsa calfree_plugin_spsa calfree_plugin_database_only
-                 ${bad_targets})
+                 calfree_plugin_serial calfree_plugin_captured ${bad_targets})
 calfree_warnings(engine_test)
 gtest_discover_tests(engine_test DISCOVERY_TIMEOUT 60)
 
