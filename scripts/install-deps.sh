@@ -2,6 +2,7 @@
 # Installs calfree's build and test dependencies from Debian 12's packages.
 # Idempotent: packages already present are skipped, and apt-get runs only when
 # something is missing. Used by both README commands and by CI.
+#   --fuzz   also the fuzzing toolchain (clang and libFuzzer), for scripts/fuzz.sh
 set -euo pipefail
 
 packages=(
@@ -21,6 +22,16 @@ packages=(
   libplplot-dev plplot-driver-cairo  # PNG figures
   libgtest-dev libgmock-dev libbenchmark-dev  # tests and benchmarks
 )
+fuzz_packages=(
+  clang libclang-rt-14-dev  # libFuzzer and the sanitizer runtimes (docs/fuzzing.md)
+)
+
+for arg in "$@"; do
+  case "$arg" in
+    --fuzz) packages+=("${fuzz_packages[@]}") ;;
+    *) echo "install-deps: unknown argument '$arg' (expected --fuzz)" >&2; exit 2 ;;
+  esac
+done
 
 missing=()
 for p in "${packages[@]}"; do

@@ -1,0 +1,7 @@
+include: sim.yaml
+robot:
+  dynamics: fulll
+cameras:
+  grid: 5
+  width: -1
+eval: {targets: [1, 2]}

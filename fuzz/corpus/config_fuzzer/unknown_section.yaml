@@ -1,0 +1,5 @@
+robot: {plugin: bullet_pa10}
+extras:
+  - 1
+  - {a: b}
+"": x

@@ -1,0 +1,2 @@
+robot: {plugin: bullet_pa10
+vision: [rendered
