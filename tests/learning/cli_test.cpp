@@ -118,6 +118,24 @@ TEST_F(CliTest, DbStatsExportAndMerge) {
   EXPECT_NE(r.err.find("already exists"), std::string::npos) << r.err;
 }
 
+// Found by fuzz/database_file_fuzzer: a file name (or a meta value) that is not UTF-8 made every
+// --json output abort with nlohmann's type_error (exit 1). Such bytes now print as U+FFFD.
+TEST_F(CliTest, DbJsonPrintsFileNamesThatAreNotUtf8) {
+  const std::string a = path("a.db"), b = path("b.db"), m = path("caf\xC4.db");
+  // any two databases do; a lenient stop_J keeps the reaches short
+  ASSERT_EQ(run(kBin + " reach --target 700,50,650 --set learner.stop_J=50 --db " + a).status, 0);
+  ASSERT_EQ(run(kBin + " reach --target 760,-40,600 --set learner.stop_J=50 --db " + b).status, 0);
+  auto r = run(kBin + " db merge " + a + " " + b + " -o '" + m + "' --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(nlohmann::json::parse(r.out)["out"].get<std::string>().find("caf\xEF\xBF\xBD.db"),
+            std::string::npos);
+  r = run(kBin + " db stats '" + m + "' --json");  // meta merged_from names the file too
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto s = nlohmann::json::parse(r.out);
+  EXPECT_GT(s["cells"].get<int>(), 1);
+  EXPECT_NE(s["path"].get<std::string>().find("\xEF\xBF\xBD"), std::string::npos);
+}
+
 TEST_F(CliTest, RefusedFilesExitWith2AndStayAsTheyAre) {
   { std::ofstream(path("text.db")) << "not a database\n"; }
   for (const std::string cmd : {" db stats ", " db export "}) {

@@ -246,6 +246,56 @@ TEST_F(DatabaseFileTest, RefusesDamagedFiles) {
   expect_untouched_refusal(path("meta.db"), Reason::Damaged, "grid_rows");
 }
 
+// Found by fuzz/database_file_fuzzer: a file claiming to be calfree's whose tables lack a column,
+// or whose SQLite schema format SQLite cannot read, failed with BackendError ("cannot prepare",
+// exit 1) instead of being refused as damaged.
+TEST_F(DatabaseFileTest, RefusesFilesWhoseTablesAreNotCalfreesLayout) {
+  const Database db = random_db(20, 4);
+  DatabaseFile::create(path("cells.db"), GridSize{}, "fp", &db);
+  raw_sql(path("cells.db"), "ALTER TABLE cells RENAME COLUMN m2x TO other;");
+  const DatabaseFile cells = DatabaseFile::open_existing(path("cells.db"));
+  expect_refused([&] { cells.load(); }, Reason::Damaged, "damaged database \\(no such column: m2x");
+
+  DatabaseFile::create(path("meta.db"), GridSize{}, "fp");
+  raw_sql(path("meta.db"), "ALTER TABLE meta RENAME COLUMN value TO v;");
+  expect_untouched_refusal(path("meta.db"), Reason::Damaged, "no such column: value");
+
+  DatabaseFile::create(path("format.db"), GridSize{}, "fp");
+  {
+    // header offset 44, u32 big-endian: the schema format number; SQLite knows 1..4
+    std::fstream f(path("format.db"), std::ios::binary | std::ios::in | std::ios::out);
+    f.seekp(47);
+    f.put('\x09');
+  }
+  expect_untouched_refusal(path("format.db"), Reason::Damaged, "unsupported file format");
+}
+
+// Found by fuzz/database_file_fuzzer from its boundary seeds: a grid past the 16-bit key range
+// overflowed Database::key_space() (UB in `calfree db stats`), 2^32 + 13 rows read as 13, and
+// counts near 2^63 overflowed when summed (samples, merge).
+TEST_F(DatabaseFileTest, RefusesGridsAndCountsBeyondWhatTheTypesHold) {
+  DatabaseFile::create(path("huge.db"), GridSize{}, "fp");
+  raw_sql(path("huge.db"),
+          "UPDATE meta SET value = '100000' WHERE key IN ('grid_rows', 'grid_cols');");
+  expect_untouched_refusal(path("huge.db"), Reason::Damaged,
+                           "damaged database \\(grid 100000 x 100000\\)");
+  DatabaseFile::create(path("wrap.db"), GridSize{13, 20}, "fp");
+  raw_sql(path("wrap.db"), "UPDATE meta SET value = '4294967309' WHERE key = 'grid_rows';");
+  expect_untouched_refusal(path("wrap.db"), Reason::Damaged,
+                           "damaged database \\(grid 4294967309 x 20\\)");
+
+  const Database db = random_db(10, 6);
+  DatabaseFile::create(path("count.db"), GridSize{}, "fp", &db);
+  raw_sql(path("count.db"), "UPDATE cells SET count = 4611686018427387904;");
+  const DatabaseFile count = DatabaseFile::open_existing(path("count.db"));
+  expect_refused([&] { count.load(); }, Reason::Damaged, "malformed cell row");
+  // and the writer keeps to the same range
+  DatabaseFile w = DatabaseFile::open(path("w.db"), GridSize{}, "fp");
+  Cell big;
+  big.count = std::int64_t{1} << 41;
+  EXPECT_THROW(w.commit_cells({{Key{}, big}}), std::invalid_argument);
+}
+
 TEST_F(DatabaseFileTest, RefusesAnotherSchemaVersion) {
   DatabaseFile::create(path("v2.db"), GridSize{}, "fp");
   raw_sql(path("v2.db"), "UPDATE meta SET value = '2' WHERE key = 'schema_version';");
