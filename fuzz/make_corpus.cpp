@@ -3,6 +3,7 @@
 //                                frames, a bad CRC before a good frame, garbage, a cut frame
 //   <out>/database_file_fuzzer/  a small database made by DatabaseFile::create, an empty one,
 //                                truncated and damaged copies, other schema/grid/application
+//                                (named *.sqlite: the repository ignores *.db)
 // Usage: fuzz_make_corpus fuzz/corpus   (the config seeds are files written by hand)
 #include <calfree/learning/database_file.hpp>
 #include <calfree/serial/protocol.hpp>
@@ -128,14 +129,14 @@ void database_seeds(const fs::path& dir) {
   const Database db = small_db();
   const fs::path valid = made("valid.db", &db);
   const std::string bytes = read(valid);
-  write(dir / "valid.db", bytes);
-  write(dir / "empty_cells.db", read(made("empty.db", nullptr)));
-  write(dir / "truncated_header.db", bytes.substr(0, 100));
-  write(dir / "truncated_page1.db", bytes.substr(0, 4096));
-  write(dir / "truncated_last_page.db", bytes.substr(0, bytes.size() - 2048));
+  write(dir / "valid.sqlite", bytes);
+  write(dir / "empty_cells.sqlite", read(made("empty.db", nullptr)));
+  write(dir / "truncated_header.sqlite", bytes.substr(0, 100));
+  write(dir / "truncated_page1.sqlite", bytes.substr(0, 4096));
+  write(dir / "truncated_last_page.sqlite", bytes.substr(0, bytes.size() - 2048));
   std::string flipped = bytes;
   for (std::size_t i = bytes.size() - 4096; i < bytes.size(); i += 512) flipped[i] ^= 0x5a;
-  write(dir / "damaged_last_page.db", flipped);
+  write(dir / "damaged_last_page.sqlite", flipped);
   // other content of the meta table, written with SQLite directly
   const std::pair<const char*, const char*> edits[] = {
       {"schema2.db", "UPDATE meta SET value = '2' WHERE key = 'schema_version'"},
@@ -152,7 +153,7 @@ void database_seeds(const fs::path& dir) {
     const fs::path p = tmp / name;
     fs::copy_file(valid, p);
     sql(p, statement);
-    write(dir / name, read(p));
+    write(dir / (fs::path(name).stem().string() + ".sqlite"), read(p));
   }
   fs::remove_all(tmp);
 }
