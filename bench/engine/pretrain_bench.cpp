@@ -12,7 +12,8 @@
 // the median episodes per second (wall clock, what `calfree pretrain --json` reports) and CPU
 // milliseconds per episode (this process's user + system time), and per vision the ratio of the
 // medians, the 2-thread one over the 1-thread one, with the ratio of each repetition's adjacent
-// pair of runs beside it.
+// pair of runs beside it. "Cores used" (CPU seconds over wall seconds of a run) tells a busy
+// machine from a program that does not scale: 2 threads that get two cores use about 2.
 //   projected: pretrain.vision = projected (the default; no rendering)
 //   rendered:  --set pretrain.vision=rendered (both cameras rendered with OSMesa and detected)
 #include <calfree/engine/runs.hpp>
@@ -60,7 +61,7 @@ std::string cells_csv(const std::string& path) {
 
 struct Run {
   int threads = 1;
-  double episodes_per_s = 0, cpu_ms_per_episode = 0, wall_s = 0;
+  double episodes_per_s = 0, cpu_ms_per_episode = 0, wall_s = 0, cores_used = 0;
   std::int64_t cells = 0;
 };
 
@@ -127,7 +128,9 @@ int main(int argc, char** argv) {
           run.threads = sum.threads;
           run.wall_s = sum.wall_s;
           run.episodes_per_s = sum.episodes_per_s;
-          run.cpu_ms_per_episode = 1000 * (cpu_s() - c0) / static_cast<double>(sum.episodes);
+          const double cpu = cpu_s() - c0;
+          run.cpu_ms_per_episode = 1000 * cpu / static_cast<double>(sum.episodes);
+          run.cores_used = sum.wall_s > 0 ? cpu / sum.wall_s : 0;
           run.cells = sum.cells;
           runs[t].push_back(run);
           const std::string csv = cells_csv(path);
@@ -143,14 +146,18 @@ int main(int argc, char** argv) {
       v["episodes"] = n;
       v["databases_identical"] = identical;
       for (int t : threads) {
-        std::vector<double> eps, cpu;
-        for (const Run& run : runs[t])
-          eps.push_back(run.episodes_per_s), cpu.push_back(run.cpu_ms_per_episode);
+        std::vector<double> eps, cpu, cores;
+        for (const Run& run : runs[t]) {
+          eps.push_back(run.episodes_per_s);
+          cpu.push_back(run.cpu_ms_per_episode);
+          cores.push_back(run.cores_used);
+        }
         nlohmann::json j;
         j["threads"] = t;
         j["episodes_per_s"] = eps;
         j["median_episodes_per_s"] = median(eps);
         j["median_cpu_ms_per_episode"] = median(cpu);
+        j["median_cores_used"] = median(cores);
         j["cells"] = runs[t].front().cells;
         v["runs"].push_back(j);
       }
@@ -179,14 +186,15 @@ int main(int argc, char** argv) {
   }
   std::printf("pretraining throughput (%s, %d repetitions, %u cores)\n", config.c_str(), reps,
               std::thread::hardware_concurrency());
-  std::printf("%-10s %8s %9s %16s %18s\n", "vision", "threads", "episodes", "episodes/s (med)",
-              "CPU ms/episode");
+  std::printf("%-10s %8s %9s %16s %15s %11s\n", "vision", "threads", "episodes", "episodes/s (med)",
+              "CPU ms/episode", "cores used");
   for (const auto& v : out["visions"]) {
     for (const auto& j : v["runs"])
       std::printf(
-          "%-10s %8d %9lld %16.1f %18.2f\n", v["vision"].get<std::string>().c_str(),
+          "%-10s %8d %9lld %16.1f %15.2f %11.2f\n", v["vision"].get<std::string>().c_str(),
           j["threads"].get<int>(), static_cast<long long>(v["episodes"].get<std::int64_t>()),
-          j["median_episodes_per_s"].get<double>(), j["median_cpu_ms_per_episode"].get<double>());
+          j["median_episodes_per_s"].get<double>(), j["median_cpu_ms_per_episode"].get<double>(),
+          j["median_cores_used"].get<double>());
     if (v.contains("ratio_2_over_1")) {
       std::printf("%-10s 2 threads / 1 thread: %.2fx (per repetition:",
                   v["vision"].get<std::string>().c_str(), v["ratio_2_over_1"].get<double>());
