@@ -43,6 +43,21 @@ add_dependencies(engine_test calfree calfree_plugin_mock calfree_plugin_projecte
 calfree_warnings(engine_test)
 gtest_discover_tests(engine_test DISCOVERY_TIMEOUT 60)
 
+# docs/bad-input.md: every row names a test that one of the test programs lists
+add_executable(bad_input_doc_test bad_input_doc_test.cpp)
+target_include_directories(bad_input_doc_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(bad_input_doc_test PRIVATE GTest::gtest_main)
+target_compile_definitions(bad_input_doc_test PRIVATE
+  CALFREE_DOCS="${PROJECT_SOURCE_DIR}/docs"
+  TEST_BIN_DIR="$<TARGET_FILE_DIR:engine_test>")
+# the programs whose tests the table names (they must exist when it runs)
+add_dependencies(bad_input_doc_test engine_test jobs_test crash_safety_test hardware_test
+                 learning_cli_test learning_database_file_test bullet_pa10_chain_test
+                 bullet_pa10_robot_test calfree_serial_protocol_test calfree_serial_driver_test
+                 calfree_twin_test vision_captured_test)
+calfree_warnings(bad_input_doc_test)
+gtest_discover_tests(bad_input_doc_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
 # docs/config.md is generated from the schemas; this fails when the two drift apart
 add_test(NAME Docs.ConfigReferenceMatchesCode
          COMMAND sh -c "$<TARGET_FILE:calfree> reference | diff -u ${PROJECT_SOURCE_DIR}/docs/config.md - && echo 'docs/config.md matches the code'")
