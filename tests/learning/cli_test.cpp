@@ -13,30 +13,13 @@
 namespace {
 
 namespace fs = std::filesystem;
+using calfree::test::read_text;
 using calfree::test::run;
 
 const std::string kBin = CALFREE_BIN;
 
-class CliTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("calfree-learning-cli-" + std::to_string(::getpid()) + "-" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  fs::path dir_;
-};
-
-std::string slurp(const std::string& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+// every test in a folder of its own
+class CliTest : public calfree::test::TempDirTest {};
 
 TEST_F(CliTest, ReachLearnsThenHitsAndPrintsExactlyTheEpisodeFields) {
   const std::string db = path("r.db");
@@ -53,7 +36,7 @@ TEST_F(CliTest, ReachLearnsThenHitsAndPrintsExactlyTheEpisodeFields) {
   EXPECT_LT(j["final_J"].get<double>(), 50);
   EXPECT_EQ(j["deviation_mm"].size(), 3u);
   // the trace: a header and one row per observation
-  const std::string trace = slurp(path("t.csv"));
+  const std::string trace = read_text(path("t.csv"));
   EXPECT_EQ(
       trace.rfind("index,time_s,action,complete,tip_x_mm,tip_y_mm,tip_z_mm,J_px,ax,ay,bx,by\n", 0),
       0u);
@@ -69,12 +52,12 @@ TEST_F(CliTest, ReachLearnsThenHitsAndPrintsExactlyTheEpisodeFields) {
   EXPECT_EQ(j["pattern"], "hit");
   EXPECT_EQ(j["success"], true);
   // and the real-time mode, which learns nothing
-  const std::string before = slurp(db);
+  const std::string before = read_text(db);
   r = run(kBin + " reach --target 700,50,650 --db " + db +
           " --set learner.plugin=database_only --json");
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_EQ(nlohmann::json::parse(r.out)["pattern"], "hit");
-  EXPECT_EQ(slurp(db), before);
+  EXPECT_EQ(read_text(db), before);
 
   // a target out of view: no move, exit 1, a reason
   r = run(kBin + " reach --target 300,0,600 --db " + db);
@@ -103,7 +86,7 @@ TEST_F(CliTest, DbStatsExportAndMerge) {
   EXPECT_EQ(static_cast<int>(std::count(r.out.begin(), r.out.end(), '\n')),
             s["cells"].get<int>() + 1);
   ASSERT_EQ(run(kBin + " db export " + a + " -o " + path("a.csv")).status, 0);
-  EXPECT_EQ(slurp(path("a.csv")), r.out);
+  EXPECT_EQ(read_text(path("a.csv")), r.out);
   r = run(kBin + " db export " + a + " --json");
   EXPECT_EQ(nlohmann::json::parse(r.out).size(), s["cells"].get<std::size_t>());
 
@@ -145,7 +128,7 @@ TEST_F(CliTest, RefusedFilesExitWith2AndStayAsTheyAre) {
   }
   auto r = run(kBin + " reach --target 700,50,650 --db " + path("text.db"));
   EXPECT_EQ(r.status, 2);
-  EXPECT_EQ(slurp(path("text.db")), "not a database\n");
+  EXPECT_EQ(read_text(path("text.db")), "not a database\n");
   r = run(kBin + " db stats " + path("none.db"));
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("no such database file"), std::string::npos) << r.err;

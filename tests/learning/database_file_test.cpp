@@ -2,6 +2,7 @@
 // file is left byte for byte as it was), a writer killed mid-write, and the db tools.
 #include <calfree/learning/database_file.hpp>
 #include <calfree/learning/database_tools.hpp>
+#include <support/files.hpp>
 
 #include <gtest/gtest.h>
 #include <sqlite3.h>
@@ -20,32 +21,10 @@ namespace {
 
 namespace fs = std::filesystem;
 using Reason = DatabaseRefused::Reason;
+using test::read_text;
+using test::write_file;
 
-class DatabaseFileTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("calfree-dbfile-" + std::to_string(::getpid()) + "-" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  fs::path dir_;
-};
-
-std::string slurp(const std::string& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-void spit(const std::string& p, const std::string& bytes) {
-  std::ofstream out(p, std::ios::binary | std::ios::trunc);
-  out << bytes;
-}
+class DatabaseFileTest : public test::TempDirTest {};
 
 Database random_db(int cells, std::uint64_t seed, GridSize grid = {}) {
   Database db(grid);
@@ -156,10 +135,10 @@ TEST_F(DatabaseFileTest, CreateIsAtomicAndNeverReplaces) {
   const Database db = random_db(20, 2);
   DatabaseFile::create(path("c.db"), GridSize{}, "fp", &db, {{"k", "v"}});
   expect_same(DatabaseFile::open_existing(path("c.db")).load(), db);
-  const std::string before = slurp(path("c.db"));
+  const std::string before = read_text(path("c.db"));
   expect_refused([&] { DatabaseFile::create(path("c.db"), GridSize{}, "fp"); }, Reason::Exists,
                  "c\\.db: already exists");
-  EXPECT_EQ(slurp(path("c.db")), before);
+  EXPECT_EQ(read_text(path("c.db")), before);
   // no temporary left behind
   int files = 0;
   for (const auto& e : fs::directory_iterator(dir_))
@@ -177,25 +156,25 @@ TEST_F(DatabaseFileTest, OpenExistingRefusesAMissingFile) {
 // Each refusal of open() and open_existing() leaves the file byte for byte as it was.
 void expect_untouched_refusal(const std::string& p, Reason reason, const std::string& pattern,
                               GridSize grid = {}, const std::string& fp = "fp") {
-  const std::string before = slurp(p);
+  const std::string before = read_text(p);
   const auto mtime = fs::last_write_time(p);
   expect_refused([&] { DatabaseFile::open(p, grid, fp); }, reason, pattern);
   if (reason != Reason::Grid && reason != Reason::Fingerprint)
     expect_refused([&] { DatabaseFile::open_existing(p); }, reason, pattern);
-  EXPECT_EQ(slurp(p), before);
+  EXPECT_EQ(read_text(p), before);
   EXPECT_EQ(fs::last_write_time(p), mtime);
 }
 
 TEST_F(DatabaseFileTest, RefusesFilesThatAreNotCalfreeDatabases) {
-  spit(path("text.db"), "ax,ay\n1,2\n");
+  write_file(path("text.db"), "ax,ay\n1,2\n");
   expect_untouched_refusal(path("text.db"), Reason::NotCalfree,
                            "text\\.db: not a calfree database \\(not an SQLite file\\)");
-  spit(path("empty.db"), "");
+  write_file(path("empty.db"), "");
   expect_untouched_refusal(path("empty.db"), Reason::NotCalfree, "an empty file");
   std::string junk(8192, '\0');
   std::mt19937 rng(5);
   for (char& c : junk) c = static_cast<char>(rng());
-  spit(path("junk.db"), junk);
+  write_file(path("junk.db"), junk);
   expect_untouched_refusal(path("junk.db"), Reason::NotCalfree, "not an SQLite file");
   raw_sql(path("other.db"), "CREATE TABLE t (a INTEGER); INSERT INTO t VALUES (1);");
   expect_untouched_refusal(path("other.db"), Reason::NotCalfree,
@@ -215,24 +194,24 @@ TEST_F(DatabaseFileTest, RefusesFilesThatAreNotCalfreeDatabases) {
 TEST_F(DatabaseFileTest, RefusesDamagedFiles) {
   const Database db = random_db(3000, 3);
   DatabaseFile::create(path("good.db"), GridSize{}, "fp", &db);
-  const std::string good = slurp(path("good.db"));
+  const std::string good = read_text(path("good.db"));
   ASSERT_GT(good.size(), 20u * 4096u);
   // a page in the middle overwritten with noise
   {
     std::string bad = good;
     std::mt19937 rng(9);
     for (std::size_t i = 8 * 4096; i < 9 * 4096; ++i) bad[i] = static_cast<char>(rng());
-    spit(path("noise.db"), bad);
+    write_file(path("noise.db"), bad);
     expect_untouched_refusal(path("noise.db"), Reason::Damaged, "noise\\.db: damaged database");
   }
   // cut short
-  spit(path("short.db"), good.substr(0, good.size() / 2));
+  write_file(path("short.db"), good.substr(0, good.size() / 2));
   expect_untouched_refusal(path("short.db"), Reason::Damaged, "short\\.db: damaged database");
   // a page's header bytes broken
   {
     std::string bad = good;
     for (std::size_t i = 5 * 4096; i < 5 * 4096 + 12; ++i) bad[i] = '\x7f';
-    spit(path("header.db"), bad);
+    write_file(path("header.db"), bad);
     expect_untouched_refusal(path("header.db"), Reason::Damaged, "damaged database");
   }
   // well-formed SQLite, malformed row: found when the cells are loaded
@@ -459,10 +438,10 @@ TEST_F(DatabaseFileTest, MergeFilesWeightsByCountsAndRefusesMismatches) {
   EXPECT_EQ(m.cells_a + m.cells_b - m.shared, m.cells_out);
   EXPECT_EQ(to_json(m)["samples"], want.samples());
   // the output is never replaced
-  const std::string before = slurp(path("c.db"));
+  const std::string before = read_text(path("c.db"));
   expect_refused([&] { merge_files(path("a.db"), path("b.db"), path("c.db")); }, Reason::Exists,
                  "already exists");
-  EXPECT_EQ(slurp(path("c.db")), before);
+  EXPECT_EQ(read_text(path("c.db")), before);
   DatabaseFile::create(path("g.db"), GridSize{10, 10}, "fp");
   expect_refused([&] { merge_files(path("a.db"), path("g.db"), path("x.db")); }, Reason::Grid,
                  "g\\.db: made for a 10 x 10 grid");
