@@ -10,6 +10,7 @@
 #   FUZZ_TARGETS="serial_frame_fuzzer ..."  run only these
 #   FUZZ_KEEP_CORPUS=1   merge the inputs that found new coverage into fuzz/corpus/<target>/
 #   FUZZ_JOBS=N          build parallelism (default: nproc)
+#   FUZZ_OPTIONS="..."   more libFuzzer flags, e.g. -only_ascii=1
 # Prints one line per target (executions, coverage, result). Exits 1 when a target crashed,
 # broke an invariant, hung (-timeout=5 s per input) or ran out of memory; the input that did it
 # is in build-fuzz/findings/<target>/ and the fuzzer's output in build-fuzz/findings/<target>.log.
@@ -50,6 +51,7 @@ for t in "${targets[@]}"; do
   options=(-max_total_time="$seconds" -timeout=5 -rss_limit_mb=2048 -print_final_stats=1
            -artifact_prefix="$findings/")
   [ -f "fuzz/$t.dict" ] && options+=(-dict="fuzz/$t.dict")
+  options+=(${FUZZ_OPTIONS:-})
   echo "fuzz: $t for ${seconds} s"
   rc=0
   "$bin" "${options[@]}" "${seeds[@]}" > "$log" 2>&1 || rc=$?
