@@ -171,10 +171,11 @@ TEST(Hardware, TracksFromTheDatabase) {
   Twin twin(dir, {});  // the ball where the twin's config puts it
   ASSERT_TRUE(twin.ready()) << twin.why_not();
   const auto report = (dir / "report").string();
-  const Result r =
-      run_for(twin.hardware("track", db) +
-                  std::vector<std::string>{"--duration", "3", "--json", "--report", report},
-              dir, kTrackTimeout);
+  // a warm-up shorter than the run (sim.yaml's 3 s would leave no sample for the means)
+  const Result r = run_for(
+      twin.hardware("track", db) + std::vector<std::string>{"--duration", "3", "--json", "--report",
+                                                            report, "--set", "track.warmup_s=1"},
+      dir, kTrackTimeout);
   ASSERT_EQ(r.status, 0) << describe(r);
   const json j = json::parse(r.out);
   EXPECT_EQ(j["cycles"], 300);  // 3 s at track.rate_hz = 100
