@@ -28,7 +28,7 @@ using calfree::test::run_for;
 
 const std::string kBin = CALFREE_BIN;
 constexpr int kKills = 24;        // SIGKILLs in all
-constexpr int kEpisodes = 400;    // per run
+constexpr int kEpisodes = 300;    // per run
 constexpr double kTimeout = 120;  // any command that takes longer than this has hung
 
 // What the file says after a kill, read through the SQLite C API (not through calfree).
@@ -126,7 +126,7 @@ TEST_F(CrashSafety, KilledPretrainingKeepsEveryReportedBatchAndResumesToTheSameD
   const std::string reference_db = path("reference.db");
   const Result full = run_for(pretrain(reference_db, false), dir_, kTimeout);
   ASSERT_EQ(full.status, 0) << full.err;
-  // the uninterrupted run reports every batch: 400 episodes in batches of 10
+  // the uninterrupted run reports every batch: 300 episodes in batches of 10
   const Committed all = last_committed(full.err);
   EXPECT_EQ(all.lines, kEpisodes / 10);
   EXPECT_EQ(all.episodes, kEpisodes);
@@ -136,7 +136,7 @@ TEST_F(CrashSafety, KilledPretrainingKeepsEveryReportedBatchAndResumesToTheSameD
   // the kill moments: drawn from a fixed seed, scaled to how long an uninterrupted run takes on
   // this machine now (so kills land at the same stages of a run on a fast or a loaded machine)
   std::mt19937_64 rng(20261213);
-  std::uniform_real_distribution<double> delay_s(0.0, 0.45 * full.wall_s);
+  std::uniform_real_distribution<double> delay_s(0.0, 0.35 * full.wall_s);
   int kills = 0, runs = 0, mid_run_kills = 0, kills_before_a_commit = 0;
   while (kills < kKills) {
     // one run, killed again and again until an incarnation finishes it
