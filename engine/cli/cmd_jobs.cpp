@@ -8,6 +8,7 @@
 
 #include <csignal>
 #include <cstdio>
+#include <filesystem>
 
 namespace calfree::cli {
 namespace {
@@ -209,7 +210,13 @@ void add_track_command(CLI::App& app, Runner& runner) {
       auto setup = load_setup(o->config);
       if (o->duration > 0) o->run.duration_s = o->duration;
       const std::string path = engine::database_path(*setup, o->run.db_path);
-      const Database db = engine::open_database(*setup, path).load();
+      // tracking only reads: a missing file is not created (on_miss: spsa can start from
+      // nothing, so it is no error, but it is worth a word)
+      Database db(setup->rig().grid);
+      if (std::filesystem::exists(path))
+        db = engine::open_database(*setup, path).load();
+      else
+        spdlog::warn("{}: no such database file; tracking from an empty database", path);
       const auto s = engine::track(*setup, db, o->run);
       if (!o->no_report)
         for (const auto& f : engine::write_track_report(report_dir(*setup, o->report), s))

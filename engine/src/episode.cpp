@@ -34,19 +34,8 @@ class CheckedVision final : public Vision {
   CheckedVision(Vision& inner, const CameraRig& rig) : inner_(inner), rig_(rig) {}
   Observation observe() override {
     Observation obs = inner_.observe();
-    for (int c = 0; c < 2; ++c) {
-      const CameraModel& cam = rig_.cameras[c];
-      const CameraView& v = obs.cameras[c];
-      for (const auto* m : {&v.tip, &v.target}) {
-        if (!m->visible) continue;
-        if (!m->px.allFinite() || !cam.in_image(m->px, 0.0))
-          throw std::runtime_error(
-              fmt::format("vision plugin returned the {} of camera {} at ({}, {}) px, outside the "
-                          "{} x {} image",
-                          m == &v.tip ? "tip" : "target", "AB"[c], m -> px.x(), m->px.y(),
-                          cam.width, cam.height));
-      }
-    }
+    if (const std::string why = implausible_marker(obs, rig_); !why.empty())
+      throw std::runtime_error(why);
     return obs;
   }
   bool last_images(std::array<Image, 2>& out) const override { return inner_.last_images(out); }
@@ -64,6 +53,22 @@ void fail(EpisodeRun& run, const std::string& why) {
 }
 
 }  // namespace
+
+std::string implausible_marker(const Observation& obs, const CameraRig& rig) {
+  for (int c = 0; c < 2; ++c) {
+    const CameraModel& cam = rig.cameras[c];
+    const CameraView& v = obs.cameras[c];
+    for (const auto* m : {&v.tip, &v.target}) {
+      if (!m->visible) continue;
+      if (!m->px.allFinite() || !cam.in_image(m->px, 0.0))
+        return fmt::format(
+            "vision plugin returned the {} of camera {} at ({}, {}) px, outside the {} x {} "
+            "image",
+            m == &v.tip ? "tip" : "target", "AB"[c], m -> px.x(), m->px.y(), cam.width, cam.height);
+    }
+  }
+  return "";
+}
 
 EpisodeRun run_episode(const Setup& setup, Session& session, const Database& db, Rng& rng,
                        const std::optional<Vec3>& target) {

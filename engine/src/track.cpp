@@ -1,10 +1,13 @@
 #include <calfree/engine/ball_filter.hpp>
+#include <calfree/engine/episode.hpp>
 #include <calfree/engine/progress.hpp>
 #include <calfree/engine/runs.hpp>
 #include <calfree/learning/spsa.hpp>
 #include <calfree/scene.hpp>
 #include <calfree/vision/live_view.hpp>
 #include <calfree/vision/recorder.hpp>
+
+#include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <chrono>
@@ -184,7 +187,7 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
   const auto cycles = static_cast<std::int64_t>(std::ceil(duration / period));
   Progress progress("track", cycles, options.quiet);
   std::vector<double> compute_ms, errors, Js;
-  std::int64_t hits = 0, looked = 0;
+  std::int64_t hits = 0, looked = 0, garbage_cycles = 0;
   for (std::int64_t k = 0; k < cycles; ++k) {
     const double t = static_cast<double>(k) * period;
     if (scene) scene->set_target(path.at(t, period));
@@ -202,7 +205,11 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
     sample.time_s = state.time_s - t0;
     sample.tip_mm = state.tip_mm;
     sample.J = std::numeric_limits<double>::quiet_NaN();
-    if (obs.complete()) {
+    // a plugin's garbage (a marker at a non-finite pixel or outside its image) counts as a lost
+    // view for the cycle: it must not become a key
+    const std::string implausible = implausible_marker(obs, setup.rig());
+    if (!implausible.empty() && garbage_cycles++ == 0) spdlog::warn("track: {}", implausible);
+    if (obs.complete() && implausible.empty()) {
       const auto& a = obs.cameras[0];
       const auto& b = obs.cameras[1];
       const Key key = grid.key(a.tip.px, a.target.px, b.tip.px, b.target.px);

@@ -165,12 +165,11 @@ TEST_P(PluginFault, EndsTheEpisodeOrStopsTheJobCleanly) {
                             "/sim.yaml\nrobot: {plugin: mock}\nvision: {plugin: projected}\n");
     ASSERT_EQ(program({"pretrain", "-c", seed, "-n", "300", "--no-report", "--db", db}).status, 0);
     const auto before = calfree::test::read_text(db);
-    const Result r = program(
-        {"track", "-c", config(kind, 5, 0), "-d", "2", "--no-report", "--json", "--db", db});
+    const Result r = program({"track", "-c", config(kind, 5, 0), "-d", "2", "--set",
+                              "track.warmup_s=0", "--no-report", "--json", "--db", db});
     ASSERT_FALSE(r.timed_out) << describe(r);
     if (kind.track_goes_on) {
-      // track.cpp does not check observations (episode.cpp's check covers episodes only): the
-      // garbage cycle finds no datum and the loop goes on
+      // the tracking loop takes a garbage observation for a lost view in that cycle and goes on
       ASSERT_EQ(r.status, 0) << describe(r);
       const auto j = nlohmann::json::parse(r.out);
       EXPECT_EQ(j["cycles"], 200);

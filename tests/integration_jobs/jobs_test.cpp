@@ -155,6 +155,8 @@ TEST(Track, SpsaOnMissApproachesTheBallWithAnEmptyDatabase) {
   };
   const double held = final_error("hold");
   const double spsa = final_error("spsa");
+  // tracking only reads: the missing database file was not made
+  EXPECT_FALSE(std::filesystem::exists(kDir / "track_spsa_hold.db"));
   EXPECT_NEAR(held, 305.9, 1.0);  // never moved from home
   EXPECT_LT(spsa, held - 50);
 }

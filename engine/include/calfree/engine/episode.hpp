@@ -30,6 +30,11 @@ EpisodeRun run_episode(const Setup& setup, Session& session, const Database& db,
 // ConfigError when the box has no such point.
 Vec3 sample_target(const Setup& setup, Robot& robot, Rng& rng);
 
+// What is wrong with an observation a vision plugin returned: a marker reported visible at a
+// pixel position that is not finite or outside its image ("" when nothing is). Such numbers
+// would turn into keys and J.
+std::string implausible_marker(const Observation& obs, const CameraRig& rig);
+
 // Whether both cameras of the rig see a ball of radius `radius_mm` at `target` entirely, from
 // the mount pose `mount`.
 bool target_in_view(const CameraRig& rig, const Pose& mount, const Vec3& target, double radius_mm);
