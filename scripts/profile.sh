@@ -12,6 +12,8 @@
 # root; the innermost frame that belongs to a bucket decides:
 #   rendering   SceneRenderer, RenderedVision, OSMesa / Mesa / llvmpipe (and their JIT code)
 #   projection  ProjectedVision (the exact projection of the `projected` cameras)
+#   (a vision backend's queries of the simulated scene, such as BulletPa10::shapes(), count for
+#   that backend)
 #   physics     calfree::bullet_pa10 (IK, forward kinematics, collision checks, trajectories),
 #               Bullet, the mock robot
 #   detection   MarkerDetector, CapturedVision, OpenCV
@@ -114,7 +116,20 @@ RULES = [
 RULES = [(b, re.compile(s) if s else None, re.compile(d) if d else None) for b, s, d in RULES]
 
 
+# the scene queries a vision backend makes (shapes, mount pose, marker positions) count for it
+SCENE = re.compile(r"::(shapes|mount_pose|tip_marker|target)\b")
+VISION = [(b, re.compile(s)) for b, s in [("rendering", r"RenderedVision"),
+                                          ("projection", r"ProjectedVision")]]
+
+
 def classify(frames):
+    for i, (sym, _) in enumerate(frames):
+        if SCENE.search(sym):
+            for outer, _ in frames[i + 1:i + 4]:
+                for bucket, v in VISION:
+                    if v.search(outer):
+                        return bucket, sym
+            break
     for sym, dso in frames:
         for bucket, s, d in RULES:
             if (s and s.search(sym)) or (d and d.search(dso)):

@@ -119,13 +119,22 @@ std::optional<double> cylinder_hit(const Vec3& o, const Vec3& d, double r, doubl
 
 }  // namespace
 
-std::optional<double> ray_hit(const VisualShape& shape, const Vec3& origin, const Vec3& dir) {
+namespace {
+// ray_hit with the origin already in the shape's frame (`local`, unused for spheres)
+std::optional<double> ray_hit_from(const VisualShape& shape, const Vec3& origin, const Vec3& local,
+                                   const Vec3& dir) {
   if (shape.kind == VisualShape::Kind::Sphere)
     return sphere_hit(origin, dir, shape.pose.translation(), shape.size.x());
-  const Vec3 o = shape.pose.inverse() * origin;
   const Vec3 d = shape.pose.linear().transpose() * dir;
-  if (shape.kind == VisualShape::Kind::Box) return box_hit(o, d, 0.5 * shape.size);
-  return cylinder_hit(o, d, shape.size.x(), 0.5 * shape.size.z());
+  if (shape.kind == VisualShape::Kind::Box) return box_hit(local, d, 0.5 * shape.size);
+  return cylinder_hit(local, d, shape.size.x(), 0.5 * shape.size.z());
+}
+}  // namespace
+
+std::optional<double> ray_hit(const VisualShape& shape, const Vec3& origin, const Vec3& dir) {
+  const Vec3 local =
+      shape.kind == VisualShape::Kind::Sphere ? origin : Vec3(shape.pose.inverse() * origin);
+  return ray_hit_from(shape, origin, local, dir);
 }
 
 bool segment_blocked(const std::vector<VisualShape>& shapes, std::size_t skip, const Vec3& origin,
@@ -184,6 +193,11 @@ double visible_fraction(const std::vector<VisualShape>& shapes,
   const Vec3 q = centre + back * (radius * radius / dist);
   const double rho = radius * std::sqrt(1.0 - radius * radius / (dist * dist));
   const Vec3 e1 = back.unitOrthogonal(), e2 = back.cross(e1);
+  // every ray starts at the eye: its place in each candidate's own frame is the same for all
+  std::vector<Vec3> eye_local(near.size());
+  for (std::size_t k = 0; k < near.size(); ++k)
+    if (shapes[near[k]].kind != VisualShape::Kind::Sphere)
+      eye_local[k] = shapes[near[k]].pose.inverse() * eye;
   int clear = 0;
   const int n = rim_points + 1;
   for (int k = 0; k < n; ++k) {
@@ -194,12 +208,9 @@ double visible_fraction(const std::vector<VisualShape>& shapes,
     const auto entry = sphere_hit(eye, dir, centre, radius);
     const double limit = entry ? *entry : (p - eye).norm();
     bool blocked = false;
-    for (std::size_t i : near) {
-      const auto t = ray_hit(shapes[i], eye, dir);
-      if (t && *t < limit) {
-        blocked = true;
-        break;
-      }
+    for (std::size_t k = 0; k < near.size() && !blocked; ++k) {
+      const auto t = ray_hit_from(shapes[near[k]], eye, eye_local[k], dir);
+      blocked = t && *t < limit;
     }
     if (!blocked) ++clear;
   }

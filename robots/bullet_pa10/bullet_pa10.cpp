@@ -301,14 +301,21 @@ BulletPa10::~BulletPa10() = default;
 // ---------------------------------------------------------------------------------------------
 // helpers
 
-// state(), tip_marker() and every move ask for the tip of the same joints again and again: the
-// last answer is kept (same joints, same value) and the scratch poses are reused.
+// state(), every move and each observation's scene queries (shapes, mount pose, tip marker) ask
+// for the body poses of the same joints again and again: the last answer is kept (same joints,
+// same value).
+const std::vector<Pose>& BulletPa10::bodies_at(const Eigen::VectorXd& q) const {
+  if (q.size() != cache_q_.size() || q != cache_q_) {
+    chain_.body_poses(q, cache_bodies_);
+    cache_tip_ = chain_.frame_pose(cache_bodies_, chain_.tip()).translation();
+    cache_q_ = q;
+  }
+  return cache_bodies_;
+}
+
 Vec3 BulletPa10::tip_m(const Eigen::VectorXd& q) const {
-  if (q.size() == tip_q_.size() && q == tip_q_) return tip_;
-  chain_.body_poses(q, tip_bodies_);
-  tip_ = chain_.frame_pose(tip_bodies_, chain_.tip()).translation();
-  tip_q_ = q;
-  return tip_;
+  bodies_at(q);
+  return cache_tip_;
 }
 
 bool BulletPa10::inside_box(const Vec3& p) const {
@@ -715,8 +722,7 @@ void BulletPa10::advance(double dt_s) {
 
 std::vector<VisualShape> BulletPa10::shapes() const {
   std::vector<VisualShape> out;
-  std::vector<Pose> bodies;
-  chain_.body_poses(q_, bodies);
+  const std::vector<Pose>& bodies = bodies_at(q_);
   for (std::size_t b = 0; b < bodies.size(); ++b)
     for (const auto& v : chain_.bodies()[b].visuals) {
       VisualShape s;
@@ -754,9 +760,7 @@ std::vector<VisualShape> BulletPa10::shapes() const {
 }
 
 Pose BulletPa10::mount_pose() const {
-  std::vector<Pose> bodies;
-  chain_.body_poses(q_, bodies);
-  const Pose m = chain_.frame_pose(bodies, chain_.mount());
+  const Pose m = chain_.frame_pose(bodies_at(q_), chain_.mount());
   Pose out = Pose::Identity();
   out.linear() = m.linear() * mount_home_rot_.transpose();
   out.translation() = m.translation() * 1000;

@@ -127,7 +127,8 @@ class BulletPa10 final : public Robot, public SimScene {
                       std::string note, int ik_iterations);
   bool step_once();  // one time step of the world with the current commands; false on fault
   void update_target();
-  Vec3 tip_m(const Eigen::VectorXd& q) const;  // cached for the last q
+  Vec3 tip_m(const Eigen::VectorXd& q) const;
+  const std::vector<Pose>& bodies_at(const Eigen::VectorXd& q) const;  // cached for the last q
   bool inside_box(const Vec3& p_mm) const;
   Vec3 clamp_box(const Vec3& p_mm) const;
   double sweep_m(const Eigen::VectorXd& a, const Eigen::VectorXd& b) const;
@@ -165,9 +166,9 @@ class BulletPa10 final : public Robot, public SimScene {
   MoveStatus stream_status_ = MoveStatus::Reached;
   std::string stream_message_;
 
-  mutable Eigen::VectorXd tip_q_;  // tip_m's cache: joints, tip (m), scratch poses
-  mutable Vec3 tip_ = Vec3::Zero();
-  mutable std::vector<Pose> tip_bodies_;
+  mutable Eigen::VectorXd cache_q_;  // bodies_at's cache: joints, body poses, tip (m)
+  mutable std::vector<Pose> cache_bodies_;
+  mutable Vec3 cache_tip_ = Vec3::Zero();
 
   double time_s_ = 0;
   double pending_s_ = 0;  // robot time requested by advance() not yet stepped
