@@ -22,6 +22,24 @@ std::string report_dir(const engine::Setup& setup, const std::string& flag) {
   return flag.empty() ? setup.params("report").text("dir") : flag;
 }
 
+// The options the jobs share. Ranges are spelt out: CLI11's PositiveNumber names DBL_MAX in
+// its message, all 309 digits of it.
+void add_db_option(CLI::App& cmd, std::string& path) {
+  cmd.add_option("--db", path, "database file (default: database.path)");
+}
+void add_threads_option(CLI::App& cmd, int& threads, const std::string& fallback) {
+  cmd.add_option("-t,--threads", threads, "worker threads, 0 = every core" + fallback)
+      ->check(CLI::Range(0, 4096));
+}
+void add_seed_option(CLI::App& cmd, std::int64_t& seed, const std::string& what) {
+  cmd.add_option("--seed", seed, what)
+      ->check(CLI::Range(std::int64_t{0}, std::int64_t{9'000'000'000'000'000}));
+}
+void add_report_options(CLI::App& cmd, std::string& dir, bool& none) {
+  cmd.add_option("--report", dir, "folder for figures and traces (default: report.dir)");
+  cmd.add_flag("--no-report", none, "write no figures");
+}
+
 }  // namespace
 
 void add_pretrain_command(CLI::App& app, Runner& runner) {
@@ -41,19 +59,15 @@ void add_pretrain_command(CLI::App& app, Runner& runner) {
                          "interruptible with Ctrl-C, resumable)");
   add_config_options(*cmd, o->config);
   cmd->add_option("-n,--episodes", o->episodes, "episodes to run (default: pretrain.episodes)")
-      ->check(CLI::PositiveNumber);
-  cmd->add_option("-t,--threads", o->threads,
-                  "worker threads, 0 = every core (default: pretrain.threads)")
-      ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--seed", o->seed, "run seed (default: pretrain.seed)")
-      ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--db", o->run.db_path, "database file (default: database.path)");
+      ->check(CLI::Range(std::int64_t{1}, std::int64_t{1'000'000'000'000}));
+  add_threads_option(*cmd, o->threads, " (default: pretrain.threads)");
+  add_seed_option(*cmd, o->seed, "run seed (default: pretrain.seed)");
+  add_db_option(*cmd, o->run.db_path);
   cmd->add_flag("--resume", o->run.resume,
                 "finish the interrupted run recorded in the database (same seed and episodes)");
   cmd->add_flag("--json", o->json,
                 "print {episodes, cells, wall_s, episodes_per_s, hit, neighbour, cold, failed}");
-  cmd->add_option("--report", o->report, "folder for figures and traces (default: report.dir)");
-  cmd->add_flag("--no-report", o->no_report, "write no figures");
+  add_report_options(*cmd, o->report, o->no_report);
   cmd->callback([&runner, o] {
     runner = [o] {
       auto setup = load_setup(o->config);
@@ -118,13 +132,11 @@ void add_eval_command(CLI::App& app, Runner& runner) {
   auto* cmd = app.add_subcommand(
       "eval", "Rate a database on held-out targets: database_only from the home pose");
   add_config_options(*cmd, o->config);
-  cmd->add_option("--db", o->run.db_path, "database file (default: database.path)");
+  add_db_option(*cmd, o->run.db_path);
   cmd->add_option("-n,--targets", o->targets, "held-out targets (default: eval.targets)")
-      ->check(CLI::PositiveNumber);
-  cmd->add_option("--seed", o->seed, "seed of the targets (default: eval.seed)")
-      ->check(CLI::NonNegativeNumber);
-  cmd->add_option("-t,--threads", o->threads, "worker threads, 0 = every core")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(std::int64_t{1}, std::int64_t{1'000'000'000}));
+  add_seed_option(*cmd, o->seed, "seed of the targets (default: eval.seed)");
+  add_threads_option(*cmd, o->threads, "");
   cmd->add_flag("--json", o->json, "print the report as JSON");
   cmd->callback([&runner, o] {
     runner = [o] {
@@ -190,13 +202,12 @@ void add_track_command(CLI::App& app, Runner& runner) {
   auto* cmd = app.add_subcommand(
       "track", "The paper's real-time task: the tip pursues a moving red ball from the database");
   add_config_options(*cmd, o->config);
-  cmd->add_option("--db", o->run.db_path, "database file (default: database.path)");
+  add_db_option(*cmd, o->run.db_path);
   cmd->add_option("-d,--duration", o->duration, "seconds of robot time (default: track.duration_s)")
-      ->check(CLI::PositiveNumber);
+      ->check(CLI::Range(0.01, 1e6));
   cmd->add_flag("--json", o->json,
                 "print {mean_error_mm, p95_error_mm, mean_J, db_hit_rate, loop_hz, cycle_ms}");
-  cmd->add_option("--report", o->report, "folder for the figure and trace (default: report.dir)");
-  cmd->add_flag("--no-report", o->no_report, "write no figure");
+  add_report_options(*cmd, o->report, o->no_report);
   cmd->add_option("--save-frames", o->run.save_frames_dir,
                   "write both camera streams as PNG sequences into DIR (a_%06d.png, b_...); "
                   "replay them with `vision: {plugin: captured, sources: [DIR/a_%06d.png, ...]}`");
