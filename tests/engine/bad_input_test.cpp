@@ -84,7 +84,12 @@ TEST_F(BadInput, NonFiniteNumbersInTheConfig) {
 TEST_F(BadInput, CountsAndThreadsOutOfRange) {
   Result r = program({"pretrain", "-n", "0", "--no-report"});
   EXPECT_EQ(r.status, 2);
-  EXPECT_THAT(r.err, HasSubstr("--episodes: Value 0 not in range"));
+  EXPECT_THAT(r.err, HasSubstr("--episodes: Value 0 not in range 1 to "));
+  EXPECT_LT(r.err.size(), 200u) << "one short line, not DBL_MAX in full";
+  r = program({"track", "-d", "0", "--no-report"});
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, HasSubstr("--duration: Value 0 not in range 0.01"));
+  EXPECT_LT(r.err.size(), 200u);
   r = program({"pretrain", "--threads", "-1", "--no-report"});
   EXPECT_EQ(r.status, 2);
   EXPECT_THAT(r.err, HasSubstr("--threads: Value -1 not in range"));
