@@ -224,6 +224,9 @@ try:
 except OSError:
     pass
 
+busy = [f"{v['vision']} {x['threads']} thread(s): {x['median_cores_used']:.2f}"
+        for v in pb["visions"] for x in v["runs"]
+        if x.get("median_cores_used", x["threads"]) < 0.85 * x["threads"]]
 if quick:
     print("**--quick smoke run: sizes and repetitions too small to quote.**\n")
 print("| what | median | command |")
@@ -234,4 +237,7 @@ print()
 print(f"Machine: {os.cpu_count()} cores ({cpu}), {osname}, kernel {platform.release()}; "
       f"load average before the run {load}; `bash scripts/figures.sh` took {elapsed} s. "
       f"Benchmarks: {reps}, CPU time unless marked wall.")
+if busy:
+    print(f"\n**The machine was busy: pretraining got fewer cores than threads ({'; '.join(busy)} "
+          "cores used). Do not quote the throughput rows of this run; run again when it is quiet.**")
 EOF

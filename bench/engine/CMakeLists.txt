@@ -9,3 +9,11 @@ add_dependencies(pretrain_bench calfree_plugin_bullet_pa10 calfree_plugin_render
                  calfree_plugin_projected calfree_plugin_neighbour_spsa
                  calfree_plugin_database_only)
 calfree_warnings(pretrain_bench)
+
+# smoke test (a few seconds): runs, and the databases of 1 and 2 threads are identical (exit 1
+# otherwise)
+if(CALFREE_BUILD_TESTS)
+  add_test(NAME bench.pretrain_bench_smoke
+           COMMAND pretrain_bench --episodes 20 --rendered-episodes 2 --reps 1)
+  set_tests_properties(bench.pretrain_bench_smoke PROPERTIES TIMEOUT 120)
+endif()
