@@ -307,6 +307,9 @@ TEST_P(HardwareFault, EndsCleanly) {
                          : command == "pretrain" ? kPretrainTimeout
                          : command == "track"    ? kTrackTimeout
                                                  : kReachTimeout;
+  // one cold episode must converge to teach the database: at the learners' stop_J of 50 px it
+  // does far more reliably than at the 35 px the configs set for tracking
+  args = args + std::vector<std::string>{"--set", "learner.stop_J=50"};
   const Result r = run_for(twin.hardware(command, db) + args, dir, timeout);
   ASSERT_FALSE(r.timed_out) << describe(r);
   const std::string log = twin.stop();
