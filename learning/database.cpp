@@ -59,9 +59,10 @@ std::optional<Neighbour> Database::nearest(const Key& key, int window) const {
   if (window <= 0 || cells_.empty()) return std::nullopt;
   std::optional<Neighbour> best;
   std::int64_t best_d2 = std::numeric_limits<std::int64_t>::max();
+  // in 64 bits: the query may be any int, however far from every stored key
   auto consider = [&](const Key& k, const Cell& c) {
-    const std::int64_t dax = k.ax - key.ax, day = k.ay - key.ay, dbx = k.bx - key.bx,
-                       dby = k.by - key.by;
+    const std::int64_t dax = std::int64_t{k.ax} - key.ax, day = std::int64_t{k.ay} - key.ay,
+                       dbx = std::int64_t{k.bx} - key.bx, dby = std::int64_t{k.by} - key.by;
     if (std::max({std::abs(dax), std::abs(day), std::abs(dbx), std::abs(dby)}) > window) return;
     const std::int64_t d2 = dax * dax + day * day + dbx * dbx + dby * dby;
     // nearest first; among equally near keys the smallest key, so the answer is deterministic
@@ -71,8 +72,10 @@ std::optional<Neighbour> Database::nearest(const Key& key, int window) const {
     }
   };
   const std::int64_t side = 2 * static_cast<std::int64_t>(window) + 1;
-  if (window > 50 || static_cast<std::int64_t>(cells_.size()) < side * side * side * side) {
-    // a sparse table: scanning its cells is cheaper than probing the (2w+1)^4 keys of the window
+  if (window > 50 || !packable(key) ||
+      static_cast<std::int64_t>(cells_.size()) < side * side * side * side) {
+    // a sparse table: scanning its cells is cheaper than probing the (2w+1)^4 keys of the window;
+    // a key outside the storable range: probing around it could overflow int
     for (const auto& [packed, c] : cells_) consider(unpack(packed), c);
     return best;
   }

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -164,6 +165,27 @@ TEST(Database, NearestMatchesBruteForceOnRandomTables) {
         }
       }
     }
+  }
+}
+
+// A query key can be anything a caller computed (a garbage pixel's key reaches the ends of int);
+// distances are taken in 64 bits and such a key never indexes the table (UBSan caught the
+// overflow in both lookup paths).
+TEST(Database, NearestOfAKeyAtTheEndsOfInt) {
+  const int lo = std::numeric_limits<int>::min(), hi = std::numeric_limits<int>::max();
+  for (int fill : {1, 3}) {  // 1 cell: the cell scan; 3^4 cells: the window probe
+    Database dut;
+    for (int a = 0; a < fill; ++a)
+      for (int b = 0; b < fill; ++b)
+        for (int c = 0; c < fill; ++c)
+          for (int d = 0; d < fill; ++d) dut.add(Sample{Key{a, b, c, d}, Vec3::Zero(), 0}, 0);
+    dut.add(Sample{Key{32767, 0, 0, 0}, Vec3(1, 2, 3), 0}, 0);
+    for (const Key& q : {Key{lo, 0, 0, 0}, Key{hi, hi, hi, hi}, Key{0, lo, 0, hi}})
+      EXPECT_FALSE(dut.nearest(q, 1)) << fill;
+    const auto n = dut.nearest(Key{32768, 0, 0, 0}, 1);  // unstorable, but next to a stored key
+    ASSERT_TRUE(n) << fill;
+    EXPECT_EQ(n->key, (Key{32767, 0, 0, 0}));
+    EXPECT_EQ(n->distance, 1.0);
   }
 }
 
