@@ -1,6 +1,7 @@
 # Sanitizer flags for CALFREE_SANITIZE (docs/sanitizers.md):
-#   address  AddressSanitizer + LeakSanitizer + UndefinedBehaviorSanitizer; undefined behaviour
-#            aborts the process (-fno-sanitize-recover), so it fails the test instead of printing
+#   address  AddressSanitizer + LeakSanitizer + UndefinedBehaviorSanitizer (with
+#            float-cast-overflow); undefined behaviour aborts the process (-fno-sanitize-recover),
+#            so it fails the test instead of printing and going on
 #   thread   ThreadSanitizer
 # Empty or OFF: no sanitizer. Installed with the CMake package so that calfree_add_plugin() builds
 # out-of-tree plugins with the flags of the calfree they are loaded into.
@@ -9,9 +10,11 @@ function(calfree_sanitizer_flags mode out_compile out_link)
     set(compile "")
     set(link "")
   elseif(mode STREQUAL "address")
-    set(compile -fsanitize=address,undefined -fno-sanitize-recover=undefined
+    # float-cast-overflow is not part of GCC's "undefined": a NaN or huge pixel turned into a
+    # grid index is exactly the undefined behaviour this code can have
+    set(compile -fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=all
                 -fno-omit-frame-pointer)
-    set(link -fsanitize=address,undefined)
+    set(link -fsanitize=address,undefined,float-cast-overflow)
   elseif(mode STREQUAL "thread")
     set(compile -fsanitize=thread -fno-omit-frame-pointer)
     set(link -fsanitize=thread)
