@@ -8,9 +8,22 @@
 #include <opencv2/core.hpp>
 
 #include <algorithm>
+#include <atomic>
+#include <exception>
 #include <filesystem>
+#include <mutex>
 #include <set>
 #include <thread>
+#include <vector>
+
+// built with -fsanitize=thread (GCC defines the first, Clang has the second)
+#if defined(__SANITIZE_THREAD__)
+#define CALFREE_TSAN 1
+#elif defined(__has_feature)
+#if __has_feature(thread_sanitizer)
+#define CALFREE_TSAN 1
+#endif
+#endif
 
 namespace calfree::engine {
 
@@ -25,6 +38,35 @@ DatabaseFile open_database(const Setup& setup, const std::string& path) {
 }
 
 namespace {
+
+// tbb::parallel_for(first, last, body) in the arena. Under ThreadSanitizer plain threads take
+// the place of TBB's workers, as many as the arena has: libtbb is not instrumented, so TSan sees
+// none of the synchronisation inside it and reports every hand-over of a task as a race. The
+// bodies, the thread count and the sessions per thread stay the same (docs/sanitizers.md).
+template <class Body>
+void run_parallel(tbb::task_arena& arena, std::int64_t first, std::int64_t last, const Body& body) {
+#ifdef CALFREE_TSAN
+  std::atomic<std::int64_t> next{first};
+  std::mutex m;
+  std::exception_ptr error;
+  auto work = [&] {
+    try {
+      for (std::int64_t i = next++; i < last; i = next++) body(i);
+    } catch (...) {
+      const std::lock_guard lock(m);
+      if (!error) error = std::current_exception();
+      next = last;
+    }
+  };
+  std::vector<std::thread> threads;
+  for (int t = 1; t < arena.max_concurrency(); ++t) threads.emplace_back(work);
+  work();
+  for (auto& t : threads) t.join();
+  if (error) std::rethrow_exception(error);
+#else
+  arena.execute([&] { tbb::parallel_for(first, last, body); });
+#endif
+}
 
 // A plugin put in place of the one a config section names, with its adapted parameters.
 struct Override {
@@ -169,13 +211,11 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
     const std::int64_t end = std::min(target, run_start + ((done - run_start) / batch + 1) * batch);
     std::vector<EpisodeRun> runs(static_cast<std::size_t>(end - done));
     const std::int64_t first = done;
-    arena.execute([&] {
-      tbb::parallel_for(std::int64_t{0}, end - first, [&](std::int64_t k) {
-        const std::uint64_t index = static_cast<std::uint64_t>(first + k);
-        Rng rng(episode_seed(seed, index));
-        Session& s = pool.local();
-        runs[static_cast<std::size_t>(k)] = place_and_run(setup, s, db, rng);
-      });
+    run_parallel(arena, 0, end - first, [&](std::int64_t k) {
+      const std::uint64_t index = static_cast<std::uint64_t>(first + k);
+      Rng rng(episode_seed(seed, index));
+      Session& s = pool.local();
+      runs[static_cast<std::size_t>(k)] = place_and_run(setup, s, db, rng);
     });
     // merge in episode order
     std::set<Key> touched;
@@ -275,14 +315,12 @@ EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& 
   // in chunks, so the progress line moves; each target is seeded by its index alone
   const std::int64_t chunk = 20;
   for (std::int64_t first = 0; first < n; first += chunk) {
-    arena.execute([&] {
-      tbb::parallel_for(first, std::min(n, first + chunk), [&](std::int64_t i) {
-        Session& s = pool.local();
-        Rng rng(episode_seed(seed, static_cast<std::uint64_t>(i)));
-        const std::optional<Vec3> t = place_target(setup, s, rng);
-        out[static_cast<std::size_t>(i)] =
-            Outcome{t.value_or(Vec3::Zero()), run_episode(setup, s, db, rng, t)};
-      });
+    run_parallel(arena, first, std::min(n, first + chunk), [&](std::int64_t i) {
+      Session& s = pool.local();
+      Rng rng(episode_seed(seed, static_cast<std::uint64_t>(i)));
+      const std::optional<Vec3> t = place_target(setup, s, rng);
+      out[static_cast<std::size_t>(i)] =
+          Outcome{t.value_or(Vec3::Zero()), run_episode(setup, s, db, rng, t)};
     });
     progress.update(std::min(n, first + chunk));
   }

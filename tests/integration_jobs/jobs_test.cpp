@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
@@ -67,6 +68,21 @@ TEST(Pretrain, PA10SameDatabaseForOneAndTwoThreads) {
   ASSERT_EQ(run(kBin + " pretrain -c " + cfg + " -n 100 -t 1 --no-report --db " + one).status, 0);
   ASSERT_EQ(run(kBin + " pretrain -c " + cfg + " -n 100 -t 2 --no-report --db " + two).status, 0);
   EXPECT_EQ(export_csv(one), export_csv(two));
+}
+
+// Two workers rendering their own cameras (OSMesa) over their own Bullet worlds at once: the
+// same database as one worker (and a parallel part of the ThreadSanitizer run).
+TEST(Pretrain, RenderedCamerasSameDatabaseForOneAndTwoThreads) {
+  const auto cfg = config("rendered.yaml", "bullet_pa10");
+  const auto one = db("rendered_one.db"), two = db("rendered_two.db");
+  for (const auto& [threads, path] : {std::pair{"1", one}, std::pair{"2", two}}) {
+    const auto r = run(kBin + " pretrain -c " + cfg + " --set vision.plugin=rendered -n 16 -t " +
+                       threads + " --no-report --db " + path);
+    ASSERT_EQ(r.status, 0) << r.err;
+  }
+  const std::string a = export_csv(one);
+  EXPECT_GT(std::count(a.begin(), a.end(), '\n'), 20);
+  EXPECT_EQ(a, export_csv(two));
 }
 
 TEST(Pretrain, InterruptedRunResumesToTheSameDatabase) {
