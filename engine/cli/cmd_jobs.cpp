@@ -110,7 +110,7 @@ void add_pretrain_command(CLI::App& app, Runner& runner) {
       }
       if (!s.fault.empty()) {
         std::fprintf(stderr,
-                     "calfree: robot fault: %s; pretraining stopped after %lld episodes, "
+                     "calfree: %s; pretraining stopped after %lld episodes, "
                      "all committed\n",
                      s.fault.c_str(), static_cast<long long>(s.done));
         return 1;
@@ -249,8 +249,8 @@ void add_track_command(CLI::App& app, Runner& runner) {
             100 * s.db_hit_rate, s.cycle_ms);
       }
       if (!s.fault.empty()) {
-        std::fprintf(stderr, "calfree: robot fault: %s; tracking stopped after %lld cycles\n",
-                     s.fault.c_str(), static_cast<long long>(s.cycles));
+        std::fprintf(stderr, "calfree: %s; tracking stopped after %lld cycles\n", s.fault.c_str(),
+                     static_cast<long long>(s.cycles));
         return 1;
       }
       return 0;

@@ -104,7 +104,10 @@ EpisodeRun run_episode(const Setup& setup, Session& session, const Database& db,
   }
   try {
     robot.stop();
-    if (run.robot_fault.empty()) run.robot_fault = robot.state().fault;
+    if (run.robot_fault.empty()) {
+      const std::string fault = robot.state().fault;
+      if (!fault.empty()) run.robot_fault = "robot fault: " + fault;
+    }
   } catch (const std::exception& e) {
     // stop() and state() promise not to throw; a robot that does cannot be trusted any further
     if (!run.failed) fail(run, e.what());

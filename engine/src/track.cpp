@@ -198,7 +198,7 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
     if (view && view->active() && !view->show(*session.vision, obs)) view.reset();  // closed
     const RobotState state = robot.state();
     if (!state.fault.empty()) {
-      s.fault = state.fault;  // a faulted robot takes no more goals
+      s.fault = "robot fault: " + state.fault;  // a faulted robot takes no more goals
       break;
     }
     TrackSample sample;

@@ -24,6 +24,7 @@ namespace {
 using calfree::test::Result;
 using calfree::test::run_for;
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 const std::string kBin = CALFREE_BIN;
 const std::string kFaultyPlugins = std::string(BAD_PLUGIN_ROOT) + "/faulty";
@@ -119,7 +120,10 @@ TEST_P(PluginFault, EndsTheEpisodeOrStopsTheJobCleanly) {
     if (kind.device_gone) {
       // the job stops at the episode that lost the device; the ones before it are committed
       EXPECT_EQ(r.status, 1) << describe(r);
-      EXPECT_THAT(r.err, HasSubstr(std::string("device failure: ") + kind.message)) << describe(r);
+      EXPECT_THAT(r.err, HasSubstr(std::string("calfree: device failure: ") + kind.message))
+          << describe(r);
+      // a lost camera or arm is a device failure, not a fault the robot reported
+      EXPECT_THAT(r.err, Not(HasSubstr("robot fault"))) << describe(r);
       EXPECT_THAT(r.err, HasSubstr("pretraining stopped after " + std::to_string(done) +
                                    " episodes, all committed"))
           << describe(r);

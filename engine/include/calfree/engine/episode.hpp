@@ -17,7 +17,7 @@ struct EpisodeRun {
   std::vector<TraceStep> trace;  // the tip locus and J at every observation
   std::optional<Vec3> target;    // where the ball was (simulation)
   bool failed = false;           // stopped by a fault, a budget, or a plugin error
-  std::string robot_fault;       // the robot's fault after the episode (empty: none)
+  std::string robot_fault;       // "robot fault: ..." or "device failure: ..." (empty: none)
 };
 
 // Runs one episode with `session`'s learner from the home pose. `target` places the ball first

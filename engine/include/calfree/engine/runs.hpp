@@ -40,7 +40,7 @@ struct PretrainSummary {
   double wall_s = 0, episodes_per_s = 0;
   std::int64_t hit = 0, neighbour = 0, cold = 0, miss = 0, failed = 0;
   bool interrupted = false;
-  std::string fault;  // the robot faulted: the run stopped before that episode
+  std::string fault;  // why the run stopped early: "robot fault: ..." or "device failure: ..."
   int threads = 1;
   std::vector<BatchStats> curve;
   // The last episode of each pattern (by episode order), with its trace, for Fig. 10 / 11.
@@ -108,7 +108,7 @@ struct TrackSummary {
   double loop_hz = 0;   // control cycles per second of robot time
   double cycle_ms = 0;  // wall-clock compute per cycle (observe, look up, command), median
   double speed_mm_s = 0;
-  std::string fault;  // the robot faulted: the loop stopped there
+  std::string fault;  // "robot fault: ...": the robot faulted, the loop stopped there
   std::vector<TrackSample> samples;
 };
 
