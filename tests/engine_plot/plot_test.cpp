@@ -21,17 +21,6 @@ using calfree::plot::Panel;
 using calfree::plot::Rgb;
 using calfree::plot::Series;
 
-// Sanitizer hooks for third-party code (read only when built with a sanitizer). Fontconfig,
-// under Pango under PLplot's Cairo driver, keeps some allocations unreachable once initialised
-// (they do not grow with the number of figures). Pango hands fontconfig to a thread of its own
-// GDAL (loaded by OpenCV's codecs) takes locks in both orders and OpenCV runs its loops on TBB
-// threads; ThreadSanitizer cannot see the synchronisation inside these uninstrumented libraries.
-extern "C" const char* __lsan_default_suppressions() { return "leak:libfontconfig.so\n"; }
-extern "C" const char* __tsan_default_suppressions() {
-  return "race:libpangoft2-1.0.so\nrace:libglib-2.0.so\nrace:libfontconfig.so\n"
-         "race:libopencv_core.so\nrace:libopencv_imgproc.so\ndeadlock:libgdal.so\n";
-}
-
 namespace {
 
 std::string tmp(const std::string& name) {
