@@ -9,7 +9,7 @@
 # program, the plugins and the benchmark programs are built in it. --quick: a smoke run (one
 # short repetition of everything, small sizes; its figures are not for quoting). --keep DIR:
 # keep the raw outputs (Google Benchmark JSON, pretrain_bench JSON, the database, eval and
-# track JSON) in DIR. Takes about 8 minutes on the 2-core reference machine; --quick well under
+# track JSON) in DIR. Takes about 6 minutes on the quiet 2-core reference machine; --quick well under
 # one.
 #
 # Medians: Google Benchmark figures are the median of 5 repetitions (CPU time per iteration,
@@ -60,7 +60,7 @@ if ((quick)); then
   main_n=(-n 1000); eval_n=(-n 20); track_d=(-d 2)
 else
   gb=(--benchmark_repetitions=5)
-  pb=(--episodes 1500 --rendered-episodes 30 --reps 3)
+  pb=(--episodes 1500 --rendered-episodes 150 --reps 3)
   main_n=(); eval_n=(); track_d=()
 fi
 
