@@ -22,4 +22,11 @@ target_compile_definitions(crash_safety_test PRIVATE
 add_dependencies(crash_safety_test calfree calfree_plugin_bullet_pa10 calfree_plugin_projected
                  calfree_plugin_neighbour_spsa)
 calfree_warnings(crash_safety_test)
-gtest_discover_tests(crash_safety_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+# 25 pretraining runs: about 25 s normally, 150 s alone under ASan's fake stacks, twice that
+# beside another test
+if(CALFREE_SANITIZE)
+  set(crash_safety_timeout 900)
+else()
+  set(crash_safety_timeout 300)
+endif()
+gtest_discover_tests(crash_safety_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${crash_safety_timeout})
