@@ -89,6 +89,22 @@ struct Shapes {
 Box3 floor_box() { return {Vec3(-5, -5, -0.05), Vec3(5, 5, 0)}; }
 Pose box_pose(const Box3& b) { return Pose(Eigen::Translation3d(0.5 * (b.min + b.max))); }
 
+// The floor and, when the options have one, the table: static boxes in either kind of world,
+// colliding with the arm only with world_collision.
+void add_environment(btCollisionWorld& world, Shapes& shapes, const WorldOptions& o,
+                     btCollisionObject& floor, btCollisionObject& table) {
+  const int env_mask = o.world_collision ? kGroupArm : 0;
+  auto add = [&](btCollisionObject& obj, const Box3& box, int index) {
+    obj.setCollisionShape(shapes.box(box));
+    obj.setWorldTransform(to_bt(box_pose(box)));
+    obj.setUserIndex(index);
+    obj.setCollisionFlags(btCollisionObject::CF_STATIC_OBJECT);
+    world.addCollisionObject(&obj, kGroupEnv, env_mask);
+  };
+  add(floor, floor_box(), kFloor);
+  if (o.table) add(table, o.table_box, kTable);
+}
+
 // Reads the contact pairs of a dispatcher: points deeper than `tolerance`.
 void collect(btDispatcher& d, double tolerance, std::vector<ContactPair>& out) {
   out.clear();
@@ -288,19 +304,7 @@ struct CollisionChecker::Impl {
 
   Impl(const Chain& c, const WorldOptions& o) : chain(c), opt(o) {
     world.getDispatchInfo().m_deterministicOverlappingPairs = true;
-    const int env_mask = o.world_collision ? kGroupArm : 0;
-    floor.setCollisionShape(shapes.box(floor_box()));
-    floor.setWorldTransform(to_bt(box_pose(floor_box())));
-    floor.setUserIndex(kFloor);
-    floor.setCollisionFlags(btCollisionObject::CF_STATIC_OBJECT);
-    world.addCollisionObject(&floor, kGroupEnv, env_mask);
-    if (o.table) {
-      table.setCollisionShape(shapes.box(o.table_box));
-      table.setWorldTransform(to_bt(box_pose(o.table_box)));
-      table.setUserIndex(kTable);
-      table.setCollisionFlags(btCollisionObject::CF_STATIC_OBJECT);
-      world.addCollisionObject(&table, kGroupEnv, env_mask);
-    }
+    add_environment(world, shapes, o, floor, table);
     const int n = static_cast<int>(c.bodies().size());
     bodies.resize(n);
     for (int b = 0; b < n; ++b) {
@@ -463,19 +467,7 @@ struct PhysicsWorld::Impl {
     world.getSolverInfo().m_numIterations = o.solver_iterations;
     world.getDispatchInfo().m_deterministicOverlappingPairs = true;
 
-    const int env_mask = o.world_collision ? kGroupArm : 0;
-    floor.setCollisionShape(shapes.box(floor_box()));
-    floor.setWorldTransform(to_bt(box_pose(floor_box())));
-    floor.setUserIndex(kFloor);
-    floor.setCollisionFlags(btCollisionObject::CF_STATIC_OBJECT);
-    world.addCollisionObject(&floor, kGroupEnv, env_mask);
-    if (o.table) {
-      table.setCollisionShape(shapes.box(o.table_box));
-      table.setWorldTransform(to_bt(box_pose(o.table_box)));
-      table.setUserIndex(kTable);
-      table.setCollisionFlags(btCollisionObject::CF_STATIC_OBJECT);
-      world.addCollisionObject(&table, kGroupEnv, env_mask);
-    }
+    add_environment(world, shapes, o, floor, table);
     // the target ball: kinematic, seen but never touched
     {
       btRigidBody::btRigidBodyConstructionInfo info(0, nullptr, nullptr);
