@@ -180,6 +180,14 @@ void check_header(const std::string& path) {
   if (app != kApplicationId)
     refuse(DatabaseRefused::Reason::NotCalfree, path,
            "not a calfree database (an SQLite file of another application); left as it is");
+  // offsets 18 and 19: the file format's write and read versions, 1 (rollback journal) or 2
+  // (WAL). SQLite opens a file with a higher write version read-only, so pretraining would fail
+  // at its first write, and refuses a higher read version.
+  if (h[18] < 1 || h[18] > 2 || h[19] < 1 || h[19] > 2)
+    refuse(DatabaseRefused::Reason::Damaged, path,
+           "damaged database (SQLite file format versions " + std::to_string(h[18]) + "/" +
+               std::to_string(h[19]) +
+               ", expected 1 or 2); refusing to use it, the file is left as it is");
 }
 
 void sync_dir(const std::filesystem::path& dir) {

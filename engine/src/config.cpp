@@ -44,16 +44,45 @@ void put(std::map<std::string, Leaf>& leaves, const std::string& key, Leaf leaf)
   leaves[key] = std::move(leaf);
 }
 
-// YAML aliases share nodes, so a few lines can name a map of 2^30 keys (each level an alias of the
-// one before, twice); flattening it would never end. No real config comes near this many keys.
-constexpr std::size_t kMaxKeysPerFile = 10000;
+// YAML aliases share nodes: a few lines can name a map of 2^30 entries (each level an alias of the
+// one before, twice), and an alias inside its own anchor names a map nested without end. Every
+// walk over such a tree (flattening, printing, validating) would never end or would overflow the
+// stack, so each document is measured once, right after parsing. No real config comes near.
+constexpr std::size_t kMaxEntries = 10000;
+constexpr int kMaxDepth = 32;
+
+void check_size(const YAML::Node& node, const std::string& file, int depth, std::size_t& entries) {
+  if (!node.IsMap() && !node.IsSequence()) return;
+  if (depth > kMaxDepth)
+    throw ConfigError(mark(file, node) + ": nested deeper than " + std::to_string(kMaxDepth) +
+                      " levels (an alias inside its own anchor?)");
+  for (const auto& item : node) {
+    const YAML::Node& value = node.IsMap() ? item.second : static_cast<const YAML::Node&>(item);
+    if (++entries > kMaxEntries)
+      throw ConfigError(mark(file, node.IsMap() ? item.first : value) + ": more than " +
+                        std::to_string(kMaxEntries) +
+                        " entries in one document (an alias that repeats a map inside itself?)");
+    check_size(value, file, depth + 1, entries);
+  }
+}
+
+// Parses one YAML document; `where` names it in errors (a file, or "--set KEY").
+YAML::Node load_yaml(const std::string& text, const std::string& where) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::ParserException& e) {
+    throw ConfigError(where + ":" + std::to_string(e.mark.line + 1) + ":" +
+                      std::to_string(e.mark.column + 1) + ": YAML error: " + e.msg);
+  }
+  std::size_t entries = 0;
+  check_size(root, where, 0, entries);
+  return root;
+}
 
 void flatten(const YAML::Node& node, const std::string& prefix, const std::string& file,
-             const std::string& base_dir, Parsed& out, std::size_t& keys) {
+             const std::string& base_dir, Parsed& out) {
   for (const auto& kv : node) {
-    if (++keys > kMaxKeysPerFile)
-      throw ConfigError(mark(file, kv.first) + ": more than " + std::to_string(kMaxKeysPerFile) +
-                        " keys in one file (an alias that repeats a map inside itself?)");
     if (!kv.first.IsScalar())
       throw ConfigError(mark(file, kv.first) + ": keys must be plain names");
     const std::string name = kv.first.Scalar();
@@ -63,7 +92,7 @@ void flatten(const YAML::Node& node, const std::string& prefix, const std::strin
     const std::string key = prefix.empty() ? name : prefix + "." + name;
     if (prefix.empty()) out.sections[key] = mark(file, kv.first);
     if (kv.second.IsMap()) {
-      flatten(kv.second, key, file, base_dir, out, keys);
+      flatten(kv.second, key, file, base_dir, out);
     } else {
       put(out.leaves, key, Leaf{kv.second, mark(file, kv.second), base_dir});
     }
@@ -83,13 +112,7 @@ Parsed parse_file(const std::string& path, const std::string& where,
   if (!in) throw ConfigError((where.empty() ? path : where + ": " + path) + ": cannot open config");
   std::stringstream text;
   text << in.rdbuf();
-  YAML::Node root;
-  try {
-    root = YAML::Load(text.str());
-  } catch (const YAML::ParserException& e) {
-    throw ConfigError(path + ":" + std::to_string(e.mark.line + 1) + ":" +
-                      std::to_string(e.mark.column + 1) + ": YAML error: " + e.msg);
-  }
+  const YAML::Node root = load_yaml(text.str(), path);
   stack.push_back(canonical.string());
   Parsed p = parse(root, path, fs::path(path).parent_path().string(), stack);
   stack.pop_back();
@@ -121,7 +144,6 @@ Parsed parse(const YAML::Node& root, const std::string& file, const std::string&
     }
   }
   Parsed mine;
-  std::size_t keys = 0;
   for (const auto& kv : root) {
     if (kv.first.IsScalar() && kv.first.Scalar() == "include") continue;
     Parsed one;
@@ -129,7 +151,7 @@ Parsed parse(const YAML::Node& root, const std::string& file, const std::string&
     if (!kv.first.IsScalar())
       throw ConfigError(mark(file, kv.first) + ": keys must be plain names");
     if (kv.second.IsMap()) {
-      flatten(kv.second, name, file, base_dir, one, keys);
+      flatten(kv.second, name, file, base_dir, one);
     } else {
       put(one.leaves, name, Leaf{kv.second, mark(file, kv.second), base_dir});
     }
@@ -260,13 +282,7 @@ Config Config::load_file(const std::string& path, const std::vector<std::string>
 
 Config Config::load_string(const std::string& text, const std::string& name,
                            const std::string& base_dir, const std::vector<std::string>& sets) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(text);
-  } catch (const YAML::ParserException& e) {
-    throw ConfigError(name + ":" + std::to_string(e.mark.line + 1) + ":" +
-                      std::to_string(e.mark.column + 1) + ": YAML error: " + e.msg);
-  }
+  const YAML::Node root = load_yaml(text, name);
   std::vector<std::string> stack;
   Parsed p = parse(root, name, base_dir, stack);
   Config c;
@@ -291,6 +307,8 @@ void Config::apply_set(const std::string& assignment) {
   } catch (const YAML::ParserException& e) {
     throw ConfigError(where + ": value is not valid YAML: " + e.msg);
   }
+  std::size_t entries = 0;
+  check_size(value, where, 0, entries);
   if (value.IsMap()) throw ConfigError(where + ": value must be a scalar or a list");
   if (!value.IsDefined() || value.IsNull()) value = YAML::Node(std::string());
   const std::string section = key.substr(0, key.find('.'));

@@ -146,9 +146,20 @@ TEST(Config, AliasesThatMultiplyAMapAreRefused) {
     yaml += "l" + std::to_string(i) + ": &l" + std::to_string(i) + " {a: *l" +
             std::to_string(i - 1) + ", b: *l" + std::to_string(i - 1) + "}\n";
   EXPECT_THAT(error_of(yaml),
-              MatchesRegex(".*c.yaml:[0-9]+:[0-9]+: more than 10000 keys in one file .*"));
+              MatchesRegex(".*c.yaml:[0-9]+:[0-9]+: more than 10000 entries in one document .*"));
   // anchors and aliases themselves stay fine
   EXPECT_EQ(error_of("base: &b {port: a}\nrobot: *b\n"), "");
+}
+
+// found by fuzz/config_fuzzer (fuzz/regressions/config_fuzzer/): an alias inside its own anchor
+// is a map nested without end; flattening it overflowed the stack
+TEST(Config, AnAliasInsideItsOwnAnchorIsRefused) {
+  EXPECT_THAT(error_of("robot: {plugin: mock}\nk: &l {a: *l, b: 1}\n"),
+              MatchesRegex(".*c.yaml:[0-9]+:[0-9]+: nested deeper than 32 levels .*"));
+  EXPECT_THAT(error_of("robot: &r {plugin: mock, x: [*r]}\n"),
+              MatchesRegex(".*c.yaml:[0-9]+:[0-9]+: nested deeper than 32 levels .*"));
+  EXPECT_THAT(error_of("robot: {plugin: mock}\n", {"robot.x=&a [1, *a]"}),
+              MatchesRegex("--set robot.x:1:[0-9]+: nested deeper than 32 levels .*"));
 }
 
 TEST(Config, MissingFile) {

@@ -247,6 +247,20 @@ TEST_F(DatabaseFileTest, RefusesFilesWhoseTablesAreNotCalfreesLayout) {
     f.put('\x09');
   }
   expect_untouched_refusal(path("format.db"), Reason::Damaged, "unsupported file format");
+
+  // found by fuzz/database_file_fuzzer (fuzz/regressions/database_file_fuzzer/): header offset
+  // 18, the write version, past 2 makes SQLite open the file read-only; pretraining's first
+  // write failed with a BackendError ("attempt to write a readonly database"), as if the disk had
+  // failed
+  DatabaseFile::create(path("version.db"), GridSize{}, "fp");
+  {
+    std::fstream f(path("version.db"), std::ios::binary | std::ios::in | std::ios::out);
+    f.seekp(18);
+    f.put('\xf9');
+  }
+  expect_untouched_refusal(
+      path("version.db"), Reason::Damaged,
+      "damaged database \\(SQLite file format versions 249/[12], expected 1 or 2\\)");
 }
 
 // Found by fuzz/database_file_fuzzer from its boundary seeds: a grid past the 16-bit key range
