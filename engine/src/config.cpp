@@ -66,6 +66,12 @@ void check_size(const YAML::Node& node, const std::string& file, int depth, std:
   }
 }
 
+// Throws ConfigError when the document `node` (named `where` in errors) is too deep or too big.
+void check_size(const YAML::Node& node, const std::string& where) {
+  std::size_t entries = 0;
+  check_size(node, where, 0, entries);
+}
+
 // Parses one YAML document; `where` names it in errors (a file, or "--set KEY").
 YAML::Node load_yaml(const std::string& text, const std::string& where) {
   YAML::Node root;
@@ -75,8 +81,7 @@ YAML::Node load_yaml(const std::string& text, const std::string& where) {
     throw ConfigError(where + ":" + std::to_string(e.mark.line + 1) + ":" +
                       std::to_string(e.mark.column + 1) + ": YAML error: " + e.msg);
   }
-  std::size_t entries = 0;
-  check_size(root, where, 0, entries);
+  check_size(root, where);
   return root;
 }
 
@@ -307,8 +312,7 @@ void Config::apply_set(const std::string& assignment) {
   } catch (const YAML::ParserException& e) {
     throw ConfigError(where + ": value is not valid YAML: " + e.msg);
   }
-  std::size_t entries = 0;
-  check_size(value, where, 0, entries);
+  check_size(value, where);
   if (value.IsMap()) throw ConfigError(where + ": value must be a scalar or a list");
   if (!value.IsDefined() || value.IsNull()) value = YAML::Node(std::string());
   const std::string section = key.substr(0, key.find('.'));
