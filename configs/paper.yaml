@@ -10,9 +10,13 @@
 include: sim.yaml
 cameras:
   grid: {rows: 13, cols: 20}
+database:
+  answer: mean          # the paper's cell mean (sim.yaml: the local affine model)
 learner:
   plugin: neighbour_spsa
   stop_J: 50
+  stop_ball: 0          # the paper's fixed end condition
+  db_corrections: 0     # the paper's one database move, then SPSA
   spsa:
     c_mm: 30
     alpha: 2.0

@@ -13,10 +13,10 @@ learner:
   plugin: neighbour_spsa
   learn_visited: true   # every visited position also yields a sample (beyond the paper)
   search_window: 2      # the paper's search area (Fig. 8): +-2 cells in every index
-  # episodes end at J < 35 px (the learners' default is 50): the moves the database learns then
-  # end closer to the ball, which tracking needs (mean error 25 mm at 50 px, 16 mm at 35 px);
-  # pretraining costs about four times as many moves per episode
-  stop_J: 35
+  # the end condition follows the ball: J < stop_ball (r_A + r_B), r the ball's image radius in
+  # each camera (the learners' default stop_ball 1; stop_J 50 px only where a vision backend
+  # reports no radius). After a database move, up to db_corrections (3) more database moves from
+  # where the tip is before SPSA takes over (closed-loop reaching)
 cameras:
   # both cameras ride on the tool, behind and beside the white tip marker (the mount frame's
   # origin), looking forward past it; the tip is always in view (the hand-eye condition)

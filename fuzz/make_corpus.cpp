@@ -139,7 +139,7 @@ void database_seeds(const fs::path& dir) {
   write(dir / "damaged_last_page.sqlite", flipped);
   // other content of the meta table, written with SQLite directly
   const std::pair<const char*, const char*> edits[] = {
-      {"schema2.db", "UPDATE meta SET value = '2' WHERE key = 'schema_version'"},
+      {"schema3.db", "UPDATE meta SET value = '3' WHERE key = 'schema_version'"},
       {"grid0.db", "UPDATE meta SET value = '0' WHERE key = 'grid_rows'"},
       {"no_fingerprint.db", "DELETE FROM meta WHERE key = 'fingerprint'"},
       {"bad_cell.db", "UPDATE cells SET count = 0, dx = 'text' WHERE ax = 1"},

@@ -1,5 +1,8 @@
 #include <calfree/database.hpp>
 
+#include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -89,6 +92,75 @@ std::optional<Neighbour> Database::nearest(const Key& key, int window) const {
   return best;
 }
 
+Cell Database::pooled(const Key& key, int max_ring, std::int64_t wanted, int& cells) const {
+  // the key's own cell, then every cell within 1, 2, ... of it (key order), until enough samples
+  Cell pool;
+  cells = 0;
+  if (const Cell* own = find(key)) pool = *own, cells = 1;
+  for (int ring = 1; ring <= max_ring && pool.fit_count < wanted; ++ring) {
+    pool = Cell{};
+    cells = 0;
+    for (int dax = -ring; dax <= ring; ++dax)
+      for (int day = -ring; day <= ring; ++day)
+        for (int dbx = -ring; dbx <= ring; ++dbx)
+          for (int dby = -ring; dby <= ring; ++dby) {
+            const Key k{key.ax + dax, key.ay + day, key.bx + dbx, key.by + dby};
+            if (!packable(k)) continue;
+            if (const Cell* c = find(k); c && c->fit_count > 0) merge_cell(pool, *c), ++cells;
+          }
+  }
+  return pool;
+}
+
+std::optional<Vec4> Database::goal_offsets(int ring) const {
+  int cells = 0;
+  const Cell pool = pooled(Key{}, std::clamp(ring, 1, 2), answer_options_.min_fit_samples, cells);
+  Mat34 b;
+  if (!fit_affine(pool, answer_options_, b)) return std::nullopt;
+  const Vec4 p =
+      pool.fit_px - b.jacobiSvd(Eigen::ComputeFullU | Eigen::ComputeFullV).solve(pool.fit_mm);
+  if (!p.allFinite()) return std::nullopt;
+  return p;
+}
+
+std::optional<Answer> Database::answer(const Key& key, const Vec4& offsets_px, int window) const {
+  const std::optional<Neighbour> near = nearest(key, window);
+  if (!near) return std::nullopt;
+  Answer a;
+  a.deviation_mm = near->cell.mean_mm;
+  a.key = near->key;
+  a.distance = near->distance;
+  a.samples = near->cell.count;
+  a.cells = 1;
+  const AnswerOptions& o = answer_options_;
+  if (o.mode == AnswerOptions::Mode::Mean || !offsets_px.allFinite() || !packable(key)) return a;
+
+  int cells = 0;
+  const Cell pool = pooled(key, std::min(window, 2), o.min_fit_samples, cells);
+  Mat34 slopes;
+  if (!fit_affine(pool, o, slopes)) return a;
+  const Vec3 d = pool.fit_mm + slopes * (offsets_px - pool.fit_px);
+  if (!d.allFinite()) return a;
+  a.deviation_mm = d;
+  a.affine = true;
+  a.samples = pool.fit_count;
+  a.cells = cells;
+  return a;
+}
+
+bool fit_affine(const Cell& c, const AnswerOptions& o, Mat34& slopes) {
+  if (c.fit_count < std::max<std::int64_t>(o.min_fit_samples, 1)) return false;
+  const double n = static_cast<double>(c.fit_count);
+  const Mat4 cpp = c.fit_pp / n + o.ridge_px2 * Mat4::Identity();
+  const Eigen::SelfAdjointEigenSolver<Mat4> eig(cpp, Eigen::EigenvaluesOnly);
+  if (eig.info() != Eigen::Success) return false;
+  const double lo = eig.eigenvalues().minCoeff(), hi = eig.eigenvalues().maxCoeff();
+  if (!(lo > 0) || !(hi / lo <= o.max_condition)) return false;
+  // B^T = C_pp^-1 C_pd: the least-squares slopes of d on p
+  slopes = cpp.ldlt().solve(c.fit_pd / n).transpose();
+  return slopes.allFinite();
+}
+
 void Database::add(const Sample& s, std::int64_t stamp) {
   require_packable(s.key);
   Cell& c = cells_[pack(s.key)];
@@ -98,6 +170,51 @@ void Database::add(const Sample& s, std::int64_t stamp) {
   c.m2 += delta.cwiseProduct(s.deviation_mm - c.mean_mm);
   c.best_J = c.count == 1 ? s.final_J : std::min(c.best_J, s.final_J);
   c.updated = std::max(c.updated, stamp);
+  if (!s.has_offsets) return;
+  // Welford's update of the means and co-moments of (p, d)
+  const double nf = static_cast<double>(++c.fit_count);
+  const Vec4 dp = s.offsets_px - c.fit_px;
+  c.fit_px += dp / nf;
+  c.fit_mm += (s.deviation_mm - c.fit_mm) / nf;
+  c.fit_pp += dp * (s.offsets_px - c.fit_px).transpose();
+  // exactly symmetric, as the file stores it (the outer product of two vectors is not)
+  c.fit_pp.triangularView<Eigen::StrictlyLower>() = c.fit_pp.transpose();
+  c.fit_pd += dp * (s.deviation_mm - c.fit_mm).transpose();
+}
+
+void merge_cell(Cell& c, const Cell& o) {
+  if (o.count <= 0) return;  // an empty cell carries nothing to merge
+  if (c.count <= 0) {
+    c = o;
+    return;
+  }
+  // Chan et al.'s pairwise combination of means and sums of squares
+  const double na = static_cast<double>(c.count), nb = static_cast<double>(o.count);
+  const double n = na + nb;
+  const Vec3 delta = o.mean_mm - c.mean_mm;
+  c.mean_mm += delta * (nb / n);
+  c.m2 += o.m2 + delta.cwiseProduct(delta) * (na * nb / n);
+  c.count += o.count;
+  c.best_J = std::min(c.best_J, o.best_J);
+  c.updated = std::max(c.updated, o.updated);
+  if (o.fit_count <= 0) return;
+  if (c.fit_count <= 0) {
+    c.fit_count = o.fit_count;
+    c.fit_px = o.fit_px;
+    c.fit_mm = o.fit_mm;
+    c.fit_pp = o.fit_pp;
+    c.fit_pd = o.fit_pd;
+    return;
+  }
+  const double fa = static_cast<double>(c.fit_count), fb = static_cast<double>(o.fit_count);
+  const double f = fa + fb;
+  const Vec4 dp = o.fit_px - c.fit_px;
+  const Vec3 dd = o.fit_mm - c.fit_mm;
+  c.fit_px += dp * (fb / f);
+  c.fit_mm += dd * (fb / f);
+  c.fit_pp += o.fit_pp + dp * dp.transpose() * (fa * fb / f);
+  c.fit_pd += o.fit_pd + dp * dd.transpose() * (fa * fb / f);
+  c.fit_count += o.fit_count;
 }
 
 void Database::merge(const Database& other) {
@@ -108,21 +225,7 @@ void Database::merge(const Database& other) {
                                 " grid");
   for (const auto& [packed, o] : other.cells_) {
     if (o.count <= 0) continue;  // an empty cell carries nothing to merge
-    auto it = cells_.find(packed);
-    if (it == cells_.end() || it->second.count <= 0) {
-      cells_[packed] = o;
-      continue;
-    }
-    Cell& c = it->second;
-    // Chan et al.'s pairwise combination of means and sums of squares
-    const double na = static_cast<double>(c.count), nb = static_cast<double>(o.count);
-    const double n = na + nb;
-    const Vec3 delta = o.mean_mm - c.mean_mm;
-    c.mean_mm += delta * (nb / n);
-    c.m2 += o.m2 + delta.cwiseProduct(delta) * (na * nb / n);
-    c.count += o.count;
-    c.best_J = std::min(c.best_J, o.best_J);
-    c.updated = std::max(c.updated, o.updated);
+    merge_cell(cells_[packed], o);
   }
 }
 

@@ -212,6 +212,8 @@ bool rename_no_replace(const std::string& from, const std::string& to) {
   return true;
 }
 
+void check_fit(const Cell& c, bool& ok);
+
 void check_cell(const Key& k, const Cell& c) {
   for (int v : {k.ax, k.ay, k.bx, k.by})
     if (v < -32768 || v > 32767) throw std::invalid_argument("cell key index out of range");
@@ -220,6 +222,9 @@ void check_cell(const Key& k, const Cell& c) {
     throw std::invalid_argument("cell with count over 2^40 cannot be stored");
   if (!c.mean_mm.allFinite() || !c.m2.allFinite() || !std::isfinite(c.best_J))
     throw std::invalid_argument("cell with a non-finite value cannot be stored");
+  bool ok = true;
+  check_fit(c, ok);
+  if (!ok) throw std::invalid_argument("cell with an invalid affine model cannot be stored");
 }
 
 void check_meta_keys(const MetaValues& meta) {
@@ -229,13 +234,57 @@ void check_meta_keys(const MetaValues& meta) {
   }
 }
 
-constexpr const char* kSchemaSql =
-    "CREATE TABLE meta (key TEXT PRIMARY KEY NOT NULL, value TEXT NOT NULL) WITHOUT ROWID;"
-    "CREATE TABLE cells (ax INTEGER NOT NULL, ay INTEGER NOT NULL, bx INTEGER NOT NULL,"
-    " by INTEGER NOT NULL, dx REAL NOT NULL, dy REAL NOT NULL, dz REAL NOT NULL,"
-    " m2x REAL NOT NULL, m2y REAL NOT NULL, m2z REAL NOT NULL, count INTEGER NOT NULL,"
-    " best_j REAL NOT NULL, updated INTEGER NOT NULL, PRIMARY KEY (ax, ay, bx, by))"
-    " WITHOUT ROWID;";
+// The cells table's columns, in the order load() and write_cells() use. Schema 1 had the first
+// 13; schema 2 adds the affine model's sufficient statistics (Cell::fit_*): fit_count, the mean
+// offsets p0..p3, the mean deviation f0..f2, the upper triangle of C_pp (pp00, pp01, ...) and
+// C_pd (pd00 .. pd32).
+constexpr int kSchema1Columns = 13;
+const std::vector<std::string>& cell_columns() {
+  static const std::vector<std::string> cols = [] {
+    std::vector<std::string> c{"ax",  "ay",  "bx",  "by",    "dx",     "dy",     "dz",
+                               "m2x", "m2y", "m2z", "count", "best_j", "updated"};
+    c.push_back("fit_count");
+    for (int i = 0; i < 4; ++i) c.push_back("p" + std::to_string(i));
+    for (int i = 0; i < 3; ++i) c.push_back("f" + std::to_string(i));
+    for (int i = 0; i < 4; ++i)
+      for (int j = i; j < 4; ++j) c.push_back("pp" + std::to_string(i) + std::to_string(j));
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 3; ++j) c.push_back("pd" + std::to_string(i) + std::to_string(j));
+    return c;
+  }();
+  return cols;
+}
+
+bool integer_column(const std::string& name) {
+  return name == "ax" || name == "ay" || name == "bx" || name == "by" || name == "count" ||
+         name == "updated" || name == "fit_count";
+}
+
+std::string column_list(int n) {
+  std::string out;
+  for (int i = 0; i < n; ++i) out += (i ? ", " : "") + cell_columns()[i];
+  return out;
+}
+
+// Schema 2's columns beyond schema 1, as ALTER TABLE clauses (the migration) or CREATE TABLE
+// column definitions.
+std::string column_definition(const std::string& name) {
+  return name + (integer_column(name) ? " INTEGER" : " REAL") + " NOT NULL DEFAULT 0";
+}
+
+std::string schema_sql() {
+  std::string sql =
+      "CREATE TABLE meta (key TEXT PRIMARY KEY NOT NULL, value TEXT NOT NULL) WITHOUT ROWID;"
+      "CREATE TABLE cells (";
+  for (const auto& c : cell_columns()) sql += column_definition(c) + ", ";
+  return sql + "PRIMARY KEY (ax, ay, bx, by)) WITHOUT ROWID;";
+}
+
+void check_fit(const Cell& c, bool& ok) {
+  ok = ok && c.fit_count >= 0 && c.fit_count <= c.count && c.fit_px.allFinite() &&
+       c.fit_mm.allFinite() && c.fit_pp.allFinite() && c.fit_pd.allFinite() &&
+       (c.fit_pp.diagonal().array() >= 0).all();
+}
 
 }  // namespace
 
@@ -269,6 +318,7 @@ DatabaseFile::DatabaseFile(DatabaseFile&& o) noexcept
       read_only_(o.read_only_),
       created_(o.created_),
       schema_version_(o.schema_version_),
+      migrated_from_(o.migrated_from_),
       grid_(o.grid_),
       fingerprint_(std::move(o.fingerprint_)) {}
 
@@ -280,6 +330,7 @@ DatabaseFile& DatabaseFile::operator=(DatabaseFile&& o) noexcept {
     read_only_ = o.read_only_;
     created_ = o.created_;
     schema_version_ = o.schema_version_;
+    migrated_from_ = o.migrated_from_;
     grid_ = o.grid_;
     fingerprint_ = std::move(o.fingerprint_);
   }
@@ -315,10 +366,13 @@ DatabaseFile DatabaseFile::open_file(const std::string& path) {
              "damaged database (quick_check: " + one_line(check.text(0)) +
                  "); refusing to use it, the file is left as it is");
   }
-  if (f.schema_version_ != kDatabaseSchemaVersion)
+  if (f.schema_version_ > kDatabaseSchemaVersion ||
+      f.schema_version_ < kOldestMigratableSchemaVersion)
     refuse(DatabaseRefused::Reason::SchemaVersion, path,
-           "has database schema version " + std::to_string(f.schema_version_) +
-               ", this calfree reads version " + std::to_string(kDatabaseSchemaVersion));
+           "has database schema version " + std::to_string(f.schema_version_) + ", this calfree " +
+               (f.schema_version_ > kDatabaseSchemaVersion ? "is older and " : "") + "reads " +
+               std::to_string(kOldestMigratableSchemaVersion) + " to " +
+               std::to_string(kDatabaseSchemaVersion));
   return f;
 }
 
@@ -329,8 +383,28 @@ void DatabaseFile::make_writable() {
     throw BackendError(path_ + ": changed while it was being opened");
   exec(w.db_, "PRAGMA journal_mode = WAL", path_);
   exec(w.db_, "PRAGMA synchronous = FULL", path_);
+  if (w.schema_version_ < kDatabaseSchemaVersion) {
+    // schema 1 -> 2, one transaction: the affine model's columns, zero (no sample of a schema-1
+    // file carries image offsets, so its cells answer with their mean until new samples come)
+    Transaction t(w.db_, path_);
+    for (int i = kSchema1Columns; i < static_cast<int>(cell_columns().size()); ++i)
+      exec(w.db_, ("ALTER TABLE cells ADD COLUMN " + column_definition(cell_columns()[i])).c_str(),
+           path_);
+    w.write_meta({{"schema_version", std::to_string(kDatabaseSchemaVersion)}});
+    exec(w.db_, ("PRAGMA user_version = " + std::to_string(kDatabaseSchemaVersion)).c_str(), path_);
+    t.commit();
+    migrated_from_ = w.schema_version_;
+    schema_version_ = kDatabaseSchemaVersion;
+  }
   std::swap(db_, w.db_);
   read_only_ = false;
+}
+
+int DatabaseFile::migrate(const std::string& path) {
+  DatabaseFile f = open_file(path);
+  const int from = f.schema_version_;
+  if (from < kDatabaseSchemaVersion) f.make_writable();
+  return from;
 }
 
 void DatabaseFile::read_meta() {
@@ -359,7 +433,9 @@ void DatabaseFile::read_meta() {
                "' is not an integer); left as it is");
   };
   schema_version_ = static_cast<int>(integer("schema_version"));
-  if (schema_version_ != kDatabaseSchemaVersion) return;  // the rest may mean other things
+  // the rest may mean other things in a version this calfree does not know
+  if (schema_version_ < kOldestMigratableSchemaVersion || schema_version_ > kDatabaseSchemaVersion)
+    return;
   // checked before narrowing to int: 2^32 + 13 rows must not read as 13
   const long long rows = integer("grid_rows"), cols = integer("grid_cols");
   if (rows < 1 || cols < 1 || rows > kMaxGridCells || cols > kMaxGridCells)
@@ -443,7 +519,7 @@ DatabaseFile DatabaseFile::create(const std::string& path, GridSize grid,
     exec(raw, "PRAGMA synchronous = FULL", path);
     {
       Transaction t(raw, path);
-      exec(raw, kSchemaSql, path);
+      exec(raw, schema_sql().c_str(), path);
       MetaValues all = meta;
       all["application"] = kApplication;
       all["schema_version"] = std::to_string(kDatabaseSchemaVersion);
@@ -474,12 +550,11 @@ DatabaseFile DatabaseFile::create(const std::string& path, GridSize grid,
 
 Database DatabaseFile::load() const {
   Database db(grid_);
-  Stmt s(db_,
-         "SELECT ax, ay, bx, by, dx, dy, dz, m2x, m2y, m2z, count, best_j, updated FROM cells"
-         " ORDER BY ax, ay, bx, by",
-         path_);
+  const int ncols =
+      schema_version_ >= 2 ? static_cast<int>(cell_columns().size()) : kSchema1Columns;
+  const std::string sql = "SELECT " + column_list(ncols) + " FROM cells ORDER BY ax, ay, bx, by";
+  Stmt s(db_, sql.c_str(), path_);
   while (s.step()) {
-    Key k;
     std::int64_t idx[4];
     for (int i = 0; i < 4; ++i) idx[i] = s.integer(i);
     Cell c;
@@ -488,18 +563,29 @@ Database DatabaseFile::load() const {
     c.count = s.integer(10);
     c.best_J = s.number(11);
     c.updated = s.integer(12);
+    if (ncols > kSchema1Columns) {
+      int col = kSchema1Columns;
+      c.fit_count = s.integer(col++);
+      for (int i = 0; i < 4; ++i) c.fit_px[i] = s.number(col++);
+      for (int i = 0; i < 3; ++i) c.fit_mm[i] = s.number(col++);
+      for (int i = 0; i < 4; ++i)
+        for (int j = i; j < 4; ++j) c.fit_pp(i, j) = c.fit_pp(j, i) = s.number(col++);
+      for (int i = 0; i < 4; ++i)
+        for (int j = 0; j < 3; ++j) c.fit_pd(i, j) = s.number(col++);
+    }
     bool ok = c.count >= 1 && c.count <= kMaxCellCount && c.mean_mm.allFinite() &&
               c.m2.allFinite() && (c.m2.array() >= 0).all() && std::isfinite(c.best_J);
-    for (int i = 0; i < 13; ++i) ok = ok && s.type(i) != SQLITE_NULL && s.type(i) != SQLITE_TEXT;
+    check_fit(c, ok);
+    for (int i = 0; i < ncols; ++i) ok = ok && s.type(i) != SQLITE_NULL && s.type(i) != SQLITE_TEXT;
     for (auto v : idx) ok = ok && v >= -32768 && v <= 32767;
     if (!ok)
       refuse(DatabaseRefused::Reason::Damaged, path_,
              "damaged database (a malformed cell row for key (" + std::to_string(idx[0]) + ", " +
                  std::to_string(idx[1]) + ", " + std::to_string(idx[2]) + ", " +
                  std::to_string(idx[3]) + ")); left as it is");
-    k = Key{static_cast<int>(idx[0]), static_cast<int>(idx[1]), static_cast<int>(idx[2]),
-            static_cast<int>(idx[3])};
-    db.put(k, c);
+    db.put(Key{static_cast<int>(idx[0]), static_cast<int>(idx[1]), static_cast<int>(idx[2]),
+               static_cast<int>(idx[3])},
+           c);
   }
   return db;
 }
@@ -511,20 +597,25 @@ std::int64_t DatabaseFile::cell_count() const {
 }
 
 void DatabaseFile::write_cells(const std::vector<std::pair<Key, Cell>>& cells) {
-  Stmt ins(db_,
-           "INSERT OR REPLACE INTO cells (ax, ay, bx, by, dx, dy, dz, m2x, m2y, m2z, count,"
-           " best_j, updated) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-           path_);
+  const int n = static_cast<int>(cell_columns().size());
+  std::string sql = "INSERT OR REPLACE INTO cells (" + column_list(n) + ") VALUES (";
+  for (int i = 0; i < n; ++i) sql += i ? ", ?" : "?";
+  Stmt ins(db_, (sql + ")").c_str(), path_);
   for (const auto& [k, c] : cells) {
-    ins.bind(1, std::int64_t{k.ax});
-    ins.bind(2, std::int64_t{k.ay});
-    ins.bind(3, std::int64_t{k.bx});
-    ins.bind(4, std::int64_t{k.by});
-    for (int i = 0; i < 3; ++i) ins.bind(5 + i, c.mean_mm[i]);
-    for (int i = 0; i < 3; ++i) ins.bind(8 + i, c.m2[i]);
-    ins.bind(11, c.count);
-    ins.bind(12, c.best_J);
-    ins.bind(13, c.updated);
+    int col = 1;
+    for (int v : {k.ax, k.ay, k.bx, k.by}) ins.bind(col++, std::int64_t{v});
+    for (int i = 0; i < 3; ++i) ins.bind(col++, c.mean_mm[i]);
+    for (int i = 0; i < 3; ++i) ins.bind(col++, c.m2[i]);
+    ins.bind(col++, c.count);
+    ins.bind(col++, c.best_J);
+    ins.bind(col++, c.updated);
+    ins.bind(col++, c.fit_count);
+    for (int i = 0; i < 4; ++i) ins.bind(col++, c.fit_px[i]);
+    for (int i = 0; i < 3; ++i) ins.bind(col++, c.fit_mm[i]);
+    for (int i = 0; i < 4; ++i)
+      for (int j = i; j < 4; ++j) ins.bind(col++, c.fit_pp(i, j));
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 3; ++j) ins.bind(col++, c.fit_pd(i, j));
     ins.run();
     ins.reset();
   }

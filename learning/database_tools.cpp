@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <optional>
 #include <vector>
 
 namespace calfree {
@@ -106,15 +107,33 @@ std::string to_text(const DatabaseStats& s) {
   return out;
 }
 
+namespace {
+// The cell's own affine model (without neighbours), with the database's answer options.
+std::optional<Mat34> cell_slopes(const Database& db, const Cell& c) {
+  Mat34 b;
+  if (!fit_affine(c, db.answer_options(), b)) return std::nullopt;
+  return b;
+}
+}  // namespace
+
 void write_csv(const Database& db, std::ostream& out) {
-  out << "ax,ay,bx,by,dx_mm,dy_mm,dz_mm,sx_mm,sy_mm,sz_mm,count,best_J_px,updated\n";
+  out << "ax,ay,bx,by,dx_mm,dy_mm,dz_mm,sx_mm,sy_mm,sz_mm,count,best_J_px,updated,fit_count,"
+         "p0_px,p1_px,p2_px,p3_px";
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 4; ++j) out << ",b" << i << j << "_mm_px";
+  out << "\n";
   for (const auto& [k, c] : db.sorted()) {
     const Vec3 s = c.spread_mm();
     // "+ 0.0" turns -0.0 into 0.0, so equal tables print equal text
-    out << fmt::format("{},{},{},{},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},{},{:.6f},{}\n", k.ax,
-                       k.ay, k.bx, k.by, c.mean_mm.x() + 0.0, c.mean_mm.y() + 0.0,
-                       c.mean_mm.z() + 0.0, s.x(), s.y(), s.z(), c.count, c.best_J + 0.0,
-                       c.updated);
+    out << fmt::format("{},{},{},{},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},{},{:.6f},{},{}",
+                       k.ax, k.ay, k.bx, k.by, c.mean_mm.x() + 0.0, c.mean_mm.y() + 0.0,
+                       c.mean_mm.z() + 0.0, s.x(), s.y(), s.z(), c.count, c.best_J + 0.0, c.updated,
+                       c.fit_count);
+    for (int i = 0; i < 4; ++i) out << fmt::format(",{:.6f}", c.fit_px[i] + 0.0);
+    const auto b = cell_slopes(db, c);
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 4; ++j) out << (b ? fmt::format(",{:.6f}", (*b)(i, j) + 0.0) : ",");
+    out << "\n";
   }
 }
 
@@ -134,7 +153,18 @@ nlohmann::json cells_json(const Database& db) {
                     {"sz_mm", s.z()},
                     {"count", c.count},
                     {"best_J_px", c.best_J},
-                    {"updated", c.updated}});
+                    {"updated", c.updated},
+                    {"fit_count", c.fit_count},
+                    {"mean_offsets_px", {c.fit_px[0], c.fit_px[1], c.fit_px[2], c.fit_px[3]}}});
+    // the cell's own affine model: slopes of (dx, dy, dz) in the offsets, mm/px (null: none)
+    const auto b = cell_slopes(db, c);
+    nlohmann::json slopes = nullptr;
+    if (b) {
+      slopes = nlohmann::json::array();
+      for (int i = 0; i < 3; ++i)
+        slopes.push_back({(*b)(i, 0), (*b)(i, 1), (*b)(i, 2), (*b)(i, 3)});
+    }
+    rows.back()["slopes_mm_per_px"] = slopes;
   }
   return rows;
 }

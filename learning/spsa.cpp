@@ -28,6 +28,11 @@ std::string missing_cameras(const View& view) {
   return miss[0] ? "camera A" : "camera B";
 }
 
+double stop_threshold(const View& view, double stop_J_px, double stop_ball) {
+  const double r = view.complete ? view.obs.target_radius_sum_px() : 0.0;
+  return stop_ball > 0 && r > 0 ? stop_ball * r : stop_J_px;
+}
+
 SpsaResult run_spsa(Environment& env, Rng& rng, const SpsaOptions& o) {
   SpsaResult r;
   const View& start = env.last();
@@ -35,6 +40,7 @@ SpsaResult run_spsa(Environment& env, Rng& rng, const SpsaOptions& o) {
     throw std::logic_error("run_spsa: the current view must be complete (observe first)");
   Vec3 good_tip = env.tip_mm();  // the last position where both cameras saw the target
   double J = start.J;
+  double stop = stop_threshold(start, o.stop_J_px, o.stop_ball);  // for the view J is from
 
   // back to good_tip after the target left a camera or a move went wrong; false: give up
   auto recover = [&](const std::string& what) -> bool {
@@ -52,6 +58,7 @@ SpsaResult run_spsa(Environment& env, Rng& rng, const SpsaOptions& o) {
     }
     good_tip = env.tip_mm();
     J = back.J;
+    stop = stop_threshold(back, o.stop_J_px, o.stop_ball);
     if (r.lost > o.max_lost) {
       r.message = what + " (" + std::to_string(r.lost) + " times; giving up)";
       return false;
@@ -60,7 +67,7 @@ SpsaResult run_spsa(Environment& env, Rng& rng, const SpsaOptions& o) {
   };
 
   while (true) {
-    if (J < o.stop_J_px) {
+    if (J < stop) {
       r.converged = true;
       break;
     }
@@ -110,6 +117,7 @@ SpsaResult run_spsa(Environment& env, Rng& rng, const SpsaOptions& o) {
     ++r.updates;
     good_tip = env.tip_mm();
     J = nv.J;
+    stop = stop_threshold(nv, o.stop_J_px, o.stop_ball);
   }
   r.final_J = env.last().complete ? env.last().J : std::numeric_limits<double>::quiet_NaN();
   return r;

@@ -15,11 +15,11 @@ std::string key_text(const Key& k) {
 
 // The samples a converged episode yields: the start (always), and with learn_visited every
 // other position seen completely since trace index `first`, once per position.
-std::vector<Sample> collect_samples(const Environment& env, std::size_t first, const Key& start_key,
+std::vector<Sample> collect_samples(const Environment& env, std::size_t first, const View& start,
                                     const Vec3& start_tip, const Vec3& goal_tip, double final_J,
                                     bool learn_visited) {
   std::vector<Sample> out;
-  out.push_back(Sample{start_key, goal_tip - start_tip, final_J});
+  out.push_back(Sample{start.key, goal_tip - start_tip, final_J, start.obs.offsets_px(), true});
   if (!learn_visited) return out;
   std::vector<Vec3> used{start_tip};
   const auto& trace = env.trace();
@@ -30,7 +30,7 @@ std::vector<Sample> collect_samples(const Environment& env, std::size_t first, c
     for (const Vec3& p : used) seen = seen || (p - t.tip_mm).norm() < 1e-6;
     if (seen) continue;
     used.push_back(t.tip_mm);
-    out.push_back(Sample{t.key, goal_tip - t.tip_mm, final_J});
+    out.push_back(Sample{t.key, goal_tip - t.tip_mm, final_J, t.offsets_px, true});
   }
   return out;
 }
@@ -40,6 +40,8 @@ std::vector<Sample> collect_samples(const Environment& env, std::size_t first, c
 LearnerOptions default_learner_options() {
   LearnerOptions o;
   o.stop_J_px = 50;
+  o.stop_ball = kDefaultStopBall;
+  o.db_corrections = 3;
   o.search_window = 2;
   o.learn_visited = true;
   o.learn_hits = false;
@@ -52,6 +54,7 @@ LearnerOptions default_learner_options() {
   o.spsa.on_lost = SpsaOptions::OnLost::Return;
   o.spsa.max_lost = 40;
   o.spsa.stop_J_px = o.stop_J_px;
+  o.spsa.stop_ball = o.stop_ball;
   return o;
 }
 
@@ -59,13 +62,28 @@ Schema learner_schema(Strategy strategy) {
   const LearnerOptions d = default_learner_options();
   Schema s;
   s.push_back(param::number("stop_J", d.stop_J_px, "px",
-                            "end condition: the episode succeeded when J = d1 + d2 < stop_J", 0,
-                            1e6));
-  if (strategy != Strategy::Spsa)
+                            "fixed end condition: the episode succeeded when J = d1 + d2 < stop_J "
+                            "(the paper's; used where stop_ball is 0 or the vision backend "
+                            "reports no ball radius)",
+                            0, 1e6));
+  s.push_back(param::number("stop_ball", d.stop_ball, "",
+                            "end condition relative to the ball: J < stop_ball (r_A + r_B), r the "
+                            "target ball's image radius in camera A and B (px, from the "
+                            "detections: image data only), so it follows the ball's depth; 0: the "
+                            "fixed stop_J",
+                            0, 1000));
+  if (strategy != Strategy::Spsa) {
     s.push_back(param::integer("search_window", d.search_window, "cells",
                                "search area around the key: every index within this many cells "
                                "(the paper's Fig. 8); 0 = exact hits only",
                                0, 50));
+    s.push_back(param::integer("db_corrections", d.db_corrections, "",
+                               "closed-loop database reaching: after a database move, while the "
+                               "end condition is not met and the database answers the new view, "
+                               "at most this many further database moves from where the tip is "
+                               "(then SPSA, for the learning strategies); 0: the paper's one move",
+                               0, 1000));
+  }
   if (strategy == Strategy::DatabaseOnly) return s;
   s.push_back(param::integer("max_iterations", d.spsa.max_iterations, "",
                              "SPSA iteration budget of an episode (each: perturbation + update)", 1,
@@ -101,8 +119,13 @@ Schema learner_schema(Strategy strategy) {
 LearnerOptions learner_options(const Params& p, Strategy strategy) {
   LearnerOptions o = default_learner_options();
   o.stop_J_px = p.number("stop_J");
+  o.stop_ball = p.number("stop_ball");
   o.spsa.stop_J_px = o.stop_J_px;
-  if (strategy != Strategy::Spsa) o.search_window = static_cast<int>(p.integer("search_window"));
+  o.spsa.stop_ball = o.stop_ball;
+  if (strategy != Strategy::Spsa) {
+    o.search_window = static_cast<int>(p.integer("search_window"));
+    o.db_corrections = static_cast<int>(p.integer("db_corrections"));
+  }
   if (strategy == Strategy::DatabaseOnly) return o;
   o.spsa.max_iterations = static_cast<int>(p.integer("max_iterations"));
   o.learn_visited = p.flag("learn_visited");
@@ -130,74 +153,115 @@ EpisodeResult run_episode(Strategy strategy, const LearnerOptions& o, Environmen
     r.final_J = env.last().complete ? env.last().J : std::numeric_limits<double>::quiet_NaN();
     r.tip_error_mm = env.true_error_mm().value_or(std::numeric_limits<double>::quiet_NaN());
   };
+  auto reached = [&](const View& v) {
+    return v.complete && v.J < stop_threshold(v, o.stop_J_px, o.stop_ball);
+  };
 
   const Vec3 start_tip = env.tip_mm();
-  const View& start = env.observe("start");
+  const View start = env.observe("start");
   res.pattern = strategy == Strategy::DatabaseOnly ? Pattern::Miss : Pattern::Cold;
   if (!start.complete) {
     res.message = "target not seen by " + missing_cameras(start) + " at the start";
     finish(res, start_tip);
     return res;
   }
-  const Key start_key = start.key;
 
-  // the database's answer for the start key (spsa never asks)
-  std::optional<Neighbour> datum;
-  if (strategy != Strategy::Spsa) datum = db.nearest(start_key, o.search_window);
-
-  if (strategy == Strategy::DatabaseOnly) {
-    if (!datum) {
-      res.message = "no datum for key " + key_text(start_key) + " within " +
-                    std::to_string(o.search_window) + " cells";
-      finish(res, start_tip);
-      return res;
-    }
-    res.pattern = datum->distance == 0 ? Pattern::Hit : Pattern::Neighbour;
-    env.move_by(datum->cell.mean_mm);
-    const View& v = env.observe(datum->distance == 0 ? "database" : "neighbour");
-    res.success = v.complete && v.J < o.stop_J_px;
-    if (!v.complete)
-      res.message = "target not seen by " + missing_cameras(v) + " after the move";
-    else if (!res.success)
-      res.message = "J = " + std::to_string(v.J) + " px after the database move";
+  // the database's answer for the start view (spsa never asks)
+  std::optional<Answer> answer;
+  if (strategy != Strategy::Spsa)
+    answer = db.answer(start.key, start.obs.offsets_px(), o.search_window);
+  if (strategy == Strategy::DatabaseOnly && !answer) {
+    res.message = "no datum for key " + key_text(start.key) + " within " +
+                  std::to_string(o.search_window) + " cells";
     finish(res, start_tip);
     return res;
   }
 
-  bool refined = true;  // false: a hit reached the goal with no SPSA
-  if (datum) {
-    const bool hit = datum->distance == 0;
-    res.pattern = hit ? Pattern::Hit : Pattern::Neighbour;
-    env.move_by(datum->cell.mean_mm);
-    const View& v = env.observe(hit ? "database" : "neighbour");
-    if (!v.complete) {
-      // the datum led out of view: back to the start, where both cameras saw the target
-      env.move_by(start_tip - env.tip_mm());
-      const View& back = env.observe("return");
-      if (!back.complete) {
-        res.message = "target not seen by " + missing_cameras(back) + " after returning";
-        finish(res, start_tip);
-        return res;
+  // closed-loop database reaching: the answer for the start view, then while the end condition
+  // is not met and the database answers the view the tip has now, its answer from there
+  int corrections = 0;
+  if (answer) {
+    res.pattern = answer->distance == 0 ? Pattern::Hit : Pattern::Neighbour;
+    Vec3 good_tip = start_tip;  // the last position where both cameras saw the target
+    double good_J = start.J;    // J there
+    for (int step = 0;; ++step) {
+      const MoveResult m = env.move_by(answer->deviation_mm);
+      ++res.db_moves;
+      const bool limited = m.status != MoveStatus::Reached;
+      if (limited) ++res.db_moves_limited;
+      const View& v = env.observe(step > 0                  ? "correction"
+                                  : answer->distance == 0.0 ? "database"
+                                                            : "neighbour");
+      if (step == 0) {
+        res.first_move.made = true;
+        res.first_move.success = reached(v);
+        res.first_move.limited = limited;
+        if (v.complete) res.first_move.J = v.J;
+        res.first_move.tip_error_mm =
+            env.true_error_mm().value_or(std::numeric_limits<double>::quiet_NaN());
       }
-    } else if (hit && v.J < o.stop_J_px) {
-      refined = false;
+      if (!v.complete) {
+        if (strategy == Strategy::DatabaseOnly && step == 0) {
+          res.message = "target not seen by " + missing_cameras(v) + " after the move";
+          finish(res, start_tip);
+          return res;
+        }
+        // the answer led out of view: back to where both cameras saw the target
+        env.move_by(good_tip - env.tip_mm());
+        const View& back = env.observe("return");
+        if (!back.complete) {
+          res.message = "target not seen by " + missing_cameras(back) + " after returning";
+          finish(res, start_tip);
+          return res;
+        }
+        break;
+      }
+      if (step > 0 && v.J >= good_J) {
+        // the correction made it worse: back to where the tip was, and no more of them
+        env.move_by(good_tip - env.tip_mm());
+        if (!env.observe("return").complete) {
+          res.message = "target not seen by " + missing_cameras(env.last()) + " after returning";
+          finish(res, start_tip);
+          return res;
+        }
+        break;
+      }
+      good_tip = env.tip_mm();
+      good_J = v.J;
+      if (reached(v) || step >= o.db_corrections) break;
+      answer = db.answer(v.key, v.obs.offsets_px(), o.search_window);
+      if (!answer) break;
+      ++corrections;
     }
   }
 
-  SpsaResult sr;
-  if (refined) {
+  if (strategy == Strategy::DatabaseOnly) {
+    const View& v = env.last();
+    res.success = reached(v);
+    if (!res.success)
+      res.message = "J = " + std::to_string(v.J) + " px after " + std::to_string(res.db_moves) +
+                    " database move" + (res.db_moves == 1 ? "" : "s");
+    finish(res, start_tip);
+    return res;
+  }
+
+  // a hit that reached the goal with its single move teaches nothing new (the paper); every other
+  // episode refines by SPSA where the database moves did not reach, and stores what it found
+  const bool single_hit = res.pattern == Pattern::Hit && corrections == 0 && reached(env.last());
+  if (reached(env.last())) {
+    res.success = true;
+  } else {
     SpsaOptions so = o.spsa;
     so.stop_J_px = o.stop_J_px;
-    sr = run_spsa(env, rng, so);
+    so.stop_ball = o.stop_ball;
+    const SpsaResult sr = run_spsa(env, rng, so);
     res.success = sr.converged;
     res.message = sr.message;
-  } else {
-    res.success = true;
   }
   finish(res, start_tip);
-  if (res.success && (refined || o.learn_hits))
-    res.samples = collect_samples(env, first, start_key, start_tip, env.tip_mm(), res.final_J,
-                                  o.learn_visited);
+  if (res.success && (!single_hit || o.learn_hits))
+    res.samples =
+        collect_samples(env, first, start, start_tip, env.tip_mm(), res.final_J, o.learn_visited);
   return res;
 }
 

@@ -159,12 +159,17 @@ for v in pb["visions"]:
 
 row(f"main-job pretraining, {pt['episodes']} episodes, {pt['threads']} threads",
     f"{pt['wall_s']:.1f} s ({pt['episodes_per_s']:.0f} episodes/s), {pt['cells']} cells; "
-    f"hit {pt['hit']}, neighbour {pt['neighbour']}, cold {pt['cold']}, failed {pt['failed']}",
+    f"hit {pt['hit']}, neighbour {pt['neighbour']}, cold {pt['cold']}, failed {pt['failed']}; "
+    f"moves per hit / neighbour / cold episode {num(pt['mean_moves']['hit'])} / "
+    f"{num(pt['mean_moves']['neighbour'])} / {num(pt['mean_moves']['cold'])}",
     "`calfree pretrain --db F --json`")
 row(f"held-out evaluation, {ev['targets']} targets, rendered cameras",
     f"exact hit {100 * ev['hit_rate']:.1f} %, neighbour {100 * ev['neighbour_rate']:.1f} %, "
-    f"miss {100 * ev['miss_rate']:.1f} %; tip error mean {num(ev['mean_tip_error_mm'])} mm, "
-    f"p95 {num(ev['p95_tip_error_mm'])} mm",
+    f"miss {100 * ev['miss_rate']:.1f} %; first database move: success "
+    f"{100 * ev['first_move']['success_rate']:.1f} %, tip error mean "
+    f"{num(ev['first_move']['mean_tip_error_mm'])} mm, p95 "
+    f"{num(ev['first_move']['p95_tip_error_mm'])} mm; after at most 4 database moves: success "
+    f"{100 * ev['final']['success_rate']:.1f} % in {num(ev['final']['mean_moves'], '.2f')} moves",
     "`calfree eval --db F --json`")
 row(f"tracking, ball at {tr['ball_speed_mm_s']:.0f} mm/s, rendered cameras",
     f"mean error {num(tr['mean_error_mm'])} mm, p95 {num(tr['p95_error_mm'])} mm, "

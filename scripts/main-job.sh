@@ -13,6 +13,8 @@ rm -f "$out"/calfree.db "$out"/calfree.db-wal "$out"/calfree.db-shm
 echo "main-job: config in $out/config.yaml"
 "$bin" pretrain --db "$out/calfree.db" --report "$out" --json > "$out/pretrain.json"
 "$bin" eval --db "$out/calfree.db" --json > "$out/eval.json"
+# the paper's cell-mean answers on the same database, for comparison
+"$bin" eval --db "$out/calfree.db" --json --set database.answer=mean > "$out/eval_mean.json"
 "$bin" track --db "$out/calfree.db" --report "$out" --json > "$out/track.json"
 # the same task with the ball twice as fast (figure and trace in out/track_fast/)
 "$bin" track --db "$out/calfree.db" --report "$out/track_fast" --json \
@@ -23,6 +25,7 @@ import json, sys, os
 out = sys.argv[1]
 p = json.load(open(os.path.join(out, "pretrain.json")))
 e = json.load(open(os.path.join(out, "eval.json")))
+em = json.load(open(os.path.join(out, "eval_mean.json")))
 t = json.load(open(os.path.join(out, "track.json")))
 tf = json.load(open(os.path.join(out, "track_fast.json")))
 lines = [
@@ -33,7 +36,16 @@ lines = [
     f"- database: {p['cells']} cells",
     f"- held-out evaluation ({e['targets']} targets, database_only): exact hit {100*e['hit_rate']:.1f} %, "
     f"neighbour {100*e['neighbour_rate']:.1f} %, miss {100*e['miss_rate']:.1f} %; "
-    f"tip error mean {e['mean_tip_error_mm']:.1f} mm, p95 {e['p95_tip_error_mm']:.1f} mm",
+    f"database moves clamped {100*e['first_move']['clamped_rate']:.1f} %",
+    f"  - answers (affine, the default; the paper's cell mean in brackets): after the first database move "
+    f"success {100*e['first_move']['success_rate']:.1f} % ({100*em['first_move']['success_rate']:.1f} %), "
+    f"tip error mean {e['first_move']['mean_tip_error_mm']:.1f} mm ({em['first_move']['mean_tip_error_mm']:.1f}), "
+    f"p95 {e['first_move']['p95_tip_error_mm']:.1f} mm ({em['first_move']['p95_tip_error_mm']:.1f}); "
+    f"after at most 4 database moves success {100*e['final']['success_rate']:.1f} % ({100*em['final']['success_rate']:.1f} %) "
+    f"in {e['final']['mean_moves']:.2f} moves ({em['final']['mean_moves']:.2f}), "
+    f"tip error mean {e['final']['mean_tip_error_mm']:.1f} mm ({em['final']['mean_tip_error_mm']:.1f})",
+    f"- pretraining moves per episode: hit {p['mean_moves']['hit']:.1f}, neighbour {p['mean_moves']['neighbour']:.1f}, "
+    f"cold {p['mean_moves']['cold']:.1f}; database moves clamped {p['db_moves_clamped']} of {p['db_moves']}",
     f"- tracking ({t['ball_speed_mm_s']:.0f} mm/s ball, {t['loop_hz']:.0f} Hz): mean error {t['mean_error_mm']:.1f} mm, "
     f"p95 {t['p95_error_mm']:.1f} mm, database hits {100*t['db_hit_rate']:.1f} %, {t['cycle_ms']:.3f} ms compute per cycle",
     f"- tracking ({tf['ball_speed_mm_s']:.0f} mm/s ball, {tf['loop_hz']:.0f} Hz): mean error {tf['mean_error_mm']:.1f} mm, "

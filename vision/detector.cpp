@@ -169,6 +169,7 @@ MarkerSighting MarkerDetector::find_in_hsv(const ColourRange& r, const CameraMod
 
   s.visible = true;
   s.area_px = m.m00;
+  s.radius_px = std::sqrt(m.m00 / 3.14159265358979323846);
   // mean pixel index; pixel i's centre is at i + 0.5 (camera.hpp)
   s.px = Vec2(m.m10 / m.m00 + box.x + 0.5, m.m01 / m.m00 + box.y + 0.5);
   if (config_.centre == DetectorConfig::Centre::Sphere && camera) {
@@ -177,8 +178,10 @@ MarkerSighting MarkerDetector::find_in_hsv(const ColourRange& r, const CameraMod
     // plausible: the visible part of a disc lies within one radius of its centre and spans
     // at least about one radius
     if (fit_sphere(contours_[best], mask_.size(), *camera, c, radius) &&
-        (c - s.px).norm() <= radius && radius <= std::max(box.width, box.height) + 1.0)
+        (c - s.px).norm() <= radius && radius <= std::max(box.width, box.height) + 1.0) {
       s.px = c;
+      s.radius_px = radius;
+    }
   }
   return s;
 }

@@ -1,6 +1,12 @@
 // calfree check --config F: validates the config and its plugins, prints it fully resolved.
 #include "commands.hpp"
 
+#include <calfree/engine/episode.hpp>
+
+#include <spdlog/spdlog.h>
+
+#include <optional>
+
 namespace calfree::cli {
 
 void add_check_command(CLI::App& app, Runner& runner) {
@@ -21,7 +27,14 @@ void add_check_command(CLI::App& app, Runner& runner) {
   cmd->callback([&runner, opts] {
     runner = [opts] {
       auto setup = load_setup(opts->config);
-      if (opts->session) setup->make_session();
+      std::optional<Vec3> home_tip;
+      if (opts->session) {
+        engine::Session session = setup->make_session();
+        session.robot->home();
+        home_tip = session.robot->state().tip_mm;
+      }
+      const auto warnings = engine::reach_warnings(*setup, home_tip);
+      for (const auto& w : warnings) spdlog::warn("{}", w);
       if (opts->json) {
         nlohmann::json plugins;
         for (const char* s : {"robot", "vision", "learner"})
@@ -30,6 +43,7 @@ void add_check_command(CLI::App& app, Runner& runner) {
         print_json({{"valid", true},
                     {"config", setup->config().name()},
                     {"fingerprint", setup->fingerprint()},
+                    {"warnings", warnings},
                     {"plugins", plugins}});
       } else {
         std::cout << "# " << setup->config().name() << " (valid; database fingerprint "

@@ -4,6 +4,7 @@
 //   calfree db stats DB [--check] [--json]       cells, samples, coverage, spread, meta
 //   calfree db export DB [--csv | --json] [-o FILE]   one row per cell, in key order
 //   calfree db merge A B -o C [--json]           weighted by counts; C must not exist
+//   calfree db migrate DB [--json]               an older schema to this calfree's, in place
 //
 // A file that is not a calfree database, is damaged, or (merge) does not match the other is
 // refused with its one-line reason and exit status 2; nothing is written.
@@ -30,8 +31,35 @@ int refusals_are_usage_errors(F&& f) {
 }  // namespace
 
 void add_db_command(CLI::App& app, Runner& runner) {
-  auto* db = app.add_subcommand("db", "Look into database files: stats, export, merge");
+  auto* db = app.add_subcommand("db", "Look into database files: stats, export, merge, migrate");
   db->require_subcommand(1);
+
+  struct MigrateOptions {
+    std::string path;
+    bool json = false;
+  };
+  auto mig = std::make_shared<MigrateOptions>();
+  auto* migrate = db->add_subcommand(
+      "migrate",
+      "Convert a database of an older schema version to this calfree's, in place, in one "
+      "transaction (a file already there is left as it is)");
+  migrate->add_option("DB", mig->path, "database file")->required();
+  migrate->add_flag("--json", mig->json, "print {path, from, to} as JSON");
+  migrate->callback([&runner, mig] {
+    runner = [mig] {
+      return refusals_are_usage_errors([&] {
+        const int from = DatabaseFile::migrate(mig->path);
+        if (mig->json)
+          print_json({{"path", mig->path}, {"from", from}, {"to", kDatabaseSchemaVersion}});
+        else if (from == kDatabaseSchemaVersion)
+          std::printf("%s: schema version %d already; nothing to do\n", mig->path.c_str(), from);
+        else
+          std::printf("%s: migrated from schema version %d to %d\n", mig->path.c_str(), from,
+                      kDatabaseSchemaVersion);
+        return 0;
+      });
+    };
+  });
 
   struct StatsOptions {
     std::string path;

@@ -86,6 +86,13 @@ void add_pretrain_command(CLI::App& app, Runner& runner) {
         for (const auto& f : engine::write_pretrain_report(report_dir(*setup, o->report), s, db))
           spdlog::info("wrote {}", f);
       }
+      nlohmann::json mean_moves;
+      const char* names[3] = {"hit", "neighbour", "cold"};
+      for (std::size_t i = 0; i < 3; ++i) {
+        const auto [m, n] = s.pattern_moves[i];
+        mean_moves[names[i]] =
+            n ? nlohmann::json(static_cast<double>(m) / static_cast<double>(n)) : nlohmann::json();
+      }
       if (o->json) {
         print_json({{"episodes", s.episodes},
                     {"episodes_done", s.done},
@@ -97,15 +104,19 @@ void add_pretrain_command(CLI::App& app, Runner& runner) {
                     {"neighbour", s.neighbour},
                     {"cold", s.cold},
                     {"failed", s.failed},
+                    {"mean_moves", mean_moves},
+                    {"db_moves", s.db_moves},
+                    {"db_moves_clamped", s.db_moves_limited},
                     {"interrupted", s.interrupted}});
       } else {
         std::printf(
             "pretrain: %lld episodes in %.1f s (%.1f/s, %d threads): %lld cells; hit %lld, "
-            "neighbour %lld, cold %lld, failed %lld%s\n",
+            "neighbour %lld, cold %lld, failed %lld; %lld of %lld database moves clamped%s\n",
             static_cast<long long>(s.episodes), s.wall_s, s.episodes_per_s, s.threads,
             static_cast<long long>(s.cells), static_cast<long long>(s.hit),
             static_cast<long long>(s.neighbour), static_cast<long long>(s.cold),
-            static_cast<long long>(s.failed),
+            static_cast<long long>(s.failed), static_cast<long long>(s.db_moves_limited),
+            static_cast<long long>(s.db_moves),
             s.interrupted ? " (interrupted: continue with --resume)" : "");
       }
       if (!s.fault.empty()) {
@@ -145,11 +156,7 @@ void add_eval_command(CLI::App& app, Runner& runner) {
       if (o->seed >= 0) o->run.seed = static_cast<std::uint64_t>(o->seed);
       if (o->threads >= 0) o->run.threads = o->threads;
       const std::string path = engine::database_path(*setup, o->run.db_path);
-      auto file = DatabaseFile::open_existing(path);
-      if (file.grid().rows != setup->rig().grid.rows ||
-          file.grid().cols != setup->rig().grid.cols || file.fingerprint() != setup->fingerprint())
-        engine::open_database(*setup, path);  // raises the precise refusal
-      const Database db = file.load();
+      const Database db = engine::read_database(*setup, path);
       const auto s = engine::evaluate(*setup, db, o->run);
       if (o->json) {
         nlohmann::json regions = nlohmann::json::array();
@@ -169,14 +176,31 @@ void add_eval_command(CLI::App& app, Runner& runner) {
                     {"p95_tip_error_mm", finite(s.p95_tip_error_mm)},
                     {"mean_moves", s.mean_moves},
                     {"failed", s.failed},
+                    {"first_move",
+                     {{"success_rate", s.first_move.success_rate},
+                      {"mean_J", finite(s.first_move.mean_J)},
+                      {"mean_tip_error_mm", finite(s.first_move.mean_tip_error_mm)},
+                      {"p95_tip_error_mm", finite(s.first_move.p95_tip_error_mm)},
+                      {"clamped_rate", s.first_move.clamped_rate}}},
+                    {"final",
+                     {{"success_rate", s.final.success_rate},
+                      {"mean_moves", s.final.mean_moves},
+                      {"mean_J", finite(s.final.mean_J)},
+                      {"mean_tip_error_mm", finite(s.final.mean_tip_error_mm)},
+                      {"p95_tip_error_mm", finite(s.final.p95_tip_error_mm)}}},
                     {"regions", regions}});
       } else {
         std::printf(
-            "eval: %lld held-out targets: hit %.1f%%, neighbour %.1f%%, miss %.1f%%; "
-            "final J %.1f px; tip error mean %.1f mm, p95 %.1f mm; %.2f moves\n",
+            "eval: %lld held-out targets: hit %.1f%%, neighbour %.1f%%, miss %.1f%%\n"
+            "  first move: success %.1f%%, J %.1f px, tip error mean %.1f mm, p95 %.1f mm, "
+            "clamped %.1f%%\n"
+            "  final:      success %.1f%% in %.2f moves, J %.1f px, tip error mean %.1f mm, "
+            "p95 %.1f mm\n",
             static_cast<long long>(s.n), 100 * s.hit_rate, 100 * s.neighbour_rate,
-            100 * s.miss_rate, s.mean_final_J, s.mean_tip_error_mm, s.p95_tip_error_mm,
-            s.mean_moves);
+            100 * s.miss_rate, 100 * s.first_move.success_rate, s.first_move.mean_J,
+            s.first_move.mean_tip_error_mm, s.first_move.p95_tip_error_mm,
+            100 * s.first_move.clamped_rate, 100 * s.final.success_rate, s.final.mean_moves,
+            s.final.mean_J, s.final.mean_tip_error_mm, s.final.p95_tip_error_mm);
         for (const auto& r : s.regions)
           std::printf(
               "  %-16s %4lld targets: hit %5.1f%%  neighbour %5.1f%%  miss %5.1f%%  "
@@ -225,7 +249,7 @@ void add_track_command(CLI::App& app, Runner& runner) {
       // nothing, so it is no error, but it is worth a word)
       Database db(setup->rig().grid);
       if (std::filesystem::exists(path))
-        db = engine::open_database(*setup, path).load();
+        db = engine::read_database(*setup, path);
       else
         spdlog::warn("{}: no such database file; tracking from an empty database", path);
       const auto s = engine::track(*setup, db, o->run);
@@ -238,6 +262,7 @@ void add_track_command(CLI::App& app, Runner& runner) {
                     {"p95_error_mm", finite(s.p95_error_mm)},
                     {"mean_J", finite(s.mean_J)},
                     {"db_hit_rate", s.db_hit_rate},
+                    {"clamped_goals", s.clamped_goals},
                     {"loop_hz", s.loop_hz},
                     {"cycle_ms", s.cycle_ms},
                     {"ball_speed_mm_s", s.speed_mm_s}});

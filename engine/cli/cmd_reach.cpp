@@ -15,6 +15,7 @@
 
 #include <calfree/engine/episode.hpp>
 #include <calfree/engine/runs.hpp>
+#include <calfree/engine/sections.hpp>
 #include <calfree/learning/database_file.hpp>
 
 #include <fmt/format.h>
@@ -35,14 +36,15 @@ nlohmann::json number_or_null(double v) {
 void write_trace(const std::string& path, const std::vector<TraceStep>& trace) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) throw UsageError("--trace: cannot write " + path);
-  out << "index,time_s,action,complete,tip_x_mm,tip_y_mm,tip_z_mm,J_px,ax,ay,bx,by\n";
+  out << "index,time_s,action,complete,tip_x_mm,tip_y_mm,tip_z_mm,J_px,ax,ay,bx,by,ball_r_px\n";
   for (const TraceStep& t : trace) {
     out << fmt::format("{},{:.6f},{},{},{:.6f},{:.6f},{:.6f},", t.index, t.time_s, t.action,
                        t.complete ? 1 : 0, t.tip_mm.x(), t.tip_mm.y(), t.tip_mm.z());
     if (t.complete)
-      out << fmt::format("{:.6f},{},{},{},{}\n", t.J, t.key.ax, t.key.ay, t.key.bx, t.key.by);
+      out << fmt::format("{:.6f},{},{},{},{},{:.3f}\n", t.J, t.key.ax, t.key.ay, t.key.bx, t.key.by,
+                         t.target_radius_px);
     else
-      out << ",,,,\n";
+      out << ",,,,,\n";
   }
   if (!out.flush()) throw std::runtime_error("--trace: writing " + path + " failed");
 }
@@ -88,12 +90,9 @@ void add_reach_command(CLI::App& app, Runner& runner) {
         if (learns) {
           file.emplace(engine::open_database(*setup, path));
           db = file->load();
+          db.set_answer_options(engine::make_answer_options(setup->params("database")));
         } else if (std::filesystem::exists(path)) {
-          DatabaseFile f = DatabaseFile::open_existing(path);
-          if (f.grid().rows != setup->rig().grid.rows || f.grid().cols != setup->rig().grid.cols ||
-              f.fingerprint() != setup->fingerprint())
-            engine::open_database(*setup, path);  // raises the precise refusal
-          db = f.load();
+          db = engine::read_database(*setup, path);
         }
 
         engine::Session session = setup->make_session();

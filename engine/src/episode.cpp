@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <stdexcept>
@@ -120,6 +121,38 @@ EpisodeRun run_episode(const Setup& setup, Session& session, const Database& db,
   run.trace = env.trace();
   if (run.failed) spdlog::debug("episode failed: {}", run.result.message);
   return run;
+}
+
+std::vector<std::string> reach_warnings(const Setup& setup, const std::optional<Vec3>& home_tip) {
+  std::vector<std::string> out;
+  if (!setup.config().sections().count("robot")) return out;  // nothing to reach with
+  const Params& t = setup.params("targets");
+  const Params& r = setup.params("robot");
+  const Vec3 lo = t.vec3("min_mm"), hi = t.vec3("max_mm");
+  auto text = [](const Vec3& v) { return fmt::format("({:g}, {:g}, {:g})", v.x(), v.y(), v.z()); };
+  if (r.has("workspace.min_mm") && r.has("workspace.max_mm")) {
+    const Vec3 wlo = r.vec3("workspace.min_mm"), whi = r.vec3("workspace.max_mm");
+    if ((lo.array() < wlo.array()).any() || (hi.array() > whi.array()).any())
+      out.push_back(fmt::format(
+          "targets box {} - {} mm reaches beyond robot.workspace {} - {} mm: moves there are "
+          "clamped",
+          text(lo), text(hi), text(wlo), text(whi)));
+  }
+  if (home_tip && r.has("max_move_mm")) {
+    double far = 0;
+    for (int c = 0; c < 8; ++c) {
+      const Vec3 corner((c & 1) ? hi.x() : lo.x(), (c & 2) ? hi.y() : lo.y(),
+                        (c & 4) ? hi.z() : lo.z());
+      far = std::max(far, (corner - *home_tip).norm());
+    }
+    const double max_move = r.number("max_move_mm");
+    if (far > max_move)
+      out.push_back(fmt::format(
+          "targets box reaches {:.0f} mm from the home tip {} mm, beyond robot.max_move_mm "
+          "({:g} mm): database moves there are clamped or refused",
+          far, text(*home_tip), max_move));
+  }
+  return out;
 }
 
 bool target_in_view(const CameraRig& rig, const Pose& mount, const Vec3& target, double radius_mm) {

@@ -1,5 +1,6 @@
 #include <calfree/engine/progress.hpp>
 #include <calfree/engine/runs.hpp>
+#include <calfree/engine/sections.hpp>
 
 #include <spdlog/spdlog.h>
 #include <tbb/enumerable_thread_specific.h>
@@ -27,6 +28,19 @@
 
 namespace calfree::engine {
 
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
+}
+
+double mean_of(const std::vector<double>& v) {
+  if (v.empty()) return std::nan("");
+  double sum = 0;
+  for (double x : v) sum += x;
+  return sum / static_cast<double>(v.size());
+}
+
 std::string database_path(const Setup& setup, const std::string& override_path) {
   return override_path.empty() ? setup.params("database").text("path") : override_path;
 }
@@ -34,7 +48,28 @@ std::string database_path(const Setup& setup, const std::string& override_path) 
 DatabaseFile open_database(const Setup& setup, const std::string& path) {
   const auto parent = std::filesystem::path(path).parent_path();
   if (!parent.empty()) std::filesystem::create_directories(parent);
-  return DatabaseFile::open(path, setup.rig().grid, setup.fingerprint());
+  DatabaseFile f = DatabaseFile::open(path, setup.rig().grid, setup.fingerprint());
+  if (f.migrated_from())
+    spdlog::warn(
+        "{}: database schema version {} migrated to {} (its cells answer with their mean "
+        "until new samples bring image offsets)",
+        path, f.migrated_from(), f.schema_version());
+  return f;
+}
+
+Database read_database(const Setup& setup, const std::string& path) {
+  DatabaseFile f = DatabaseFile::open_existing(path);
+  if (f.grid().rows != setup.rig().grid.rows || f.grid().cols != setup.rig().grid.cols ||
+      f.fingerprint() != setup.fingerprint())
+    open_database(setup, path);  // raises the precise refusal before anything is written
+  if (f.schema_version() < kDatabaseSchemaVersion)
+    spdlog::warn(
+        "{}: database schema version {}, read as it is (its cells answer with their "
+        "mean); `calfree db migrate {}` converts it",
+        path, f.schema_version(), path);
+  Database db = f.load();
+  db.set_answer_options(make_answer_options(setup.params("database")));
+  return db;
 }
 
 namespace {
@@ -167,6 +202,7 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
     throw ConfigError(path + ": --resume: no such database file");
   DatabaseFile file = open_database(setup, path);
   Database db = file.load();
+  db.set_answer_options(make_answer_options(setup.params("database")));
 
   // the run: episodes [done, target) seeded from (seed, i); --resume takes both from the file
   const std::int64_t done_before = meta_int(file, "episodes_done", 0);
@@ -237,6 +273,13 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
         touched.insert(sample.key);
       }
       moves += r.result.moves;
+      sum.db_moves += r.result.db_moves;
+      sum.db_moves_limited += r.result.db_moves_limited;
+      if (r.result.pattern != Pattern::Miss) {
+        auto& m = sum.pattern_moves[static_cast<std::size_t>(r.result.pattern)];
+        m.first += r.result.moves;
+        ++m.second;
+      }
       if (r.failed) ++b.failed;
       if (r.result.success) ++b.success;
       switch (r.result.pattern) {
@@ -310,7 +353,11 @@ EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& 
   std::vector<Outcome> out(static_cast<std::size_t>(n));
   cv::setNumThreads(1);
   tbb::task_arena arena(resolve_threads(setup, options.threads));
-  SessionPool pool(setup, {}, {db_only, adapt_params(setup, "learner", *db_only)});
+  // the learner's search window and end condition; eval.max_moves database moves per target
+  Params learner = adapt_params(setup, "learner", *db_only);
+  learner.set("db_corrections",
+              Params::Entry{ParamValue{p.integer("max_moves") - 1}, "eval.max_moves", ""});
+  SessionPool pool(setup, {}, {db_only, learner});
   Progress progress("eval", n, options.quiet);
   // in chunks, so the progress line moves; each target is seeded by its index alone
   const std::int64_t chunk = 20;
@@ -332,11 +379,19 @@ EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& 
              hi = setup.params("targets").vec3("max_mm");
   const Vec3 mid = 0.5 * (lo + hi);
   std::map<std::string, EvalRegion> regions;
-  std::vector<double> errors;
-  double sum_J = 0, sum_moves = 0;
-  std::int64_t n_J = 0;
+  std::vector<double> errors, first_errors, final_errors;
+  double sum_J = 0, sum_moves = 0, first_J = 0, final_J = 0;
+  std::int64_t n_J = 0, n_first_J = 0, n_final_J = 0, first_ok = 0, final_ok = 0, limited = 0;
   for (const auto& o : out) {
     const EpisodeResult& r = o.run.result;
+    const FirstMove& f = r.first_move;
+    if (f.success) ++first_ok;
+    if (f.limited) ++limited;
+    if (std::isfinite(f.J)) first_J += f.J, ++n_first_J;
+    if (std::isfinite(f.tip_error_mm)) first_errors.push_back(f.tip_error_mm);
+    if (r.success) ++final_ok;
+    if (std::isfinite(r.final_J)) final_J += r.final_J, ++n_final_J;
+    if (std::isfinite(r.tip_error_mm)) final_errors.push_back(r.tip_error_mm);
     const std::string name = std::string(o.target.x() < mid.x() ? "near" : "far") + "-" +
                              (o.target.y() < mid.y() ? "right" : "left") + "-" +
                              (o.target.z() < mid.z() ? "low" : "high");
@@ -350,10 +405,11 @@ EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& 
       ++s.neighbour_rate, ++g.neighbour_rate;
     else
       ++s.miss_rate, ++g.miss_rate;
-    if (std::isfinite(r.final_J)) sum_J += r.final_J, ++n_J;
-    if (std::isfinite(r.tip_error_mm)) {
-      errors.push_back(r.tip_error_mm);
-      g.mean_tip_error_mm += r.tip_error_mm;
+    // the top-level figures are the first move's (the paper's single database move)
+    if (std::isfinite(f.J)) sum_J += f.J, ++n_J;
+    if (std::isfinite(f.tip_error_mm)) {
+      errors.push_back(f.tip_error_mm);
+      g.mean_tip_error_mm += f.tip_error_mm;
     }
     sum_moves += r.moves;
   }
@@ -363,6 +419,16 @@ EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& 
   s.miss_rate /= dn;
   s.mean_final_J = n_J ? sum_J / static_cast<double>(n_J) : std::nan("");
   s.mean_moves = sum_moves / dn;
+  s.first_move.success_rate = static_cast<double>(first_ok) / dn;
+  s.first_move.mean_J = n_first_J ? first_J / static_cast<double>(n_first_J) : std::nan("");
+  s.first_move.mean_tip_error_mm = mean_of(first_errors);
+  s.first_move.p95_tip_error_mm = percentile(first_errors, 0.95);
+  s.first_move.clamped_rate = static_cast<double>(limited) / dn;
+  s.final.success_rate = static_cast<double>(final_ok) / dn;
+  s.final.mean_moves = s.mean_moves;
+  s.final.mean_J = n_final_J ? final_J / static_cast<double>(n_final_J) : std::nan("");
+  s.final.mean_tip_error_mm = mean_of(final_errors);
+  s.final.p95_tip_error_mm = percentile(final_errors, 0.95);
   if (!errors.empty()) {
     double sum = 0;
     for (double e : errors) sum += e;

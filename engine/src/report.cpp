@@ -135,7 +135,13 @@ std::vector<std::string> write_pretrain_report(const std::string& dir, const Pre
     for (const auto& e : s.examples) {
       const std::string name = to_string(e.result.pattern);
       const int colour = pattern_colour(e.result.pattern);
-      plot::Series a{name, {}, {}, plot::Series::Style::LinePoints, colour};
+      // the legend says how many moves were the database's (the first and its corrections)
+      const std::string label = e.result.db_moves > 0
+                                    ? name + " (" + std::to_string(e.result.db_moves) +
+                                          " database move" + (e.result.db_moves == 1 ? "" : "s") +
+                                          ", " + std::to_string(e.result.moves) + " in all)"
+                                    : name + " (" + std::to_string(e.result.moves) + " moves)";
+      plot::Series a{label, {}, {}, plot::Series::Style::LinePoints, colour};
       plot::Series b = a, c = a;
       for (const auto& st : e.trace) {
         a.x.push_back(st.tip_mm.x());

@@ -39,7 +39,26 @@ const std::map<std::string, Schema>& engine_sections() {
       {"cameras", cameras_schema()},
       {"database",
        {param::text("path", "out/calfree.db",
-                    "database file (SQLite), relative to the working directory")}},
+                    "database file (SQLite), relative to the working directory"),
+        param::text("answer", "affine",
+                    "how a cell answers a view: affine (a local model of the move in the "
+                    "target's image offsets, fitted by regularised least squares to the cell's "
+                    "samples and, where it has too few, its neighbours') or mean (the paper: the "
+                    "cell's mean move)",
+                    {"affine", "mean"}),
+        param::integer("fit_min_samples", 12, "",
+                       "answer affine: samples a fit needs; a cell with fewer pools the cells "
+                       "within 1, then 2 cells of it (never beyond the search window), else "
+                       "answers with its mean",
+                       5, 1e9),
+        param::number("fit_ridge_px2", 1.0, "px^2",
+                      "answer affine: ridge regularisation of the fit, added to the offsets' "
+                      "per-sample covariance (larger: flatter models)",
+                      0, 1e6),
+        param::number("fit_max_condition", 1e6, "",
+                      "answer affine: a fit whose regularised covariance has a larger condition "
+                      "number answers with the cell mean",
+                      1, 1e15)}},
       {"targets",
        {param::vec3("min_mm", {600, -200, 450}, "mm",
                     "lower corner of the box targets are drawn from, robot base frame"),
@@ -61,7 +80,11 @@ const std::map<std::string, Schema>& engine_sections() {
        {param::integer("targets", 200, "", "held-out targets", 1, 1e9),
         param::integer("seed", 7, "",
                        "seed of the held-out targets (a stream distinct from pretraining's)", 0,
-                       9e15)}},
+                       9e15),
+        param::integer("max_moves", 4, "",
+                       "database moves per target for the final figures: the first and up to "
+                       "max_moves - 1 corrections (learner.db_corrections for evaluation)",
+                       1, 1000)}},
       {"track",
        {param::number("duration_s", 20, "s", "robot time the task runs", 0.01, 1e6),
         param::number("rate_hz", 100, "Hz", "control rate, in robot time", 1, 10000),
@@ -83,6 +106,15 @@ const std::map<std::string, Schema>& engine_sections() {
                       "time constant of the filter (alpha-beta) on the ball's position that "
                       "the database readings give (tip + the cell's move); 0: no filter",
                       0, 10),
+        param::number("aim", 0.2, "",
+                      "how far past the database's goal the loop aims: its moves end where J met "
+                      "the end condition, a ball's radius or so from the target in the images; "
+                      "the loop answers each view as if the ball were this share of those "
+                      "residual offsets (Database::goal_offsets) farther, so the tip closes in "
+                      "(0: the database's goal; 1: the marker over the ball's centre in both "
+                      "images, inside the ball; 0.2 aims at 0.8 of the goal's J, above the "
+                      "highest floor of J measured: docs/answers.md)",
+                      0, 2),
         param::text("on_miss", "neighbour",
                     "what the loop does when the database has no datum for the key: hold the "
                     "last goal, use the nearest datum in the search area, or take one SPSA "
@@ -153,6 +185,15 @@ CameraRig make_rig(const Params& p) {
     c.mount = camera_pose(p, names[i]);
   }
   return rig;
+}
+
+AnswerOptions make_answer_options(const Params& p) {
+  AnswerOptions o;
+  o.mode = p.text("answer") == "mean" ? AnswerOptions::Mode::Mean : AnswerOptions::Mode::Affine;
+  o.min_fit_samples = p.integer("fit_min_samples");
+  o.ridge_px2 = p.number("fit_ridge_px2");
+  o.max_condition = p.number("fit_max_condition");
+  return o;
 }
 
 EpisodeLimits make_limits(const Params& p) {

@@ -141,12 +141,6 @@ class StreamingSpsa {
   double J_ = 0, since_s_ = 0;
 };
 
-double percentile(std::vector<double> v, double q) {
-  if (v.empty()) return std::nan("");
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * v.size()))];
-}
-
 }  // namespace
 
 TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& options) {
@@ -183,6 +177,19 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
   const bool go_home_when_lost = p.text("on_lost") == "home";
   TrackSummary s;
   s.speed_mm_s = p.number("speed_mm_s");
+  const double aim = p.number("aim");
+  std::optional<Vec4> goal_px;
+  if (aim > 0) {
+    goal_px = db.goal_offsets(1);
+    if (!goal_px && db.size() > 0)
+      spdlog::warn(
+          "track: the database has no affine model around the zero key; track.aim ignored");
+  }
+  // the robot's workspace box, where its section has one: goals beyond it are clamped
+  std::optional<std::pair<Vec3, Vec3>> workspace;
+  if (const Params& r = setup.params("robot");
+      r.has("workspace.min_mm") && r.has("workspace.max_mm"))
+    workspace.emplace(r.vec3("workspace.min_mm"), r.vec3("workspace.max_mm"));
   const double t0 = robot.state().time_s;
   const auto cycles = static_cast<std::int64_t>(std::ceil(duration / period));
   Progress progress("track", cycles, options.quiet);
@@ -215,25 +222,36 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
       const Key key = grid.key(a.tip.px, a.target.px, b.tip.px, b.target.px);
       sample.J = obs.J();
       ++looked;
-      std::optional<Vec3> deviation;
+      std::optional<Answer> answer;
+      if (!(spsa && spsa->busy())) {
+        // aiming past the database's goal: the view as if the ball were `aim` of the goal's
+        // residual offsets farther from the tip
+        Vec4 offsets = obs.offsets_px();
+        Key query = key;
+        if (goal_px) {
+          offsets += aim * *goal_px;
+          query = grid.key(offsets);
+        }
+        answer = db.answer(query, offsets, neighbour ? window : 0);
+      }
       if (spsa && spsa->busy()) {
         sample.lookup = 's';
         if (auto goal = spsa->step(state.tip_mm, sample.J, sample.time_s)) robot.set_goal(*goal);
-      } else if (const Cell* c = db.find(key)) {
-        deviation = c->mean_mm;
-        sample.lookup = 'h';
-        ++hits;
-      } else if (neighbour) {
-        if (auto nb = db.nearest(key, window)) {
-          deviation = nb->cell.mean_mm;
-          sample.lookup = 'n';
-        }
+      } else if (answer) {
+        sample.lookup = answer->distance == 0 ? 'h' : 'n';
+        if (answer->distance == 0) ++hits;
       } else if (spsa) {
         sample.lookup = 's';
         robot.set_goal(spsa->start(state.tip_mm, sample.J, sample.time_s));
       }
-      // stream the goal and go on: no waiting for the arm to settle
-      if (deviation) robot.set_goal(ball.update(state.tip_mm + *deviation));
+      if (answer) {
+        const Vec3 goal = state.tip_mm + answer->deviation_mm;
+        if (workspace && ((goal.array() < workspace->first.array()).any() ||
+                          (goal.array() > workspace->second.array()).any()))
+          ++s.clamped_goals;
+        // stream the goal and go on: no waiting for the arm to settle
+        robot.set_goal(ball.update(goal));
+      }
     } else {
       sample.lookup = 'l';
       if (spsa && spsa->busy()) {

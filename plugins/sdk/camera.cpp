@@ -41,4 +41,8 @@ Key Grid::key(const Vec2& tip_a, const Vec2& target_a, const Vec2& tip_b,
   return Key{a[0], a[1], b[0], b[1]};
 }
 
+Key Grid::key(const Vec4& p) const {
+  return key(Vec2::Zero(), Vec2(p[0], p[1]), Vec2::Zero(), Vec2(p[2], p[3]));
+}
+
 }  // namespace calfree

@@ -28,6 +28,10 @@ const View& Environment::observe(const std::string& action) {
   step.complete = v.complete;
   step.J = v.J;
   step.key = v.key;
+  if (v.complete) step.offsets_px = v.obs.offsets_px();
+  step.target_radius_px = v.obs.target_radius_sum_px();
+  step.move_status = last_move_;
+  last_move_ = MoveStatus::Reached;
   step.action = action;
   trace_.push_back(std::move(step));
   return *last_;
@@ -43,6 +47,7 @@ MoveResult Environment::move_by(const Vec3& delta_mm) {
     throw EpisodeStopped("move budget of " + std::to_string(limits_.max_moves) + " spent");
   ++moves_;
   MoveResult r = robot_.move_by(delta_mm);
+  last_move_ = r.status;
   if (r.status == MoveStatus::Fault) throw EpisodeStopped("robot fault: " + r.message);
   return r;
 }

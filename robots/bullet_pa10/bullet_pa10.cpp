@@ -125,7 +125,9 @@ Schema BulletPa10::schema() {
       vec3("workspace.max_mm", {1050, 350, 900}, "mm", "upper corner of the box the tip stays in"),
       number("path_step_mm", 20, "mm",
              "moves follow the tip's straight line through IK waypoints this far apart", 0.1, 1e4),
-      number("max_move_mm", 300, "mm", "largest single move_by", 1e-3, inf),
+      number("max_move_mm", 600, "mm",
+             "largest single move_by (600: every point of the default target box from home)", 1e-3,
+             inf),
       text("out_of_box", "clamp",
            "a move leaving the box or longer than max_move_mm: clamp (cut to it, status "
            "clamped) or refuse (not made, status unreachable)",
@@ -686,8 +688,7 @@ void BulletPa10::stream_step() {
 }
 
 void BulletPa10::advance(double dt_s) {
-  if (!std::isfinite(dt_s))
-    throw std::invalid_argument("advance: time step is not finite");
+  if (!std::isfinite(dt_s)) throw std::invalid_argument("advance: time step is not finite");
   if (!(dt_s > 0) || !fault_.empty()) return;
   pending_s_ += dt_s;
   while (pending_s_ >= dt_ * (1 - 1e-9)) {

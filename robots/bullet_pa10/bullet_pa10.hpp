@@ -43,7 +43,8 @@
 //   settle.timeout_s [2]       time allowed after the trajectory's end to settle, s
 //   workspace.min_mm [400, -350, 330], workspace.max_mm [1050, 350, 900]: tip box, mm
 //   path_step_mm [20]          IK waypoints along the tip's straight line this far apart, mm
-//   max_move_mm [300]          largest single move_by, mm
+//   max_move_mm [600]          largest single move_by, mm (the default target box's far
+//                              corners are 515 mm from home)
 //   out_of_box [clamp]         clamp | refuse: a move leaving the box (or longer than
 //                              max_move_mm) is cut to it (Clamped) or not made (Unreachable)
 //   ik.max_iterations [100], ik.tolerance_mm [0.01], ik.orientation_tolerance_deg [0.01],

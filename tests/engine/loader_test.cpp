@@ -68,7 +68,7 @@ TEST(Loader, NoEntryPoint) {
 TEST(Loader, AbiVersionMismatch) {
   PluginRegistry dut;
   EXPECT_THAT(error_of([&] { dut.load_dir(bad("abi_version")); }),
-              MatchesRegex(".*/calfree-badabi.so: ABI version 999, this calfree needs 1: rebuild "
+              MatchesRegex(".*/calfree-badabi.so: ABI version 999, this calfree needs 2: rebuild "
                            "the plugin against this SDK"));
 }
 

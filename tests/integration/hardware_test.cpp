@@ -146,10 +146,11 @@ TEST(Hardware, ReachesTheTargetOverSerialAndMjpeg) {
   ASSERT_TRUE(twin.ready()) << twin.why_not();
   const std::string db = (dir / "reach.db").string();
   const Result r =
-      // a cold reach from home converges within 100 SPSA iterations far more often at the
-      // learners' stop_J of 50 px than at the 35 px the configs set for tracking
-      run_for(twin.hardware("reach", db) +
-                  std::vector<std::string>{"--json", "--set", "learner.stop_J=50"},
+      // a cold reach from home converges within 100 SPSA iterations far more often at a fixed
+      // stop_J of 50 px than at the default end condition (J < r_A + r_B, about 38 px there)
+      run_for(twin.hardware("reach", db) + std::vector<std::string>{"--json", "--set",
+                                                                    "learner.stop_J=50", "--set",
+                                                                    "learner.stop_ball=0"},
               dir, kReachTimeout);
   ASSERT_EQ(r.status, 0) << describe(r);
   const json j = json::parse(r.out);
@@ -272,14 +273,18 @@ using TwinFaultParam = std::tuple<TwinFault, std::string>;  // the fault, the co
 class HardwareFault : public ::testing::TestWithParam<TwinFaultParam> {
  protected:
   // The value of the fault's option for `command`: recoverable faults sparse enough that each
-  // command meets a few (every 15th final reply; 16 noise bytes before every 5th; 20 ms on
-  // every reply); fatal ones after 5 moves of reach (home + 4), 20 of track (home + streamed
-  // goals) and 150 of pretrain (within the second episode: the first takes fewer).
+  // command meets a few (every 15th final reply; corrupted: every 2nd of reach, whose database
+  // hit makes two moves, home and the hit; 16 noise bytes before every 5th; 20 ms on every reply);
+  // fatal ones after 1 move of reach (home: the hit's move meets the fault), 20 of track (home +
+  // streamed goals) and 150 of pretrain (within the second episode: the first takes fewer).
   static std::string value(const TwinFault& f, const std::string& command) {
-    if (f.flag == "--drop-every" || f.flag == "--corrupt-every") return "15";
+    // (a dropped Done every 2nd reply of reach sometimes leaves the next observation without the
+    // target under load: left for the issue on the hardware path; pretrain and track meet drops)
+    if (f.flag == "--drop-every") return "15";
+    if (f.flag == "--corrupt-every") return command == "reach" ? "2" : "15";
     if (f.flag == "--garbage-every") return "5";
     if (f.flag == "--delay") return "0.02";
-    return command == "reach" ? "5" : command == "track" ? "20" : "150";
+    return command == "reach" ? "1" : command == "track" ? "20" : "150";
   }
 };
 
@@ -309,7 +314,9 @@ TEST_P(HardwareFault, EndsCleanly) {
                                                  : kReachTimeout;
   // one cold episode must converge to teach the database: at the learners' stop_J of 50 px it
   // does far more reliably than at the 35 px the configs set for tracking
-  args = args + std::vector<std::string>{"--set", "learner.stop_J=50"};
+  // (stop_ball 0: the fixed threshold)
+  args =
+      args + std::vector<std::string>{"--set", "learner.stop_J=50", "--set", "learner.stop_ball=0"};
   const Result r = run_for(twin.hardware(command, db) + args, dir, timeout);
   ASSERT_FALSE(r.timed_out) << describe(r);
   const std::string log = twin.stop();

@@ -27,8 +27,11 @@ using calfree::test::Result;
 using calfree::test::run_for;
 
 const std::string kBin = CALFREE_BIN;
-constexpr int kKills = 24;        // SIGKILLs in all
-constexpr int kEpisodes = 300;    // per run
+constexpr int kKills = 24;  // SIGKILLs in all
+// per run: long enough that the run, not the program's start, takes most of its time (with
+// database corrections an episode is a few moves: 1200 episodes take about 3 s on 2 cores)
+constexpr int kEpisodes = 1200;
+constexpr int kBatch = 40;
 constexpr double kTimeout = 120;  // any command that takes longer than this has hung
 
 // What the file says after a kill, read through the SQLite C API (not through calfree).
@@ -97,12 +100,13 @@ Committed last_committed(const std::string& err) {
 class CrashSafety : public calfree::test::TempDirTest {
  protected:
   std::string config() {
-    return calfree::test::write_file(dir_ / "pa10.yaml",
-                                     "include: " CALFREE_CONFIGS
-                                     "/sim.yaml\n"
-                                     "robot: {plugin: bullet_pa10}\n"
-                                     "vision: {plugin: projected}\n"
-                                     "pretrain: {vision: '', batch: 10, seed: 11}\n");
+    return calfree::test::write_file(dir_ / "pa10.yaml", "include: " CALFREE_CONFIGS
+                                                         "/sim.yaml\n"
+                                                         "robot: {plugin: bullet_pa10}\n"
+                                                         "vision: {plugin: projected}\n"
+                                                         "pretrain: {vision: '', batch: " +
+                                                             std::to_string(kBatch) +
+                                                             ", seed: 11}\n");
   }
   std::vector<std::string> pretrain(const std::string& db, bool resume) {
     std::vector<std::string> argv = {kBin, "--log-level", "debug",       "pretrain", "-c", config(),
@@ -126,9 +130,9 @@ TEST_F(CrashSafety, KilledPretrainingKeepsEveryReportedBatchAndResumesToTheSameD
   const std::string reference_db = path("reference.db");
   const Result full = run_for(pretrain(reference_db, false), dir_, kTimeout);
   ASSERT_EQ(full.status, 0) << full.err;
-  // the uninterrupted run reports every batch: 300 episodes in batches of 10
+  // the uninterrupted run reports every batch
   const Committed all = last_committed(full.err);
-  EXPECT_EQ(all.lines, kEpisodes / 10);
+  EXPECT_EQ(all.lines, kEpisodes / kBatch);
   EXPECT_EQ(all.episodes, kEpisodes);
   const std::string reference = export_csv(reference_db);
   ASSERT_GT(reference.size(), 1000u);
@@ -182,7 +186,7 @@ TEST_F(CrashSafety, KilledPretrainingKeepsEveryReportedBatchAndResumesToTheSameD
       EXPECT_GE(done, reported.episodes);
       EXPECT_GE(file.cells, reported.cells);
       EXPECT_GE(done, done_before) << "the file lost committed episodes";
-      EXPECT_TRUE(done % 10 == 0 || done == kEpisodes) << "not a batch boundary: " << done;
+      EXPECT_TRUE(done % kBatch == 0 || done == kEpisodes) << "not a batch boundary: " << done;
       if (*status != 0 && done > 0 && done < kEpisodes) ++mid_run_kills;
       if (*status != 0 && reported.lines == 0) ++kills_before_a_commit;
       done_before = done;

@@ -26,8 +26,9 @@ class CliTest : public calfree::test::TempDirTest {};
 
 TEST_F(CliTest, ReachLearnsThenHitsAndPrintsExactlyTheEpisodeFields) {
   const std::string db = path("r.db");
-  auto r = run(kBin + " reach --target 700,50,650 --set learner.stop_J=50 --db " + db +
-               " --json --trace " + path("t.csv"));
+  auto r = run(
+      kBin + " reach --target 700,50,650 --set learner.stop_J=50 --set learner.stop_ball=0 --db " +
+      db + " --json --trace " + path("t.csv"));
   ASSERT_EQ(r.status, 0) << r.err << r.out;
   auto j = nlohmann::json::parse(r.out);
   std::set<std::string> keys;
@@ -42,7 +43,9 @@ TEST_F(CliTest, ReachLearnsThenHitsAndPrintsExactlyTheEpisodeFields) {
   // the trace: a header and one row per observation
   const std::string trace = read_text(path("t.csv"));
   EXPECT_EQ(
-      trace.rfind("index,time_s,action,complete,tip_x_mm,tip_y_mm,tip_z_mm,J_px,ax,ay,bx,by\n", 0),
+      trace.rfind(
+          "index,time_s,action,complete,tip_x_mm,tip_y_mm,tip_z_mm,J_px,ax,ay,bx,by,ball_r_px\n",
+          0),
       0u);
   EXPECT_EQ(static_cast<int>(std::count(trace.begin(), trace.end(), '\n')),
             j["observations"].get<int>() + 1);
@@ -50,15 +53,18 @@ TEST_F(CliTest, ReachLearnsThenHitsAndPrintsExactlyTheEpisodeFields) {
   EXPECT_NE(trace.find(",start,1,"), std::string::npos) << trace.substr(0, 300);
 
   // the same target again: the database knows it
-  r = run(kBin + " reach --target 700,50,650 --set learner.stop_J=50 --db " + db + " --json");
+  r = run(kBin +
+          " reach --target 700,50,650 --set learner.stop_J=50 --set learner.stop_ball=0 --db " +
+          db + " --json");
   ASSERT_EQ(r.status, 0) << r.err;
   j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["pattern"], "hit");
   EXPECT_EQ(j["success"], true);
   // and the real-time mode, which learns nothing
   const std::string before = read_text(db);
-  r = run(kBin + " reach --target 700,50,650 --set learner.stop_J=50 --db " + db +
-          " --set learner.plugin=database_only --json");
+  r = run(kBin +
+          " reach --target 700,50,650 --set learner.plugin=database_only --set learner.stop_J=50" +
+          " --set learner.stop_ball=0 --db " + db + " --json");
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_EQ(nlohmann::json::parse(r.out)["pattern"], "hit");
   EXPECT_EQ(read_text(db), before);
@@ -71,8 +77,16 @@ TEST_F(CliTest, ReachLearnsThenHitsAndPrintsExactlyTheEpisodeFields) {
 
 TEST_F(CliTest, DbStatsExportAndMerge) {
   const std::string a = path("a.db"), b = path("b.db");
-  ASSERT_EQ(run(kBin + " reach --target 700,50,650 --set learner.stop_J=50 --db " + a).status, 0);
-  ASSERT_EQ(run(kBin + " reach --target 760,-40,600 --set learner.stop_J=50 --db " + b).status, 0);
+  ASSERT_EQ(
+      run(kBin +
+          " reach --target 700,50,650 --set learner.stop_J=50 --set learner.stop_ball=0 --db " + a)
+          .status,
+      0);
+  ASSERT_EQ(
+      run(kBin +
+          " reach --target 760,-40,600 --set learner.stop_J=50 --set learner.stop_ball=0 --db " + b)
+          .status,
+      0);
 
   auto r = run(kBin + " db stats " + a + " --json --check");
   ASSERT_EQ(r.status, 0) << r.err;
@@ -110,8 +124,16 @@ TEST_F(CliTest, DbStatsExportAndMerge) {
 TEST_F(CliTest, DbJsonPrintsFileNamesThatAreNotUtf8) {
   const std::string a = path("a.db"), b = path("b.db"), m = path("caf\xC4.db");
   // any two databases do; a lenient stop_J keeps the reaches short
-  ASSERT_EQ(run(kBin + " reach --target 700,50,650 --set learner.stop_J=50 --db " + a).status, 0);
-  ASSERT_EQ(run(kBin + " reach --target 760,-40,600 --set learner.stop_J=50 --db " + b).status, 0);
+  ASSERT_EQ(
+      run(kBin +
+          " reach --target 700,50,650 --set learner.stop_J=50 --set learner.stop_ball=0 --db " + a)
+          .status,
+      0);
+  ASSERT_EQ(
+      run(kBin +
+          " reach --target 760,-40,600 --set learner.stop_J=50 --set learner.stop_ball=0 --db " + b)
+          .status,
+      0);
   auto r = run(kBin + " db merge " + a + " " + b + " -o '" + m + "' --json");
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_NE(nlohmann::json::parse(r.out)["out"].get<std::string>().find("caf\xEF\xBF\xBD.db"),
@@ -130,7 +152,9 @@ TEST_F(CliTest, RefusedFilesExitWith2AndStayAsTheyAre) {
     EXPECT_EQ(r.status, 2) << cmd;
     EXPECT_NE(r.err.find("not a calfree database"), std::string::npos) << r.err;
   }
-  auto r = run(kBin + " reach --target 700,50,650 --set learner.stop_J=50 --db " + path("text.db"));
+  auto r = run(
+      kBin + " reach --target 700,50,650 --set learner.stop_J=50 --set learner.stop_ball=0 --db " +
+      path("text.db"));
   EXPECT_EQ(r.status, 2);
   EXPECT_EQ(read_text(path("text.db")), "not a database\n");
   r = run(kBin + " db stats " + path("none.db"));
@@ -138,10 +162,14 @@ TEST_F(CliTest, RefusedFilesExitWith2AndStayAsTheyAre) {
   EXPECT_NE(r.err.find("no such database file"), std::string::npos) << r.err;
   // a database of another grid
   ASSERT_EQ(
-      run(kBin + " reach --target 700,50,650 --set learner.stop_J=50 --db " + path("g.db")).status,
+      run(kBin +
+          " reach --target 700,50,650 --set learner.stop_J=50 --set learner.stop_ball=0 --db " +
+          path("g.db"))
+          .status,
       0);
-  r = run(kBin + " reach --target 700,50,650 --set learner.stop_J=50 --db " + path("g.db") +
-          " --set cameras.grid.rows=10");
+  r = run(kBin +
+          " reach --target 700,50,650 --set learner.stop_J=50 --set learner.stop_ball=0 --db " +
+          path("g.db") + " --set cameras.grid.rows=10");
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("made for a 13 x 20 grid, this config uses 10 x 20"), std::string::npos)
       << r.err;

@@ -33,7 +33,7 @@ Database random_db(int cells, std::uint64_t seed, GridSize grid = {}) {
   std::normal_distribution<double> n(0, 50);
   for (int i = 0; db.size() < static_cast<std::size_t>(cells); ++i)
     db.add(Sample{Key{idx(rng), idx(rng), idx(rng), idx(rng)}, Vec3(n(rng), n(rng), n(rng)),
-                  std::abs(n(rng))},
+                  std::abs(n(rng)), Vec4(n(rng), n(rng), n(rng), n(rng)), i % 3 != 0},
            i);
   return db;
 }
@@ -48,6 +48,11 @@ void expect_same(const Database& a, const Database& b) {
     EXPECT_EQ(sa[i].second.count, sb[i].second.count);
     EXPECT_EQ(sa[i].second.best_J, sb[i].second.best_J);
     EXPECT_EQ(sa[i].second.updated, sb[i].second.updated);
+    EXPECT_EQ(sa[i].second.fit_count, sb[i].second.fit_count);
+    EXPECT_EQ(sa[i].second.fit_px, sb[i].second.fit_px);
+    EXPECT_EQ(sa[i].second.fit_mm, sb[i].second.fit_mm);
+    EXPECT_EQ(sa[i].second.fit_pp, sb[i].second.fit_pp);
+    EXPECT_EQ(sa[i].second.fit_pd, sb[i].second.fit_pd);
   }
 }
 
@@ -289,11 +294,75 @@ TEST_F(DatabaseFileTest, RefusesGridsAndCountsBeyondWhatTheTypesHold) {
   EXPECT_THROW(w.commit_cells({{Key{}, big}}), std::invalid_argument);
 }
 
-TEST_F(DatabaseFileTest, RefusesAnotherSchemaVersion) {
-  DatabaseFile::create(path("v2.db"), GridSize{}, "fp");
-  raw_sql(path("v2.db"), "UPDATE meta SET value = '2' WHERE key = 'schema_version';");
-  expect_untouched_refusal(path("v2.db"), Reason::SchemaVersion,
-                           "v2\\.db: has database schema version 2, this calfree reads version 1");
+TEST_F(DatabaseFileTest, RefusesANewerSchemaVersion) {
+  DatabaseFile::create(path("v3.db"), GridSize{}, "fp");
+  raw_sql(path("v3.db"), "UPDATE meta SET value = '3' WHERE key = 'schema_version';");
+  expect_untouched_refusal(path("v3.db"), Reason::SchemaVersion,
+                           "v3\\.db: has database schema version 3, this calfree is older and "
+                           "reads 1 to 2");
+}
+
+// A file exactly as calfree wrote schema version 1 (before the affine answers).
+void write_schema1_file(const std::string& p) {
+  raw_sql(p,
+          "PRAGMA application_id = 1128678466; PRAGMA user_version = 1;"
+          "CREATE TABLE meta (key TEXT PRIMARY KEY NOT NULL, value TEXT NOT NULL) WITHOUT ROWID;"
+          "CREATE TABLE cells (ax INTEGER NOT NULL, ay INTEGER NOT NULL, bx INTEGER NOT NULL,"
+          " by INTEGER NOT NULL, dx REAL NOT NULL, dy REAL NOT NULL, dz REAL NOT NULL,"
+          " m2x REAL NOT NULL, m2y REAL NOT NULL, m2z REAL NOT NULL, count INTEGER NOT NULL,"
+          " best_j REAL NOT NULL, updated INTEGER NOT NULL, PRIMARY KEY (ax, ay, bx, by))"
+          " WITHOUT ROWID;"
+          "INSERT INTO meta VALUES ('application', 'calfree'), ('schema_version', '1'),"
+          " ('grid_rows', '13'), ('grid_cols', '20'), ('fingerprint', 'fp'),"
+          " ('episodes_done', '7');"
+          "INSERT INTO cells VALUES (1, -2, 3, 0, 10.5, -4, 60, 8, 2, 1, 3, 21.5, 7),"
+          " (0, 0, 0, 0, 1, 2, 3, 0, 0, 0, 1, 30, 2);"
+          "PRAGMA journal_mode = WAL;");
+}
+
+TEST_F(DatabaseFileTest, ReadsASchema1FileAsItIsAndMigratesItForWriting) {
+  write_schema1_file(path("v1.db"));
+  const std::string before = read_text(path("v1.db"));
+  {
+    const DatabaseFile r = DatabaseFile::open_existing(path("v1.db"));
+    EXPECT_EQ(r.schema_version(), 1);
+    const Database db = r.load();
+    ASSERT_EQ(db.size(), 2u);
+    const Cell* c = db.find(Key{1, -2, 3, 0});
+    ASSERT_NE(c, nullptr);
+    EXPECT_EQ(c->mean_mm, Vec3(10.5, -4, 60));
+    EXPECT_EQ(c->count, 3);
+    EXPECT_EQ(c->fit_count, 0);  // no offsets: the cell answers with its mean
+  }
+  EXPECT_EQ(read_text(path("v1.db")), before) << "a read-only open left the file as it was";
+  {
+    DatabaseFile w = DatabaseFile::open(path("v1.db"), GridSize{}, "fp");
+    EXPECT_EQ(w.migrated_from(), 1);
+    EXPECT_EQ(w.schema_version(), kDatabaseSchemaVersion);
+    EXPECT_EQ(w.meta("episodes_done"), "7");
+    Database db = w.load();
+    EXPECT_EQ(db.find(Key{1, -2, 3, 0})->mean_mm, Vec3(10.5, -4, 60));
+    db.add(Sample{Key{0, 0, 0, 0}, Vec3(3, 2, 1), 9, Vec4(1, 2, 3, 4), true}, 8);
+    w.commit_all(db);
+  }
+  const DatabaseFile again = DatabaseFile::open(path("v1.db"), GridSize{}, "fp");
+  EXPECT_EQ(again.migrated_from(), 0);
+  EXPECT_EQ(again.schema_version(), kDatabaseSchemaVersion);
+  const Cell* c = again.load().find(Key{0, 0, 0, 0});
+  ASSERT_NE(c, nullptr);
+  EXPECT_EQ(c->count, 2);
+  EXPECT_EQ(c->fit_count, 1);
+  EXPECT_EQ(c->fit_px, Vec4(1, 2, 3, 4));
+}
+
+TEST_F(DatabaseFileTest, MigrateConvertsOnceAndLeavesACurrentFileAlone) {
+  write_schema1_file(path("m.db"));
+  EXPECT_EQ(DatabaseFile::migrate(path("m.db")), 1);
+  EXPECT_EQ(DatabaseFile::open_existing(path("m.db")).schema_version(), kDatabaseSchemaVersion);
+  const std::string after = read_text(path("m.db"));
+  EXPECT_EQ(DatabaseFile::migrate(path("m.db")), kDatabaseSchemaVersion);
+  EXPECT_EQ(read_text(path("m.db")), after);
+  EXPECT_EQ(DatabaseFile::open_existing(path("m.db")).load().size(), 2u);
 }
 
 TEST_F(DatabaseFileTest, RefusesAnotherGrid) {
@@ -417,9 +486,13 @@ TEST_F(DatabaseFileTest, CsvExportIsStableAndInKeyOrder) {
   std::ostringstream out;
   write_csv(db, out);
   EXPECT_EQ(out.str(),
-            "ax,ay,bx,by,dx_mm,dy_mm,dz_mm,sx_mm,sy_mm,sz_mm,count,best_J_px,updated\n"
-            "-1,2,0,0,0.333333,0.000000,0.000000,0.000000,0.000000,0.000000,1,2.000000,1\n"
-            "1,0,0,0,0.000000,1.250000,-3.500000,0.000000,0.000000,0.000000,1,2.000000,1\n");
+            "ax,ay,bx,by,dx_mm,dy_mm,dz_mm,sx_mm,sy_mm,sz_mm,count,best_J_px,updated,fit_count,"
+            "p0_px,p1_px,p2_px,p3_px,b00_mm_px,b01_mm_px,b02_mm_px,b03_mm_px,b10_mm_px,b11_mm_px,"
+            "b12_mm_px,b13_mm_px,b20_mm_px,b21_mm_px,b22_mm_px,b23_mm_px\n"
+            "-1,2,0,0,0.333333,0.000000,0.000000,0.000000,0.000000,0.000000,1,2.000000,1,0,"
+            "0.000000,0.000000,0.000000,0.000000,,,,,,,,,,,,\n"
+            "1,0,0,0,0.000000,1.250000,-3.500000,0.000000,0.000000,0.000000,1,2.000000,1,0,"
+            "0.000000,0.000000,0.000000,0.000000,,,,,,,,,,,,\n");
   // the same table, built in another order and through a file: the same text
   const Database big = random_db(300, 4);
   DatabaseFile::create(path("e.db"), GridSize{}, "fp", &big);

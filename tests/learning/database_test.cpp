@@ -209,4 +209,155 @@ TEST(Database, NearestPrefersTheExactKeyThenTheSmallerKeyAmongEquals) {
 }
 
 }  // namespace
+// ---- the affine answers (database.answer: affine) ----
+
+// d = a + B p exactly, p spread over one cell's span of offsets
+struct LinearMap {
+  Vec3 a{20, -5, 60};
+  Eigen::Matrix<double, 3, 4> b;
+  LinearMap() { b << 0.8, 0.1, -0.3, 0.05, 0.0, 1.2, 0.2, -0.4, -0.5, 0.3, 0.9, 0.1; }
+  Vec3 at(const Vec4& p) const { return a + b * p; }
+};
+
+Sample sample_at(const Key& k, const Vec4& p, const LinearMap& m) {
+  return Sample{k, m.at(p), 10.0, p, true};
+}
+
+TEST(DatabaseAnswer, AffineRecoversALinearMapWithinACell) {
+  Database db;
+  AnswerOptions o;
+  o.ridge_px2 = 1e-6;  // exact data: no shrinkage wanted
+  db.set_answer_options(o);
+  const LinearMap m;
+  const Key k{2, -1, 3, 0};
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-8, 8);
+  for (int i = 0; i < 40; ++i)
+    db.add(sample_at(k, Vec4(32 + u(rng), -16 + u(rng), 48 + u(rng), u(rng)), m), i);
+  const Vec4 q(35, -20, 44, 5);
+  const auto a = db.answer(k, q, 2);
+  ASSERT_TRUE(a);
+  EXPECT_TRUE(a->affine);
+  EXPECT_EQ(a->distance, 0);
+  EXPECT_EQ(a->samples, 40);
+  EXPECT_LT((a->deviation_mm - m.at(q)).norm(), 1e-3);
+  // the paper's mean answers with the cell mean, whatever the offsets
+  o.mode = AnswerOptions::Mode::Mean;
+  db.set_answer_options(o);
+  const auto mean = db.answer(k, q, 2);
+  ASSERT_TRUE(mean);
+  EXPECT_FALSE(mean->affine);
+  EXPECT_EQ(mean->deviation_mm, db.find(k)->mean_mm);
+  EXPECT_GT((mean->deviation_mm - m.at(q)).norm(), 1.0);
+}
+
+TEST(DatabaseAnswer, TooFewSamplesPoolTheNeighboursWithinTheWindow) {
+  Database db;
+  AnswerOptions o;
+  o.ridge_px2 = 1e-6;
+  o.min_fit_samples = 12;
+  db.set_answer_options(o);
+  const LinearMap m;
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-8, 8);
+  // 3 samples in each cell of a 2 x 2 block of keys (16 px cells): none has enough alone
+  int stamp = 0;
+  for (int ax = 0; ax < 2; ++ax)
+    for (int bx = 0; bx < 2; ++bx)
+      for (int i = 0; i < 3; ++i) {
+        const Vec4 p(16 * ax + u(rng), u(rng), 16 * bx + u(rng), u(rng));
+        db.add(sample_at(Key{ax, 0, bx, 0}, p, m), stamp++);
+      }
+  const Vec4 q(3, 2, 18, -1);
+  const auto a = db.answer(Key{0, 0, 1, 0}, q, 2);
+  ASSERT_TRUE(a);
+  EXPECT_TRUE(a->affine);
+  EXPECT_EQ(a->cells, 4);
+  EXPECT_EQ(a->samples, 12);
+  EXPECT_LT((a->deviation_mm - m.at(q)).norm(), 1e-3);
+  // a neighbour (no cell of its own) is answered by the same pooled model
+  const auto nb = db.answer(Key{1, 1, 1, 0}, Vec4(14, 12, 15, 0), 2);
+  ASSERT_TRUE(nb);
+  EXPECT_GT(nb->distance, 0);
+  EXPECT_TRUE(nb->affine);
+  // the window bounds the pooling: window 0 finds the cell, too few samples, its mean
+  const auto exact = db.answer(Key{0, 0, 1, 0}, q, 0);
+  ASSERT_TRUE(exact);
+  EXPECT_FALSE(exact->affine);
+  EXPECT_EQ(exact->deviation_mm, db.find(Key{0, 0, 1, 0})->mean_mm);
+}
+
+TEST(DatabaseAnswer, IllConditionedFitsAndSamplesWithoutOffsetsAnswerWithTheMean) {
+  Database db;
+  AnswerOptions o;
+  o.ridge_px2 = 0;  // no regularisation: identical offsets leave C_pp singular
+  db.set_answer_options(o);
+  const Key k{1, 1, 1, 1};
+  for (int i = 0; i < 20; ++i)
+    db.add(Sample{k, Vec3(i, 2 * i, 3), 5.0, Vec4(10, 10, 10, 10), true}, i);
+  auto a = db.answer(k, Vec4(12, 9, 10, 11), 2);
+  ASSERT_TRUE(a);
+  EXPECT_FALSE(a->affine);
+  EXPECT_EQ(a->deviation_mm, db.find(k)->mean_mm);
+  // samples without offsets (a schema-1 file's, a plugin's that sets none) count in the mean only
+  Database old;
+  for (int i = 0; i < 20; ++i) old.add(Sample{k, Vec3(i, 0, 0), 5.0}, i);
+  EXPECT_EQ(old.find(k)->fit_count, 0);
+  a = old.answer(k, Vec4(1, 2, 3, 4), 2);
+  ASSERT_TRUE(a);
+  EXPECT_FALSE(a->affine);
+  EXPECT_EQ(a->deviation_mm, old.find(k)->mean_mm);
+}
+
+TEST(DatabaseAnswer, MergedModelStatisticsEqualAddingEverySample) {
+  const LinearMap m;
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-8, 8);
+  std::normal_distribution<double> noise(0, 3);
+  std::vector<Sample> samples;
+  for (int i = 0; i < 60; ++i) {
+    const Vec4 p(u(rng), u(rng), u(rng), u(rng));
+    samples.push_back(Sample{Key{0, 0, 0, 0}, m.at(p) + Vec3(noise(rng), noise(rng), 0), 1.0, p,
+                             i % 5 != 0});  // some without offsets
+  }
+  Database all, a, b;
+  for (int i = 0; i < 60; ++i) {
+    all.add(samples[static_cast<std::size_t>(i)], i);
+    (i < 25 ? a : b).add(samples[static_cast<std::size_t>(i)], i);
+  }
+  a.merge(b);
+  const Cell &x = *all.find(Key{}), &y = *a.find(Key{});
+  EXPECT_EQ(x.count, y.count);
+  EXPECT_EQ(x.fit_count, 48);
+  EXPECT_EQ(x.fit_count, y.fit_count);
+  EXPECT_LT((x.fit_px - y.fit_px).norm(), 1e-9);
+  EXPECT_LT((x.fit_mm - y.fit_mm).norm(), 1e-9);
+  EXPECT_LT((x.fit_pp - y.fit_pp).norm(), 1e-7);
+  EXPECT_LT((x.fit_pd - y.fit_pd).norm(), 1e-7);
+  // and the same model answers
+  const Vec4 q(1, 2, -3, 4);
+  EXPECT_LT((all.answer(Key{}, q, 0)->deviation_mm - a.answer(Key{}, q, 0)->deviation_mm).norm(),
+            1e-9);
+}
+
+TEST(DatabaseAnswer, GoalOffsetsAreWhereTheModelAnswersNoMove) {
+  Database db;
+  AnswerOptions o;
+  o.ridge_px2 = 1e-6;
+  db.set_answer_options(o);
+  LinearMap m;
+  const Vec4 goal(12, -6, 10, -4);
+  m.a = -m.b * goal;  // d(p) = B (p - goal): no move at the goal's offsets
+  std::mt19937_64 rng(8);
+  std::uniform_real_distribution<double> u(-7, 7);
+  for (int i = 0; i < 60; ++i) {
+    const Vec4 p(u(rng), u(rng), u(rng), u(rng));
+    db.add(sample_at(Grid().key(p), p, m), i);
+  }
+  const auto g = db.goal_offsets(1);
+  ASSERT_TRUE(g);
+  EXPECT_LT(m.at(*g).norm(), 1e-3);  // the model's zero (the least-norm one of a 1-D family)
+  EXPECT_FALSE(Database().goal_offsets(1));  // nothing to fit
+}
+
 }  // namespace calfree

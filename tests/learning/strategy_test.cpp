@@ -16,8 +16,9 @@
 namespace calfree {
 namespace {
 
-// The paper's learning: one sample per converged episode, under the start key.
-const std::map<std::string, ParamValue> kPaperSamples{{"learn_visited", false}};
+// The paper's learning: one sample per converged episode, under the start key, and its fixed
+// end condition (stop_J px).
+const std::map<std::string, ParamValue> kPaperSamples{{"learn_visited", false}, {"stop_ball", 0.0}};
 
 class StrategyTest : public ::testing::Test {
  protected:
@@ -319,7 +320,7 @@ TEST_F(StrategyTest, LearningOverEpisodesTurnsColdIntoHits) {
       }
     }
   EXPECT_EQ(cold_ok, 6);
-  auto realtime = test::make_learner("database_only");
+  auto realtime = test::make_learner("database_only", {{"stop_ball", 0.0}});
   for (const Vec3& t : targets) {
     const EpisodeResult r = run(*realtime, db, t);
     EXPECT_EQ(r.pattern, Pattern::Hit);
@@ -337,4 +338,94 @@ TEST_F(StrategyTest, LearningOverEpisodesTurnsColdIntoHits) {
 }
 
 }  // namespace
+TEST_F(StrategyTest, DatabaseCorrectionsTakeTheAnswerFromWhereTheTipIs) {
+  Vec3 deviation;
+  const Database exact = learned(target_, &deviation);
+  const Key key = start_key(target_);
+  // the start cell's datum goes half way; the cell the cameras see there holds the rest
+  robot_->home();
+  robot_->scene()->set_target(target_);
+  Environment probe(*robot_, *vision_, rig_);
+  probe.move_by(0.5 * deviation);
+  const View& half = probe.observe();
+  ASSERT_TRUE(half.complete);
+  ASSERT_NE(half.key, key);
+  Database db;
+  db.add(Sample{key, 0.5 * deviation, 10.0}, 1);
+  db.add(Sample{half.key, 0.5 * deviation, 10.0}, 2);
+  auto learner = test::make_learner("database_only", {{"db_corrections", std::int64_t{3}}});
+  const EpisodeResult r = run(*learner, db, target_);
+  EXPECT_EQ(r.pattern, Pattern::Hit);
+  EXPECT_TRUE(r.success) << r.message;
+  EXPECT_EQ(r.db_moves, 2);
+  EXPECT_EQ(r.moves, 2);
+  EXPECT_TRUE(r.first_move.made);
+  EXPECT_FALSE(r.first_move.success);  // half way is not there
+  EXPECT_GT(r.first_move.tip_error_mm, r.tip_error_mm);
+  ASSERT_EQ(env_->trace().size(), 3u);
+  EXPECT_EQ(env_->trace()[1].action, "database");
+  EXPECT_EQ(env_->trace()[2].action, "correction");
+  EXPECT_LT((r.deviation_mm - deviation).norm(), 1e-6);
+  // the paper's one move: stops half way
+  auto once = test::make_learner("database_only", {{"db_corrections", std::int64_t{0}}});
+  const EpisodeResult one = run(*once, db, target_);
+  EXPECT_FALSE(one.success);
+  EXPECT_EQ(one.moves, 1);
+  // neighbour_spsa corrects the same way, needs no SPSA, and stores what the episode found
+  auto spsa = test::make_learner("neighbour_spsa", {{"learn_visited", false}});
+  const EpisodeResult learnt = run(*spsa, db, target_);
+  EXPECT_TRUE(learnt.success) << learnt.message;
+  EXPECT_EQ(learnt.moves, 2);
+  ASSERT_EQ(learnt.samples.size(), 1u);
+  EXPECT_EQ(learnt.samples[0].key, key);
+  EXPECT_TRUE(learnt.samples[0].has_offsets);
+}
+
+TEST_F(StrategyTest, ACorrectionThatMakesItWorseIsUndone) {
+  Vec3 deviation;
+  learned(target_, &deviation);
+  const Key key = start_key(target_);
+  robot_->home();
+  robot_->scene()->set_target(target_);
+  Environment probe(*robot_, *vision_, rig_);
+  probe.move_by(0.5 * deviation);
+  const View& half = probe.observe();
+  ASSERT_TRUE(half.complete);
+  const double half_J = half.J;
+  Database db;
+  db.add(Sample{key, 0.5 * deviation, 10.0}, 1);
+  db.add(Sample{half.key, -0.5 * deviation, 10.0}, 2);  // back toward home: worse
+  auto learner = test::make_learner("database_only", {{"db_corrections", std::int64_t{3}}});
+  const EpisodeResult r = run(*learner, db, target_);
+  EXPECT_FALSE(r.success);
+  EXPECT_EQ(r.db_moves, 2);
+  EXPECT_EQ(r.moves, 3);  // the correction and the way back
+  EXPECT_EQ(env_->trace().back().action, "return");
+  EXPECT_NEAR(r.final_J, half_J, 1e-6);
+}
+
+TEST_F(StrategyTest, TheEndConditionFollowsTheBallsImageSize) {
+  robot_->home();
+  robot_->scene()->set_target(target_);
+  Environment env(*robot_, *vision_, rig_);
+  const View& v = env.observe();
+  ASSERT_TRUE(v.complete);
+  const double r = v.obs.target_radius_sum_px();
+  EXPECT_GT(r, 1.0);  // projected reports the silhouette's radius
+  EXPECT_DOUBLE_EQ(stop_threshold(v, 50, 2.5), 2.5 * r);
+  EXPECT_DOUBLE_EQ(stop_threshold(v, 50, 0), 50);  // the paper's fixed threshold
+  View unknown = v;
+  unknown.obs.cameras[1].target.radius_px = 0;  // a backend that cannot tell
+  EXPECT_DOUBLE_EQ(stop_threshold(unknown, 50, 2.5), 50);
+  // a factor so large that the start already meets it: done without a move
+  auto lax = test::make_learner("spsa", {{"stop_ball", 1000.0}});
+  const EpisodeResult done = run(*lax, Database{}, target_);
+  EXPECT_TRUE(done.success);
+  EXPECT_EQ(done.moves, 0);
+  // and the fixed threshold of the paper's settings ignores the ball
+  auto fixed = test::make_learner("spsa", {{"stop_ball", 0.0}, {"stop_J", 1.0}});
+  const EpisodeResult never = run(*fixed, Database{}, target_);
+  EXPECT_FALSE(never.success);
+}
+
 }  // namespace calfree

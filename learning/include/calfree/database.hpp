@@ -20,7 +20,14 @@ struct Sample {
   Key key;
   Vec3 deviation_mm = Vec3::Zero();
   double final_J = 0;  // px, J when the episode ended
+  // The continuous image offsets the key was taken from (Observation::offsets_px(), px). Only a
+  // sample that has them feeds its cell's affine model; it still counts in the mean without.
+  Vec4 offsets_px = Vec4::Zero();
+  bool has_offsets = false;
 };
+
+using Mat4 = Eigen::Matrix4d;
+using Mat43 = Eigen::Matrix<double, 4, 3>;
 
 struct Cell {
   Vec3 mean_mm = Vec3::Zero();  // mean deviation (dX, dY, dZ), mm
@@ -28,15 +35,60 @@ struct Cell {
   std::int64_t count = 0;       // samples merged into this cell
   double best_J = 0;            // smallest final J of those samples, px
   std::int64_t updated = 0;     // stamp of the last update (episode number; deterministic)
+  // Sufficient statistics of the local affine model, over the fit_count samples that carry image
+  // offsets (all samples of schema 2; none of a cell migrated from schema 1). Mergeable exactly
+  // (Chan et al.'s pairwise update), so any merge order of the same samples in the same
+  // sequence gives the same cell.
+  std::int64_t fit_count = 0;
+  Vec4 fit_px = Vec4::Zero();    // mean image offsets p, px
+  Vec3 fit_mm = Vec3::Zero();    // mean deviation d of those samples, mm
+  Mat4 fit_pp = Mat4::Zero();    // sum (p - fit_px)(p - fit_px)^T, px^2
+  Mat43 fit_pd = Mat43::Zero();  // sum (p - fit_px)(d - fit_mm)^T, px mm
   // Per-axis standard deviation of the samples, mm (0 for one sample).
   Vec3 spread_mm() const;
 };
+
+// Merges `from` into `into` as if its samples had been added after those of `into`: counts add,
+// means and co-moments combine exactly (Chan et al.), best_J is the smaller, updated the later.
+void merge_cell(Cell& into, const Cell& from);
 
 struct Neighbour {
   Key key;
   Cell cell;
   double distance = 0;  // Euclidean distance in key space, cells (0 = exact)
 };
+
+// How a cell answers a query (config `database.answer`, `database.fit_*`).
+struct AnswerOptions {
+  enum class Mode {
+    Mean,   // the paper: the cell's mean deviation
+    Affine  // deviation = a + B (p - p_mean), fitted to the cell's samples (and neighbours')
+  } mode = Mode::Affine;
+  // An affine fit needs at least this many samples; a cell with fewer pools the cells around it
+  // (every index within 1, then 2 cells, never beyond the search window) until it has them.
+  std::int64_t min_fit_samples = 12;
+  // Ridge regularisation lambda of the least-squares fit, px^2: B = C_dp (C_pp + lambda I)^-1
+  // with C the per-sample covariances; shrinks B where the samples barely vary in p.
+  double ridge_px2 = 1.0;
+  // A fit whose regularised C_pp has a condition number above this answers with the mean.
+  double max_condition = 1e6;
+};
+
+// A database answer for one view.
+struct Answer {
+  Vec3 deviation_mm = Vec3::Zero();  // the move, mm, base frame
+  Key key;                           // the nearest filled cell (the query's own on a hit)
+  double distance = 0;               // key distance to it, cells (0 = hit)
+  bool affine = false;               // false: a cell mean answered
+  std::int64_t samples = 0;          // samples behind the answer
+  int cells = 0;                     // cells pooled for it
+};
+
+using Mat34 = Eigen::Matrix<double, 3, 4>;
+// The slopes B (mm/px) of the regularised least-squares fit d = fit_mm + B (p - fit_px) to a
+// cell's (or a pool's) statistics. false when it has fewer than min_fit_samples samples with
+// offsets or the fit is ill-conditioned (then the mean answers).
+bool fit_affine(const Cell& cell, const AnswerOptions& options, Mat34& slopes);
 
 class Database {
  public:
@@ -53,6 +105,20 @@ class Database {
   // key order, so the answer is deterministic. An exact hit returns distance 0; window <= 0
   // finds exact hits only.
   std::optional<Neighbour> nearest(const Key& key, int window) const;
+  // The move for a view with key `key` and image offsets `offsets_px`: nullopt when nearest()
+  // finds no cell. Mean mode (or a fit that is not possible): the nearest cell's mean. Affine
+  // mode: the local affine model of the key's cell, pooled with its neighbours where it has too
+  // few samples, evaluated at offsets_px. Deterministic: pooling follows key order.
+  std::optional<Answer> answer(const Key& key, const Vec4& offsets_px, int window) const;
+
+  // The image offsets at which the database answers "no move": where its episodes ended, the
+  // end condition's residual (px). From the affine model pooled over the cells within `ring`
+  // (1 or 2) of the key (0, 0, 0, 0): p_g = p_mean - B^+ d_mean, the least-norm solution of
+  // d(p) = 0. nullopt where no such model can be fitted.
+  std::optional<Vec4> goal_offsets(int ring) const;
+
+  const AnswerOptions& answer_options() const { return answer_options_; }
+  void set_answer_options(const AnswerOptions& options) { answer_options_ = options; }
 
   // Adds one sample (running mean and spread). Key indices must lie in [-32768, 32767]
   // (std::out_of_range otherwise; real keys are a few cells).
@@ -70,9 +136,13 @@ class Database {
   std::int64_t key_space() const;
 
  private:
+  // The statistics of `key`'s cell, or of every cell within 1, then 2, ... (at most max_ring) of
+  // it until they hold `wanted` samples with offsets; `cells` says how many were merged.
+  Cell pooled(const Key& key, int max_ring, std::int64_t wanted, int& cells) const;
   static std::uint64_t pack(const Key& key);
   static Key unpack(std::uint64_t packed);
   GridSize grid_;
+  AnswerOptions answer_options_;
   std::unordered_map<std::uint64_t, Cell> cells_;
 };
 

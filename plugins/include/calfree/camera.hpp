@@ -56,6 +56,8 @@ class Grid {
   // round((target - tip) / cell size), so cell 0 spans half a cell either side of the tip.
   std::array<int, 2> cell(int cam, const Vec2& tip_px, const Vec2& target_px) const;
   Key key(const Vec2& tip_a, const Vec2& target_a, const Vec2& tip_b, const Vec2& target_b) const;
+  // The key of image offsets (target minus tip: A x, A y, B x, B y, px).
+  Key key(const Vec4& offsets_px) const;
   double cell_width(int cam) const { return cell_w_[cam]; }
   double cell_height(int cam) const { return cell_h_[cam]; }
   GridSize size() const { return size_; }

@@ -42,6 +42,10 @@ struct TraceStep {
   bool complete = false;
   double J = 0;
   Key key;
+  Vec4 offsets_px = Vec4::Zero();  // target minus tip, A then B, px; valid only when complete
+  double target_radius_px = 0;     // the ball's image radius in A plus in B, px (0: unknown)
+  // How the move that led here ended (Reached when no move came before this observation).
+  MoveStatus move_status = MoveStatus::Reached;
   std::string action;  // what led here: "start", "database", "neighbour", "perturb", "update",
                        // "return", ...
 };
@@ -78,6 +82,7 @@ class Environment {
   EpisodeLimits limits_;
   int moves_ = 0;
   int observations_ = 0;
+  MoveStatus last_move_ = MoveStatus::Reached;
   std::optional<View> last_;
   std::vector<TraceStep> trace_;
 };

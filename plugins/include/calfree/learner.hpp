@@ -27,6 +27,16 @@ enum class Pattern {
 };
 const char* to_string(Pattern pattern);
 
+// The episode's first database move and the view after it (patterns hit and neighbour): what the
+// paper's Fig. 11 shows at the moment of the move.
+struct FirstMove {
+  bool made = false;     // a database move was made
+  bool success = false;  // the view after it met the end condition
+  bool limited = false;  // the robot did not make it as commanded (clamped, refused, ...)
+  double J = std::numeric_limits<double>::quiet_NaN();             // px (NaN: target not seen)
+  double tip_error_mm = std::numeric_limits<double>::quiet_NaN();  // simulation only
+};
+
 struct EpisodeResult {
   Pattern pattern = Pattern::Cold;
   bool success = false;  // final J under the learner's stop_J
@@ -35,6 +45,9 @@ struct EpisodeResult {
   double final_J = std::numeric_limits<double>::quiet_NaN();  // px
   Vec3 deviation_mm = Vec3::Zero();  // tip move from the start to the end of the episode
   double tip_error_mm = std::numeric_limits<double>::quiet_NaN();  // simulation only
+  FirstMove first_move;
+  int db_moves = 0;             // moves by a database answer (the first and its corrections)
+  int db_moves_limited = 0;     // of those, made other than commanded (clamped, refused, ...)
   std::vector<Sample> samples;  // what the database should learn (empty for database_only)
   std::string message;          // why it failed, when it did
 };

@@ -29,7 +29,7 @@
 namespace calfree {
 
 // Bumped whenever an SDK type changes layout or a virtual method is added or reordered.
-inline constexpr std::uint32_t kAbiVersion = 1;
+inline constexpr std::uint32_t kAbiVersion = 2;
 
 enum class PluginKind : std::uint32_t { Robot = 1, Vision = 2, Learner = 3 };
 const char* to_string(PluginKind kind);
@@ -65,7 +65,7 @@ constexpr AbiHandshake abi_handshake() {
 #ifdef _GLIBCXX_USE_CXX11_ABI
                       static_cast<std::uint32_t>(_GLIBCXX_USE_CXX11_ABI)
 #else
-                       0u
+                      0u
 #endif
   };
 }

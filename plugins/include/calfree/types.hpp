@@ -13,8 +13,11 @@
 
 namespace calfree {
 
-using Vec3 = Eigen::Vector3d;    // mm, robot base frame, unless stated otherwise
-using Vec2 = Eigen::Vector2d;    // pixels
+using Vec3 = Eigen::Vector3d;  // mm, robot base frame, unless stated otherwise
+using Vec2 = Eigen::Vector2d;  // pixels
+// Image offsets of the target from the tip: (x, y) in camera A, then in camera B, px (image axes:
+// u right, v down). The continuous counterpart of a database Key.
+using Vec4 = Eigen::Vector4d;
 using Pose = Eigen::Isometry3d;  // rigid transform; translation in mm
 
 // The one random generator type. Every episode owns one, seeded from (run seed, episode index)

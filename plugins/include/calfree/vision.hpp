@@ -22,6 +22,9 @@ struct MarkerSighting {
   bool visible = false;    // false: not found; px is then meaningless (never a guess)
   Vec2 px = Vec2::Zero();  // centroid, image pixels (u right, v down), sub-pixel
   double area_px = 0;      // blob area in pixels (0 for projected)
+  // Apparent radius of the marker's silhouette, px (the sphere fit, else sqrt(area / pi)); 0 when
+  // the backend cannot tell. Image data only: the end condition relative to the ball uses it.
+  double radius_px = 0;
 };
 
 struct CameraView {
@@ -41,6 +44,17 @@ struct Observation {
   double J() const {
     return (cameras[0].target.px - cameras[0].tip.px).norm() +
            (cameras[1].target.px - cameras[1].tip.px).norm();
+  }
+  // The target's image offsets from the tip, (A x, A y, B x, B y) px. Needs complete().
+  Vec4 offsets_px() const {
+    const Vec2 a = cameras[0].target.px - cameras[0].tip.px;
+    const Vec2 b = cameras[1].target.px - cameras[1].tip.px;
+    return Vec4(a.x(), a.y(), b.x(), b.y());
+  }
+  // The target ball's apparent radius in A plus in B, px; 0 unless both are known.
+  double target_radius_sum_px() const {
+    const double a = cameras[0].target.radius_px, b = cameras[1].target.radius_px;
+    return a > 0 && b > 0 ? a + b : 0.0;
   }
 };
 

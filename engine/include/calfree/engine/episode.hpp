@@ -35,6 +35,12 @@ Vec3 sample_target(const Setup& setup, Robot& robot, Rng& rng);
 // would turn into keys and J.
 std::string implausible_marker(const Observation& obs, const CameraRig& rig);
 
+// What keeps the database from reaching every target of the `targets` box in one move: corners
+// of the box beyond the robot section's workspace box (workspace.min_mm / max_mm, where the
+// plugin has them) or, with the robot's home tip position known, farther from it than
+// max_move_mm. One line each; empty when nothing does.
+std::vector<std::string> reach_warnings(const Setup& setup, const std::optional<Vec3>& home_tip);
+
 // Whether both cameras of the rig see a ball of radius `radius_mm` at `target` entirely, from
 // the mount pose `mount`.
 bool target_in_view(const CameraRig& rig, const Pose& mount, const Vec3& target, double radius_mm);

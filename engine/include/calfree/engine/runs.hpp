@@ -6,6 +6,7 @@
 #include <calfree/engine/setup.hpp>
 #include <calfree/learning/database_file.hpp>
 
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <optional>
@@ -43,6 +44,9 @@ struct PretrainSummary {
   std::string fault;  // why the run stopped early: "robot fault: ..." or "device failure: ..."
   int threads = 1;
   std::vector<BatchStats> curve;
+  // moves and episodes per pattern (hit, neighbour, cold), for mean moves per pattern
+  std::array<std::pair<std::int64_t, std::int64_t>, 3> pattern_moves{};
+  std::int64_t db_moves = 0, db_moves_limited = 0;  // database moves; clamped or refused ones
   // The last episode of each pattern (by episode order), with its trace, for Fig. 10 / 11.
   std::vector<EpisodeRun> examples;
 };
@@ -70,16 +74,30 @@ struct EvalRegion {
   double hit_rate = 0, neighbour_rate = 0, miss_rate = 0, mean_tip_error_mm = 0;
 };
 
+// After the first database move (the paper's single move) ...
+struct EvalFirstMove {
+  double success_rate = 0, mean_J = 0, mean_tip_error_mm = 0, p95_tip_error_mm = 0;
+  double clamped_rate = 0;  // share of targets whose first move was clamped or refused
+};
+// ... and after at most eval.max_moves database moves.
+struct EvalFinal {
+  double success_rate = 0, mean_moves = 0, mean_J = 0, mean_tip_error_mm = 0, p95_tip_error_mm = 0;
+};
+
 struct EvalSummary {
   std::int64_t n = 0;
   double hit_rate = 0, neighbour_rate = 0, miss_rate = 0;
+  // J and tip error after the first database move (as first_move); moves of the whole reach
   double mean_final_J = 0, mean_tip_error_mm = 0, p95_tip_error_mm = 0, mean_moves = 0;
+  EvalFirstMove first_move;
+  EvalFinal final;
   std::int64_t failed = 0;
   std::vector<EvalRegion> regions;
 };
 
 // Held-out targets (a seed stream distinct from pretraining's), each reached by database_only
-// from the home pose with the learner section's search window and stop_J.
+// from the home pose with the learner section's search window and end condition, with at most
+// eval.max_moves database moves.
 EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& options);
 
 // ---- tracking ----
@@ -105,7 +123,8 @@ struct TrackSample {
 struct TrackSummary {
   std::int64_t cycles = 0;
   double mean_error_mm = 0, p95_error_mm = 0, mean_J = 0, db_hit_rate = 0;
-  double loop_hz = 0;   // control cycles per second of robot time
+  std::int64_t clamped_goals = 0;  // database goals beyond robot.max_move_mm of the tip
+  double loop_hz = 0;              // control cycles per second of robot time
   double cycle_ms = 0;  // wall-clock compute per cycle (observe, look up, command), median
   double speed_mm_s = 0;
   std::string fault;  // "robot fault: ...": the robot faulted, the loop stopped there
@@ -118,7 +137,15 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
 
 // Opens the database of a config for reading or learning: refuses a file made for another grid
 // or camera rig.
+// Opening logs a migration from an older schema.
 DatabaseFile open_database(const Setup& setup, const std::string& path);
+// Reads an existing database for a config without writing to it (eval, track, reach): refuses a
+// file made for another grid or rig; answers as the config's `database` section says.
+Database read_database(const Setup& setup, const std::string& path);
+
+// The q-quantile (0..1) of v by rank; NaN for none. mean_of: the mean; NaN for none.
+double percentile(std::vector<double> v, double q);
+double mean_of(const std::vector<double>& v);
 std::string database_path(const Setup& setup, const std::string& override_path);
 
 }  // namespace calfree::engine

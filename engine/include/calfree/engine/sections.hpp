@@ -3,6 +3,7 @@
 #pragma once
 
 #include <calfree/camera.hpp>
+#include <calfree/database.hpp>
 #include <calfree/environment.hpp>
 #include <calfree/params.hpp>
 #include <calfree/plugin.hpp>
@@ -20,5 +21,7 @@ const std::map<std::string, PluginKind>& plugin_sections();
 // Builds the camera rig from the validated `cameras` section.
 CameraRig make_rig(const Params& cameras);
 EpisodeLimits make_limits(const Params& episode);
+// How the database answers, from the validated `database` section.
+AnswerOptions make_answer_options(const Params& database);
 
 }  // namespace calfree::engine

@@ -1,11 +1,17 @@
 // DatabaseFile: the database on disk, an SQLite file (WAL mode).
 //
-// Layout (schema version 1):
+// Layout (schema version 2):
 //   meta(key TEXT PRIMARY KEY, value TEXT)   application = "calfree", schema_version, grid_rows,
 //                                            grid_cols, fingerprint, plus free keys the engine
 //                                            sets (e.g. "episodes_done", "run_seed")
-//   cells(ax, ay, bx, by, dx, dy, dz, m2x, m2y, m2z, count, best_j, updated)
-//                                            one row per filled cell, primary key (ax, ay, bx, by)
+//   cells(ax, ay, bx, by, dx, dy, dz, m2x, m2y, m2z, count, best_j, updated,
+//         fit_count, p0..p3, f0..f2, pp00..pp33 (upper triangle), pd00..pd32)
+//                                            one row per filled cell, primary key (ax, ay, bx, by);
+//                                            fit_* are Cell's affine-model statistics
+//
+// Versions: schema 1 (calfree before the affine answers: no fit_* columns) is read as it is (its
+// cells answer with their mean) and migrated in place, in one transaction, by the first open()
+// for writing or by migrate(); migrated_from() then says so. A newer schema is refused.
 // and PRAGMA application_id = 0x43464442 ("CFDB"), so the file says what it is in its header.
 //
 // Safety rules:
@@ -35,7 +41,8 @@ struct sqlite3;
 
 namespace calfree {
 
-inline constexpr int kDatabaseSchemaVersion = 1;
+inline constexpr int kDatabaseSchemaVersion = 2;
+inline constexpr int kOldestMigratableSchemaVersion = 1;
 
 // Free-form meta values stored beside the cells, written in the same transaction as a batch.
 using MetaValues = std::map<std::string, std::string>;
@@ -68,6 +75,9 @@ class DatabaseFile {
   // `fingerprint` (the engine's digest of the camera and robot config); otherwise
   // DatabaseRefused. Other failures (permissions, disk) throw BackendError.
   static DatabaseFile open(const std::string& path, GridSize grid, const std::string& fingerprint);
+  // Migrates an existing file to kDatabaseSchemaVersion in place (one transaction; nothing
+  // happens to a file already there). Returns the version it had. Refusals as for open_existing.
+  static int migrate(const std::string& path);
   // Opens an existing calfree database read-only (stats, export, merge input), whatever its grid
   // and fingerprint. Missing -> DatabaseRefused(Missing).
   static DatabaseFile open_existing(const std::string& path);
@@ -86,6 +96,8 @@ class DatabaseFile {
   bool read_only() const { return read_only_; }
   bool created() const { return created_; }  // this open() made the file
   int schema_version() const { return schema_version_; }
+  // The schema version this open() migrated the file from (0: no migration).
+  int migrated_from() const { return migrated_from_; }
   GridSize grid() const { return grid_; }
   const std::string& fingerprint() const { return fingerprint_; }
 
@@ -125,6 +137,7 @@ class DatabaseFile {
   bool read_only_ = true;
   bool created_ = false;
   int schema_version_ = 0;
+  int migrated_from_ = 0;
   GridSize grid_;
   std::string fingerprint_;
 };

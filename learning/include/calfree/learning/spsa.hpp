@@ -7,7 +7,8 @@
 //   move by q_t = -alpha (J(w_t + c s_t) - J(w_t)) / c * s_t - c s_t       (eq. 4)
 //   (the last term undoes the perturbation, so the tip lands on w_{t+1} = w_t + dw_t, eq. 2-3),
 //   observe J(w_{t+1}).
-// It stops when J < stop_J (converged) or after max_iterations iterations.
+// It stops when J < the end condition (converged; stop_threshold()) or after max_iterations
+// iterations.
 //
 // Units: the tip moves in mm and J is in px, so c is in mm and alpha in mm^2/px: the gradient
 // estimate (J+ - J)/c is px/mm and alpha times it is a step in mm. The paper gives c = 30 and
@@ -41,6 +42,7 @@ struct SpsaOptions {
   double c_mm = 30;          // perturbation c, mm
   double alpha = 2.0;        // gain alpha, mm^2/px
   double stop_J_px = 50;     // converged when J < stop_J, px
+  double stop_ball = 0;      // > 0: converged when J < stop_ball (r_A + r_B) instead (see below)
   int max_iterations = 100;  // iterations (each: a perturbation move and an update move)
   bool decay = false;        // Spall's decaying gains
   double decay_A = 10;       // Spall's stability constant A (about 10 % of the iterations)
@@ -89,6 +91,12 @@ struct SpsaResult {
 // env: budget spent, robot fault). A target lost with on_lost = stop, or more than max_lost
 // times, ends the run unconverged with a message.
 SpsaResult run_spsa(Environment& env, Rng& rng, const SpsaOptions& options);
+
+// The end condition for `view`: J must fall below stop_ball times the target ball's image radius
+// in A plus in B (MarkerSighting::radius_px; image data only, no calibration), so the threshold
+// follows the ball's depth; with stop_ball = 0, or where the vision backend reports no radius,
+// below the fixed stop_J_px.
+double stop_threshold(const View& view, double stop_J_px, double stop_ball);
 
 // Which cameras miss a marker in `view`, e.g. "camera A" or "cameras A and B"; empty if complete.
 std::string missing_cameras(const View& view);

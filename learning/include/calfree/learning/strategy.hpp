@@ -1,16 +1,22 @@
 // The episode logic of the three learner plugins (paper section IV-B, Fig. 7):
 //
 // - spsa:           SPSA from the start position (pattern cold); stores the converged deviation.
-// - neighbour_spsa: a datum for the start key -> move by it (pattern hit); done if J < stop_J,
-//                   else refine by SPSA. Else a datum in the search area (every key index within
-//                   search_window cells) -> move by the nearest one's deviation, then SPSA
-//                   (pattern neighbour). Else SPSA from the start (pattern cold). After a
-//                   converged episode the deviation from the start to the goal is stored under
-//                   the start key. A hit that needs no refinement leaves the database as it is
-//                   (the paper: "Then the database does not modified") unless learn_hits.
-// - database_only:  an exact hit or the nearest datum in the search area, one move, then one
-//                   observation; no exploration, no learning. Nothing found: pattern miss, no
-//                   move. The real-time mode.
+// - neighbour_spsa: the database answers the start view (Database::answer: the key's cell, or
+//                   the nearest in the search area, every key index within search_window
+//                   cells) -> move by the answer (pattern hit, or neighbour for a nearby cell).
+//                   While the end condition is not met and the database answers the new view,
+//                   up to db_corrections further database moves from where the tip is (closed-
+//                   loop reaching); then SPSA where still needed. Nothing near: SPSA from the
+//                   start (pattern cold). After a converged episode the deviation from the
+//                   start to the goal is stored under the start key. A hit whose single move
+//                   reached the target leaves the database as it is (the paper: "Then the
+//                   database does not modified") unless learn_hits.
+// - database_only:  the same database moves (the first and up to db_corrections more), then
+//                   stop; no exploration, no learning. Nothing found: pattern miss, no move.
+//                   The real-time mode.
+//
+// End condition: J < stop_ball (r_A + r_B), the target ball's image radii (stop_threshold());
+// with stop_ball = 0 (the paper's settings) or no radius from the vision backend, J < stop_J.
 //
 // learn_visited (spsa, neighbour_spsa; beyond the paper; on by default): every position visited on
 // the way to a converged goal where both cameras saw the target also yields a sample for its own
@@ -42,9 +48,16 @@ namespace calfree {
 
 enum class Strategy { Spsa, NeighbourSpsa, DatabaseOnly };
 
+// The default end condition relative to the ball (learner.stop_ball): J < r_A + r_B. At the goal
+// the ball is about 19 px in radius in each default camera and the floor of J (the marker
+// against the ball) 0.5 to 0.8 of r_A + r_B (scripts/answers.sh, docs/answers.md).
+inline constexpr double kDefaultStopBall = 1.0;
+
 struct LearnerOptions {
-  double stop_J_px = 6;   // the episode succeeded when J < stop_J, px
-  int search_window = 2;  // search area: key indices within this many cells; 0 = exact only
+  double stop_J_px = 6;    // the episode succeeded when J < stop_J, px
+  double stop_ball = 0;    // > 0: ... when J < stop_ball (r_A + r_B) instead (stop_threshold())
+  int db_corrections = 0;  // database moves after the first while J misses the end condition
+  int search_window = 2;   // search area: key indices within this many cells; 0 = exact only
   bool learn_visited = true;
   bool learn_hits = false;
   SpsaOptions spsa;  // spsa.stop_J_px is stop_J_px
