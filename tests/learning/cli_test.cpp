@@ -22,7 +22,15 @@ const std::string kBin = CALFREE_BIN;
 // tracking) leaves about half the cold reaches from home unconverged after 100 iterations.
 
 // every test in a folder of its own
-class CliTest : public calfree::test::TempDirTest {};
+class CliTest : public calfree::test::TempDirTest {
+ protected:
+  // One reach that learns into `db`; a lenient fixed stop_J keeps it short.
+  static int learn(const std::string& target, const std::string& db) {
+    return run(kBin + " reach --target " + target +
+               " --set learner.stop_J=50 --set learner.stop_ball=0 --db " + db)
+        .status;
+  }
+};
 
 TEST_F(CliTest, ReachLearnsThenHitsAndPrintsExactlyTheEpisodeFields) {
   const std::string db = path("r.db");
@@ -77,16 +85,8 @@ TEST_F(CliTest, ReachLearnsThenHitsAndPrintsExactlyTheEpisodeFields) {
 
 TEST_F(CliTest, DbStatsExportAndMerge) {
   const std::string a = path("a.db"), b = path("b.db");
-  ASSERT_EQ(
-      run(kBin +
-          " reach --target 700,50,650 --set learner.stop_J=50 --set learner.stop_ball=0 --db " + a)
-          .status,
-      0);
-  ASSERT_EQ(
-      run(kBin +
-          " reach --target 760,-40,600 --set learner.stop_J=50 --set learner.stop_ball=0 --db " + b)
-          .status,
-      0);
+  ASSERT_EQ(learn("700,50,650", a), 0);
+  ASSERT_EQ(learn("760,-40,600", b), 0);
 
   auto r = run(kBin + " db stats " + a + " --json --check");
   ASSERT_EQ(r.status, 0) << r.err;
@@ -124,16 +124,8 @@ TEST_F(CliTest, DbStatsExportAndMerge) {
 TEST_F(CliTest, DbJsonPrintsFileNamesThatAreNotUtf8) {
   const std::string a = path("a.db"), b = path("b.db"), m = path("caf\xC4.db");
   // any two databases do; a lenient stop_J keeps the reaches short
-  ASSERT_EQ(
-      run(kBin +
-          " reach --target 700,50,650 --set learner.stop_J=50 --set learner.stop_ball=0 --db " + a)
-          .status,
-      0);
-  ASSERT_EQ(
-      run(kBin +
-          " reach --target 760,-40,600 --set learner.stop_J=50 --set learner.stop_ball=0 --db " + b)
-          .status,
-      0);
+  ASSERT_EQ(learn("700,50,650", a), 0);
+  ASSERT_EQ(learn("760,-40,600", b), 0);
   auto r = run(kBin + " db merge " + a + " " + b + " -o '" + m + "' --json");
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_NE(nlohmann::json::parse(r.out)["out"].get<std::string>().find("caf\xEF\xBF\xBD.db"),

@@ -208,7 +208,6 @@ TEST(Database, NearestPrefersTheExactKeyThenTheSmallerKeyAmongEquals) {
   EXPECT_TRUE(dut.nearest(Key{3, 0, 0, 0}, 2));
 }
 
-}  // namespace
 // ---- the affine answers (database.answer: affine) ----
 
 // d = a + B p exactly, p spread over one cell's span of offsets
@@ -360,4 +359,5 @@ TEST(DatabaseAnswer, GoalOffsetsAreWhereTheModelAnswersNoMove) {
   EXPECT_FALSE(Database().goal_offsets(1));  // nothing to fit
 }
 
+}  // namespace
 }  // namespace calfree

@@ -45,6 +45,14 @@ class StrategyTest : public ::testing::Test {
     EXPECT_TRUE(v.complete);
     return v.key;
   }
+  // The view half way from home along `deviation` toward target_.
+  View half_way(const Vec3& deviation) {
+    robot_->home();
+    robot_->scene()->set_target(target_);
+    Environment probe(*robot_, *vision_, rig_);
+    probe.move_by(0.5 * deviation);
+    return probe.observe();
+  }
   // A database holding the deviation a cold episode learned for `target`.
   Database learned(const Vec3& target, Vec3* deviation = nullptr) {
     LearnerOptions o = default_learner_options();
@@ -337,17 +345,12 @@ TEST_F(StrategyTest, LearningOverEpisodesTurnsColdIntoHits) {
   EXPECT_GE(ok, 7);
 }
 
-}  // namespace
 TEST_F(StrategyTest, DatabaseCorrectionsTakeTheAnswerFromWhereTheTipIs) {
   Vec3 deviation;
   const Database exact = learned(target_, &deviation);
   const Key key = start_key(target_);
   // the start cell's datum goes half way; the cell the cameras see there holds the rest
-  robot_->home();
-  robot_->scene()->set_target(target_);
-  Environment probe(*robot_, *vision_, rig_);
-  probe.move_by(0.5 * deviation);
-  const View& half = probe.observe();
+  const View half = half_way(deviation);
   ASSERT_TRUE(half.complete);
   ASSERT_NE(half.key, key);
   Database db;
@@ -385,11 +388,7 @@ TEST_F(StrategyTest, ACorrectionThatMakesItWorseIsUndone) {
   Vec3 deviation;
   learned(target_, &deviation);
   const Key key = start_key(target_);
-  robot_->home();
-  robot_->scene()->set_target(target_);
-  Environment probe(*robot_, *vision_, rig_);
-  probe.move_by(0.5 * deviation);
-  const View& half = probe.observe();
+  const View half = half_way(deviation);
   ASSERT_TRUE(half.complete);
   const double half_J = half.J;
   Database db;
@@ -428,4 +427,5 @@ TEST_F(StrategyTest, TheEndConditionFollowsTheBallsImageSize) {
   EXPECT_FALSE(never.success);
 }
 
+}  // namespace
 }  // namespace calfree
