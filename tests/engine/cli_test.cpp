@@ -49,6 +49,23 @@ TEST(Cli, CheckPrintsTheResolvedConfig) {
   EXPECT_THAT(r.out, HasSubstr("move_time_s: 0.5"));  // a default, filled in
 }
 
+TEST(Cli, CheckWarnsWhenTheTargetBoxIsOutOfReach) {
+  // the default reaches every target from home in one move: no warning
+  auto r = run(kBin + " check --session --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_TRUE(nlohmann::json::parse(r.out)["warnings"].empty()) << r.out;
+  // a single move shorter than the way to the box's far corners (515 mm from home)
+  r = run(kBin + " check --session --json --set robot.max_move_mm=300");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("targets box reaches 515 mm from the home tip (450, 0, 600) mm, "
+                               "beyond robot.max_move_mm (300 mm)"));
+  EXPECT_EQ(nlohmann::json::parse(r.out)["warnings"].size(), 1u);
+  // a box beyond the workspace: found without building the robot
+  r = run(kBin + " check --json --set targets.max_mm=[1200,200,750]");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("reaches beyond robot.workspace"));
+}
+
 TEST(Cli, BadConfigGivesFileLineColumnAndExit2) {
   const auto f = write_file(kDir / "bad.yaml", "robot:\n  plugin: mock\n  noise_mm: lots\n");
   const auto r = run(kBin + " check --config " + f);
@@ -58,7 +75,8 @@ TEST(Cli, BadConfigGivesFileLineColumnAndExit2) {
 }
 
 TEST(Cli, WrongKindAndUnknownPluginInConfig) {
-  const auto f = write_file(kDir / "kind.yaml", "robot:\n  plugin: mock\nvision:\n  plugin: mock\n");
+  const auto f =
+      write_file(kDir / "kind.yaml", "robot:\n  plugin: mock\nvision:\n  plugin: mock\n");
   auto r = run(kBin + " check --config " + f);
   EXPECT_EQ(r.status, 2);
   EXPECT_THAT(r.err, HasSubstr("kind.yaml:4:11: plugin 'mock' is a robot plugin, not a vision"));
