@@ -212,7 +212,13 @@ bool rename_no_replace(const std::string& from, const std::string& to) {
   return true;
 }
 
-void check_fit(const Cell& c, bool& ok);
+// The affine model's statistics are possible ones: counts within the cell's, finite, variances
+// not negative.
+bool valid_fit(const Cell& c) {
+  return c.fit_count >= 0 && c.fit_count <= c.count && c.fit_px.allFinite() &&
+         c.fit_mm.allFinite() && c.fit_pp.allFinite() && c.fit_pd.allFinite() &&
+         (c.fit_pp.diagonal().array() >= 0).all();
+}
 
 void check_cell(const Key& k, const Cell& c) {
   for (int v : {k.ax, k.ay, k.bx, k.by})
@@ -222,9 +228,8 @@ void check_cell(const Key& k, const Cell& c) {
     throw std::invalid_argument("cell with count over 2^40 cannot be stored");
   if (!c.mean_mm.allFinite() || !c.m2.allFinite() || !std::isfinite(c.best_J))
     throw std::invalid_argument("cell with a non-finite value cannot be stored");
-  bool ok = true;
-  check_fit(c, ok);
-  if (!ok) throw std::invalid_argument("cell with an invalid affine model cannot be stored");
+  if (!valid_fit(c))
+    throw std::invalid_argument("cell with an invalid affine model cannot be stored");
 }
 
 void check_meta_keys(const MetaValues& meta) {
@@ -278,12 +283,6 @@ std::string schema_sql() {
       "CREATE TABLE cells (";
   for (const auto& c : cell_columns()) sql += column_definition(c) + ", ";
   return sql + "PRIMARY KEY (ax, ay, bx, by)) WITHOUT ROWID;";
-}
-
-void check_fit(const Cell& c, bool& ok) {
-  ok = ok && c.fit_count >= 0 && c.fit_count <= c.count && c.fit_px.allFinite() &&
-       c.fit_mm.allFinite() && c.fit_pp.allFinite() && c.fit_pd.allFinite() &&
-       (c.fit_pp.diagonal().array() >= 0).all();
 }
 
 }  // namespace
@@ -550,8 +549,7 @@ DatabaseFile DatabaseFile::create(const std::string& path, GridSize grid,
 
 Database DatabaseFile::load() const {
   Database db(grid_);
-  const int ncols =
-      schema_version_ >= 2 ? static_cast<int>(cell_columns().size()) : kSchema1Columns;
+  const int ncols = schema_version_ > 1 ? static_cast<int>(cell_columns().size()) : kSchema1Columns;
   const std::string sql = "SELECT " + column_list(ncols) + " FROM cells ORDER BY ax, ay, bx, by";
   Stmt s(db_, sql.c_str(), path_);
   while (s.step()) {
@@ -574,8 +572,8 @@ Database DatabaseFile::load() const {
         for (int j = 0; j < 3; ++j) c.fit_pd(i, j) = s.number(col++);
     }
     bool ok = c.count >= 1 && c.count <= kMaxCellCount && c.mean_mm.allFinite() &&
-              c.m2.allFinite() && (c.m2.array() >= 0).all() && std::isfinite(c.best_J);
-    check_fit(c, ok);
+              c.m2.allFinite() && (c.m2.array() >= 0).all() && std::isfinite(c.best_J) &&
+              valid_fit(c);
     for (int i = 0; i < ncols; ++i) ok = ok && s.type(i) != SQLITE_NULL && s.type(i) != SQLITE_TEXT;
     for (auto v : idx) ok = ok && v >= -32768 && v <= 32767;
     if (!ok)

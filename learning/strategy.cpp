@@ -200,27 +200,18 @@ EpisodeResult run_episode(Strategy strategy, const LearnerOptions& o, Environmen
         res.first_move.tip_error_mm =
             env.true_error_mm().value_or(std::numeric_limits<double>::quiet_NaN());
       }
-      if (!v.complete) {
-        if (strategy == Strategy::DatabaseOnly && step == 0) {
-          res.message = "target not seen by " + missing_cameras(v) + " after the move";
-          finish(res, start_tip);
-          return res;
-        }
-        // the answer led out of view: back to where both cameras saw the target
+      if (!v.complete && strategy == Strategy::DatabaseOnly && step == 0) {
+        res.message = "target not seen by " + missing_cameras(v) + " after the move";
+        finish(res, start_tip);
+        return res;
+      }
+      if (!v.complete || (step > 0 && v.J >= good_J)) {
+        // the answer led out of view, or a correction made J worse: back to where both cameras
+        // saw the target, and no more database moves
         env.move_by(good_tip - env.tip_mm());
         const View& back = env.observe("return");
         if (!back.complete) {
           res.message = "target not seen by " + missing_cameras(back) + " after returning";
-          finish(res, start_tip);
-          return res;
-        }
-        break;
-      }
-      if (step > 0 && v.J >= good_J) {
-        // the correction made it worse: back to where the tip was, and no more of them
-        env.move_by(good_tip - env.tip_mm());
-        if (!env.observe("return").complete) {
-          res.message = "target not seen by " + missing_cameras(env.last()) + " after returning";
           finish(res, start_tip);
           return res;
         }

@@ -169,7 +169,7 @@ MarkerSighting MarkerDetector::find_in_hsv(const ColourRange& r, const CameraMod
 
   s.visible = true;
   s.area_px = m.m00;
-  s.radius_px = std::sqrt(m.m00 / 3.14159265358979323846);
+  s.radius_px = std::sqrt(m.m00 / M_PI);
   // mean pixel index; pixel i's centre is at i + 0.5 (camera.hpp)
   s.px = Vec2(m.m10 / m.m00 + box.x + 0.5, m.m01 / m.m00 + box.y + 0.5);
   if (config_.centre == DetectorConfig::Centre::Sphere && camera) {

@@ -15,7 +15,6 @@
 
 #include <calfree/engine/episode.hpp>
 #include <calfree/engine/runs.hpp>
-#include <calfree/engine/sections.hpp>
 #include <calfree/learning/database_file.hpp>
 
 #include <fmt/format.h>
@@ -89,8 +88,7 @@ void add_reach_command(CLI::App& app, Runner& runner) {
         Database db(setup->rig().grid);
         if (learns) {
           file.emplace(engine::open_database(*setup, path));
-          db = file->load();
-          db.set_answer_options(engine::make_answer_options(setup->params("database")));
+          db = engine::load_database(*setup, *file);
         } else if (std::filesystem::exists(path)) {
           db = engine::read_database(*setup, path);
         }

@@ -57,6 +57,12 @@ DatabaseFile open_database(const Setup& setup, const std::string& path) {
   return f;
 }
 
+Database load_database(const Setup& setup, const DatabaseFile& file) {
+  Database db = file.load();
+  db.set_answer_options(make_answer_options(setup.params("database")));
+  return db;
+}
+
 Database read_database(const Setup& setup, const std::string& path) {
   DatabaseFile f = DatabaseFile::open_existing(path);
   if (f.grid().rows != setup.rig().grid.rows || f.grid().cols != setup.rig().grid.cols ||
@@ -67,9 +73,7 @@ Database read_database(const Setup& setup, const std::string& path) {
         "{}: database schema version {}, read as it is (its cells answer with their "
         "mean); `calfree db migrate {}` converts it",
         path, f.schema_version(), path);
-  Database db = f.load();
-  db.set_answer_options(make_answer_options(setup.params("database")));
-  return db;
+  return load_database(setup, f);
 }
 
 namespace {
@@ -201,8 +205,7 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
   if (options.resume && !std::filesystem::exists(path))
     throw ConfigError(path + ": --resume: no such database file");
   DatabaseFile file = open_database(setup, path);
-  Database db = file.load();
-  db.set_answer_options(make_answer_options(setup.params("database")));
+  Database db = load_database(setup, file);
 
   // the run: episodes [done, target) seeded from (seed, i); --resume takes both from the file
   const std::int64_t done_before = meta_int(file, "episodes_done", 0);
@@ -379,18 +382,19 @@ EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& 
              hi = setup.params("targets").vec3("max_mm");
   const Vec3 mid = 0.5 * (lo + hi);
   std::map<std::string, EvalRegion> regions;
-  std::vector<double> errors, first_errors, final_errors;
-  double sum_J = 0, sum_moves = 0, first_J = 0, final_J = 0;
-  std::int64_t n_J = 0, n_first_J = 0, n_final_J = 0, first_ok = 0, final_ok = 0, limited = 0;
+  // the first database move's J and tip error, and the final ones (where known)
+  std::vector<double> first_Js, first_errors, final_Js, final_errors;
+  double sum_moves = 0;
+  std::int64_t first_ok = 0, final_ok = 0, limited = 0;
   for (const auto& o : out) {
     const EpisodeResult& r = o.run.result;
     const FirstMove& f = r.first_move;
     if (f.success) ++first_ok;
     if (f.limited) ++limited;
-    if (std::isfinite(f.J)) first_J += f.J, ++n_first_J;
+    if (std::isfinite(f.J)) first_Js.push_back(f.J);
     if (std::isfinite(f.tip_error_mm)) first_errors.push_back(f.tip_error_mm);
     if (r.success) ++final_ok;
-    if (std::isfinite(r.final_J)) final_J += r.final_J, ++n_final_J;
+    if (std::isfinite(r.final_J)) final_Js.push_back(r.final_J);
     if (std::isfinite(r.tip_error_mm)) final_errors.push_back(r.tip_error_mm);
     const std::string name = std::string(o.target.x() < mid.x() ? "near" : "far") + "-" +
                              (o.target.y() < mid.y() ? "right" : "left") + "-" +
@@ -405,40 +409,28 @@ EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& 
       ++s.neighbour_rate, ++g.neighbour_rate;
     else
       ++s.miss_rate, ++g.miss_rate;
-    // the top-level figures are the first move's (the paper's single database move)
-    if (std::isfinite(f.J)) sum_J += f.J, ++n_J;
-    if (std::isfinite(f.tip_error_mm)) {
-      errors.push_back(f.tip_error_mm);
-      g.mean_tip_error_mm += f.tip_error_mm;
-    }
+    if (std::isfinite(f.tip_error_mm)) g.mean_tip_error_mm += f.tip_error_mm;
     sum_moves += r.moves;
   }
   const double dn = static_cast<double>(std::max<std::int64_t>(1, n));
   s.hit_rate /= dn;
   s.neighbour_rate /= dn;
   s.miss_rate /= dn;
-  s.mean_final_J = n_J ? sum_J / static_cast<double>(n_J) : std::nan("");
   s.mean_moves = sum_moves / dn;
   s.first_move.success_rate = static_cast<double>(first_ok) / dn;
-  s.first_move.mean_J = n_first_J ? first_J / static_cast<double>(n_first_J) : std::nan("");
+  s.first_move.mean_J = mean_of(first_Js);
   s.first_move.mean_tip_error_mm = mean_of(first_errors);
   s.first_move.p95_tip_error_mm = percentile(first_errors, 0.95);
   s.first_move.clamped_rate = static_cast<double>(limited) / dn;
   s.final.success_rate = static_cast<double>(final_ok) / dn;
   s.final.mean_moves = s.mean_moves;
-  s.final.mean_J = n_final_J ? final_J / static_cast<double>(n_final_J) : std::nan("");
+  s.final.mean_J = mean_of(final_Js);
   s.final.mean_tip_error_mm = mean_of(final_errors);
   s.final.p95_tip_error_mm = percentile(final_errors, 0.95);
-  if (!errors.empty()) {
-    double sum = 0;
-    for (double e : errors) sum += e;
-    s.mean_tip_error_mm = sum / static_cast<double>(errors.size());
-    std::sort(errors.begin(), errors.end());
-    s.p95_tip_error_mm =
-        errors[std::min(errors.size() - 1, static_cast<std::size_t>(0.95 * errors.size()))];
-  } else {
-    s.mean_tip_error_mm = s.p95_tip_error_mm = std::nan("");
-  }
+  // the top-level figures are the first move's (the paper's single database move)
+  s.mean_final_J = s.first_move.mean_J;
+  s.mean_tip_error_mm = s.first_move.mean_tip_error_mm;
+  s.p95_tip_error_mm = s.first_move.p95_tip_error_mm;
   for (auto& [name, g] : regions) {
     const double gn = static_cast<double>(g.n);
     g.mean_tip_error_mm /= gn;

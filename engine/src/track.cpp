@@ -217,40 +217,29 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
     const std::string implausible = implausible_marker(obs, setup.rig());
     if (!implausible.empty() && garbage_cycles++ == 0) spdlog::warn("track: {}", implausible);
     if (obs.complete() && implausible.empty()) {
-      const auto& a = obs.cameras[0];
-      const auto& b = obs.cameras[1];
-      const Key key = grid.key(a.tip.px, a.target.px, b.tip.px, b.target.px);
       sample.J = obs.J();
       ++looked;
+      // aiming past the database's goal: the view as if the ball were `aim` of the goal's
+      // residual offsets farther from the tip
+      Vec4 offsets = obs.offsets_px();
+      if (goal_px) offsets += aim * *goal_px;
+      const Key query = grid.key(offsets);
       std::optional<Answer> answer;
-      if (!(spsa && spsa->busy())) {
-        // aiming past the database's goal: the view as if the ball were `aim` of the goal's
-        // residual offsets farther from the tip
-        Vec4 offsets = obs.offsets_px();
-        Key query = key;
-        if (goal_px) {
-          offsets += aim * *goal_px;
-          query = grid.key(offsets);
-        }
-        answer = db.answer(query, offsets, neighbour ? window : 0);
-      }
       if (spsa && spsa->busy()) {
         sample.lookup = 's';
         if (auto goal = spsa->step(state.tip_mm, sample.J, sample.time_s)) robot.set_goal(*goal);
-      } else if (answer) {
+      } else if ((answer = db.answer(query, offsets, neighbour ? window : 0))) {
         sample.lookup = answer->distance == 0 ? 'h' : 'n';
         if (answer->distance == 0) ++hits;
-      } else if (spsa) {
-        sample.lookup = 's';
-        robot.set_goal(spsa->start(state.tip_mm, sample.J, sample.time_s));
-      }
-      if (answer) {
         const Vec3 goal = state.tip_mm + answer->deviation_mm;
         if (workspace && ((goal.array() < workspace->first.array()).any() ||
                           (goal.array() > workspace->second.array()).any()))
           ++s.clamped_goals;
         // stream the goal and go on: no waiting for the arm to settle
         robot.set_goal(ball.update(goal));
+      } else if (spsa) {
+        sample.lookup = 's';
+        robot.set_goal(spsa->start(state.tip_mm, sample.J, sample.time_s));
       }
     } else {
       sample.lookup = 'l';

@@ -1,15 +1,11 @@
 #include "projected_vision.hpp"
 
-#include <cmath>
-
 #include <calfree/robot.hpp>
 #include <calfree/vision/geometry.hpp>
 
-namespace calfree {
+#include <cmath>
 
-namespace {
-constexpr double kPi = 3.14159265358979323846;
-}  // namespace
+namespace calfree {
 
 Schema ProjectedVision::schema() {
   return {
@@ -58,7 +54,7 @@ Observation ProjectedVision::observe() {
         return s;
       s.visible = true;
       s.px = img->centre;
-      s.radius_px = std::sqrt(img->area_px / kPi);  // the silhouette's equivalent radius
+      s.radius_px = std::sqrt(img->area_px / M_PI);  // the silhouette's equivalent radius
       return s;
     };
     obs.cameras[c].tip = sight(tip, tip_r, tip_i);

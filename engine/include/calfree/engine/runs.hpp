@@ -139,6 +139,8 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
 // or camera rig.
 // Opening logs a migration from an older schema.
 DatabaseFile open_database(const Setup& setup, const std::string& path);
+// The cells of an open database file, answering as the config's `database` section says.
+Database load_database(const Setup& setup, const DatabaseFile& file);
 // Reads an existing database for a config without writing to it (eval, track, reach): refuses a
 // file made for another grid or rig; answers as the config's `database` section says.
 Database read_database(const Setup& setup, const std::string& path);
