@@ -1,9 +1,11 @@
 // Crash safety of pretraining (issue 8): `calfree pretrain` is killed with SIGKILL at random
-// moments (delays drawn from a fixed seed), many times. After every kill the database file must
-// open, pass SQLite's integrity check, and hold every batch the run reported committed (the
-// `committed batch K episodes E cells C` lines of --log-level debug, printed after the commit
-// returned); `--resume` then carries the run on. Each finished run must equal an uninterrupted
-// run byte for byte (`calfree db export`).
+// moments, many times: most kills a random delay after the run's first commit (so they land
+// mid-run however fast or loaded the machine is), every fourth from the process start (so some
+// land before the first commit or before the file exists); delays drawn from a fixed seed. After
+// every kill the database file must open, pass SQLite's integrity check, and hold every batch the
+// run reported committed (the `committed batch K episodes E cells C` lines of --log-level debug,
+// printed after the commit returned); `--resume` then carries the run on. Each finished run must
+// equal an uninterrupted run byte for byte (`calfree db export`).
 //
 // The real plugins (Bullet PA-10, projected cameras, neighbour_spsa, SQLite), small batches.
 #include <support/process.hpp>
@@ -11,6 +13,7 @@
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 
+#include <chrono>
 #include <csignal>
 #include <filesystem>
 #include <optional>
@@ -97,6 +100,18 @@ Committed last_committed(const std::string& err) {
   return c;
 }
 
+// Waits until `child` has written a `committed batch` line to stderr file `err`, or exited, or
+// `timeout_s` passed. True when the line is there.
+bool wait_for_first_commit(Child& child, const std::string& err, double timeout_s) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < end) {
+    if (calfree::test::read_text(err).find("committed batch ") != std::string::npos) return true;
+    if (!child.running()) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  return false;
+}
+
 class CrashSafety : public calfree::test::TempDirTest {
  protected:
   std::string config() {
@@ -128,7 +143,23 @@ class CrashSafety : public calfree::test::TempDirTest {
 
 TEST_F(CrashSafety, KilledPretrainingKeepsEveryReportedBatchAndResumesToTheSameDatabase) {
   const std::string reference_db = path("reference.db");
-  const Result full = run_for(pretrain(reference_db, false), dir_, kTimeout);
+  // the uninterrupted run, timed from its start and from its first commit to its end
+  Result full;
+  double after_first_commit_s = 0;
+  {
+    const std::string tag = reference_db;
+    const auto t0 = std::chrono::steady_clock::now();
+    Child c(pretrain(reference_db, false), dir_, tag + ".out", tag + ".err");
+    ASSERT_TRUE(wait_for_first_commit(c, tag + ".err", kTimeout)) << c.err();
+    const auto t1 = std::chrono::steady_clock::now();
+    const auto st = c.wait_for(kTimeout);
+    ASSERT_TRUE(st) << "pretraining hung: " << c.err();
+    const auto t2 = std::chrono::steady_clock::now();
+    full.status = *st;
+    full.err = c.err();
+    full.wall_s = std::chrono::duration<double>(t2 - t0).count();
+    after_first_commit_s = std::chrono::duration<double>(t2 - t1).count();
+  }
   ASSERT_EQ(full.status, 0) << full.err;
   // the uninterrupted run reports every batch
   const Committed all = last_committed(full.err);
@@ -137,10 +168,11 @@ TEST_F(CrashSafety, KilledPretrainingKeepsEveryReportedBatchAndResumesToTheSameD
   const std::string reference = export_csv(reference_db);
   ASSERT_GT(reference.size(), 1000u);
 
-  // the kill moments: drawn from a fixed seed, scaled to how long an uninterrupted run takes on
+  // the kill moments: drawn from a fixed seed, scaled to how long the uninterrupted run took on
   // this machine now (so kills land at the same stages of a run on a fast or a loaded machine)
   std::mt19937_64 rng(20261213);
-  std::uniform_real_distribution<double> delay_s(0.0, 0.35 * full.wall_s);
+  std::uniform_real_distribution<double> from_start_s(0.0, 0.35 * full.wall_s);
+  std::uniform_real_distribution<double> after_commit_s(0.0, 0.5 * after_first_commit_s);
   int kills = 0, runs = 0, mid_run_kills = 0, kills_before_a_commit = 0;
   while (kills < kKills) {
     // one run, killed again and again until an incarnation finishes it
@@ -154,7 +186,10 @@ TEST_F(CrashSafety, KilledPretrainingKeepsEveryReportedBatchAndResumesToTheSameD
       {
         Child c(pretrain(db, resume), dir_, tag + ".out", tag + ".err");
         if (kills < kKills) {
-          delay = delay_s(rng);
+          // every fourth kill from the start, the others after the incarnation's first commit
+          const bool early = kills % 4 == 0;
+          if (!early) wait_for_first_commit(c, tag + ".err", kTimeout);
+          delay = early ? from_start_s(rng) : after_commit_s(rng);
           status = c.wait_for(delay);
           if (!status) {
             status = c.kill(SIGKILL);
@@ -200,9 +235,10 @@ TEST_F(CrashSafety, KilledPretrainingKeepsEveryReportedBatchAndResumesToTheSameD
   }
   EXPECT_EQ(kills, kKills);
   // most kills landed in the middle of a run, with batches committed before them and after
-  EXPECT_GE(mid_run_kills, kKills / 3);
+  EXPECT_GE(mid_run_kills, kKills / 2);
   RecordProperty("kills_before_a_commit", kills_before_a_commit);
   RecordProperty("reference_run_s", std::to_string(full.wall_s));
+  RecordProperty("reference_after_first_commit_s", std::to_string(after_first_commit_s));
   RecordProperty("runs", runs);
   RecordProperty("mid_run_kills", mid_run_kills);
 }
