@@ -64,8 +64,13 @@ Schema learner_schema(Strategy strategy) {
   s.push_back(param::number("stop_J", d.stop_J_px, "px",
                             "fixed end condition: the episode succeeded when J = d1 + d2 < stop_J "
                             "(the paper's; used where stop_ball is 0 or the vision backend "
-                            "reports no ball radius)",
+                            "reports no ball radius); in units of J_unit_px when that is not 1",
                             0, 1e6));
+  s.push_back(param::number("J_unit_px", 1, "px",
+                            "the unit of J in stop_J and spsa.alpha: one J unit is this many px "
+                            "(1: J in px). The paper's J < 500 is in its image processor's units; "
+                            "configs/paper.yaml derives its value in docs/paper.md",
+                            1e-6, 1e6));
   s.push_back(param::number("stop_ball", d.stop_ball, "",
                             "end condition relative to the ball: J < stop_ball (r_A + r_B), r the "
                             "target ball's image radius in camera A and B (px, from the "
@@ -96,17 +101,28 @@ Schema learner_schema(Strategy strategy) {
     s.push_back(param::flag("learn_hits", d.learn_hits,
                             "also store a sample when a database hit reached the target without "
                             "refinement (the paper leaves the database unchanged then)"));
+  s.push_back(param::number("length_unit_mm", 1, "mm",
+                            "the unit of length in spsa.c_mm, spsa.alpha and spsa.max_step_mm: one "
+                            "unit is this many mm (1: mm). The paper's c = 30 is in its arm's "
+                            "units; configs/paper.yaml derives its value in docs/paper.md",
+                            1e-6, 1e6));
   s.push_back(param::number("spsa.c_mm", d.spsa.c_mm, "mm",
-                            "perturbation c of eq. (3)-(4) (the paper: c = 30)", 1e-3, 1e4));
+                            "perturbation c of eq. (3)-(4) (the paper: c = 30); in units of "
+                            "length_unit_mm when that is not 1",
+                            1e-3, 1e4));
   s.push_back(param::number("spsa.alpha", d.spsa.alpha, "mm^2/px",
-                            "gain alpha of eq. (3)-(4) (the paper: alpha = 2.0)", 1e-6, 1e6));
+                            "gain alpha of eq. (3)-(4) (the paper: alpha = 2.0); in length "
+                            "units^2 per J unit when length_unit_mm or J_unit_px is not 1",
+                            1e-6, 1e6));
   s.push_back(param::flag("spsa.decay", d.spsa.decay,
                           "Spall's decaying gains alpha_k = alpha/(k+1+A)^0.602, "
                           "c_k = c/(k+1)^0.101 (off: the paper's constant gains)"));
   s.push_back(param::number("spsa.decay_A", d.spsa.decay_A, "",
                             "Spall's stability constant A (with spsa.decay)", 0, 1e6));
   s.push_back(param::number("spsa.max_step_mm", d.spsa.max_step_mm, "mm",
-                            "largest update |dw_t| of one iteration; 0 = no limit", 0, 1e5));
+                            "largest update |dw_t| of one iteration; 0 = no limit; in units of "
+                            "length_unit_mm when that is not 1",
+                            0, 1e5));
   s.push_back(param::text("spsa.on_lost", "return",
                           "target lost from a camera during a step: return to the last position "
                           "where both cameras saw it and draw a new perturbation, or stop",
@@ -118,7 +134,9 @@ Schema learner_schema(Strategy strategy) {
 
 LearnerOptions learner_options(const Params& p, Strategy strategy) {
   LearnerOptions o = default_learner_options();
-  o.stop_J_px = p.number("stop_J");
+  // the keys' units (J_unit_px, length_unit_mm) to the px and mm the learners work in
+  const double J_px = p.number("J_unit_px");
+  o.stop_J_px = p.number("stop_J") * J_px;
   o.stop_ball = p.number("stop_ball");
   o.spsa.stop_J_px = o.stop_J_px;
   o.spsa.stop_ball = o.stop_ball;
@@ -130,11 +148,13 @@ LearnerOptions learner_options(const Params& p, Strategy strategy) {
   o.spsa.max_iterations = static_cast<int>(p.integer("max_iterations"));
   o.learn_visited = p.flag("learn_visited");
   if (strategy == Strategy::NeighbourSpsa) o.learn_hits = p.flag("learn_hits");
-  o.spsa.c_mm = p.number("spsa.c_mm");
-  o.spsa.alpha = p.number("spsa.alpha");
+  // dw [mm] = -alpha L^2 / J_px * (dJ [px]) / (c [mm]) s, L = length_unit_mm
+  const double L = p.number("length_unit_mm");
+  o.spsa.c_mm = p.number("spsa.c_mm") * L;
+  o.spsa.alpha = p.number("spsa.alpha") * L * L / J_px;
   o.spsa.decay = p.flag("spsa.decay");
   o.spsa.decay_A = p.number("spsa.decay_A");
-  o.spsa.max_step_mm = p.number("spsa.max_step_mm");
+  o.spsa.max_step_mm = p.number("spsa.max_step_mm") * L;
   o.spsa.on_lost =
       p.text("spsa.on_lost") == "stop" ? SpsaOptions::OnLost::Stop : SpsaOptions::OnLost::Return;
   o.spsa.max_lost = static_cast<int>(p.integer("spsa.max_lost"));

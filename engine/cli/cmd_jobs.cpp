@@ -86,12 +86,16 @@ void add_pretrain_command(CLI::App& app, Runner& runner) {
         for (const auto& f : engine::write_pretrain_report(report_dir(*setup, o->report), s, db))
           spdlog::info("wrote {}", f);
       }
-      nlohmann::json mean_moves;
+      nlohmann::json mean_moves, converged_rate;
       const char* names[3] = {"hit", "neighbour", "cold"};
       for (std::size_t i = 0; i < 3; ++i) {
         const auto [m, n] = s.pattern_moves[i];
+        const double episodes = static_cast<double>(n);
         mean_moves[names[i]] =
-            n ? nlohmann::json(static_cast<double>(m) / static_cast<double>(n)) : nlohmann::json();
+            n ? nlohmann::json(static_cast<double>(m) / episodes) : nlohmann::json();
+        converged_rate[names[i]] =
+            n ? nlohmann::json(static_cast<double>(s.pattern_converged[i]) / episodes)
+              : nlohmann::json();
       }
       if (o->json) {
         print_json({{"episodes", s.episodes},
@@ -104,6 +108,8 @@ void add_pretrain_command(CLI::App& app, Runner& runner) {
                     {"neighbour", s.neighbour},
                     {"cold", s.cold},
                     {"failed", s.failed},
+                    {"converged", s.converged},
+                    {"converged_rate", converged_rate},
                     {"mean_moves", mean_moves},
                     {"db_moves", s.db_moves},
                     {"db_moves_clamped", s.db_moves_limited},
@@ -111,12 +117,13 @@ void add_pretrain_command(CLI::App& app, Runner& runner) {
       } else {
         std::printf(
             "pretrain: %lld episodes in %.1f s (%.1f/s, %d threads): %lld cells; hit %lld, "
-            "neighbour %lld, cold %lld, failed %lld; %lld of %lld database moves clamped%s\n",
+            "neighbour %lld, cold %lld, failed %lld; %lld converged; %lld of %lld database moves "
+            "clamped%s\n",
             static_cast<long long>(s.episodes), s.wall_s, s.episodes_per_s, s.threads,
             static_cast<long long>(s.cells), static_cast<long long>(s.hit),
             static_cast<long long>(s.neighbour), static_cast<long long>(s.cold),
-            static_cast<long long>(s.failed), static_cast<long long>(s.db_moves_limited),
-            static_cast<long long>(s.db_moves),
+            static_cast<long long>(s.failed), static_cast<long long>(s.converged),
+            static_cast<long long>(s.db_moves_limited), static_cast<long long>(s.db_moves),
             s.interrupted ? " (interrupted: continue with --resume)" : "");
       }
       if (!s.fault.empty()) {
@@ -181,7 +188,8 @@ void add_eval_command(CLI::App& app, Runner& runner) {
                       {"mean_J", finite(s.first_move.mean_J)},
                       {"mean_tip_error_mm", finite(s.first_move.mean_tip_error_mm)},
                       {"p95_tip_error_mm", finite(s.first_move.p95_tip_error_mm)},
-                      {"clamped_rate", s.first_move.clamped_rate}}},
+                      {"clamped_rate", s.first_move.clamped_rate},
+                      {"hit_success_rate", finite(s.first_move.hit_success_rate)}}},
                     {"final",
                      {{"success_rate", s.final.success_rate},
                       {"mean_moves", s.final.mean_moves},

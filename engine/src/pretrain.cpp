@@ -282,7 +282,9 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
         auto& m = sum.pattern_moves[static_cast<std::size_t>(r.result.pattern)];
         m.first += r.result.moves;
         ++m.second;
+        if (r.result.success) ++sum.pattern_converged[static_cast<std::size_t>(r.result.pattern)];
       }
+      if (r.result.success) ++sum.converged;
       if (r.failed) ++b.failed;
       if (r.result.success) ++b.success;
       switch (r.result.pattern) {
@@ -385,11 +387,12 @@ EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& 
   // the first database move's J and tip error, and the final ones (where known)
   std::vector<double> first_Js, first_errors, final_Js, final_errors;
   double sum_moves = 0;
-  std::int64_t first_ok = 0, final_ok = 0, limited = 0;
+  std::int64_t first_ok = 0, final_ok = 0, limited = 0, hits = 0, hits_ok = 0;
   for (const auto& o : out) {
     const EpisodeResult& r = o.run.result;
     const FirstMove& f = r.first_move;
     if (f.success) ++first_ok;
+    if (r.pattern == Pattern::Hit) ++hits, hits_ok += f.success ? 1 : 0;
     if (f.limited) ++limited;
     if (std::isfinite(f.J)) first_Js.push_back(f.J);
     if (std::isfinite(f.tip_error_mm)) first_errors.push_back(f.tip_error_mm);
@@ -422,6 +425,8 @@ EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& 
   s.first_move.mean_tip_error_mm = mean_of(first_errors);
   s.first_move.p95_tip_error_mm = percentile(first_errors, 0.95);
   s.first_move.clamped_rate = static_cast<double>(limited) / dn;
+  s.first_move.hit_success_rate =
+      hits ? static_cast<double>(hits_ok) / static_cast<double>(hits) : std::nan("");
   s.final.success_rate = static_cast<double>(final_ok) / dn;
   s.final.mean_moves = s.mean_moves;
   s.final.mean_J = mean_of(final_Js);

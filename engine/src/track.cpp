@@ -3,6 +3,7 @@
 #include <calfree/engine/progress.hpp>
 #include <calfree/engine/runs.hpp>
 #include <calfree/learning/spsa.hpp>
+#include <calfree/learning/strategy.hpp>
 #include <calfree/scene.hpp>
 #include <calfree/vision/live_view.hpp>
 #include <calfree/vision/recorder.hpp>
@@ -92,9 +93,8 @@ class StreamingSpsa {
       throw ConfigError(
           "track.on_miss: spsa needs a learner with SPSA gains (plugin spsa or neighbour_spsa); "
           "this learner has none");
-    options_.c_mm = learner.number("spsa.c_mm");
-    options_.alpha = learner.number("spsa.alpha");
-    options_.max_step_mm = learner.number("spsa.max_step_mm");
+    // in px and mm, whatever units the learner's keys are in
+    options_ = learner_options(learner, Strategy::Spsa).spsa;
   }
 
   bool busy() const { return phase_ != Phase::Idle; }

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
@@ -124,6 +125,36 @@ TEST(Eval, ReportsRatesOnHeldOutTargets) {
   EXPECT_NEAR(sum, 1.0, 1e-9);
   EXPECT_GT(j["hit_rate"].get<double>(), 0.5);
   EXPECT_EQ(j["regions"].size(), 8u);
+}
+
+// configs/paper.yaml as a reader starts from it (issue 14): its cold episodes converge with the
+// paper's c = 30, alpha = 2.0 and J < 500, the online run fills the database, and a datum moves
+// the arm to the target. scripts/paper.sh runs the whole experiment; this is a smaller version.
+TEST(Paper, ThePapersSettingsConvergeAndTheirDataReach) {
+  const std::string cfg = std::string(CALFREE_CONFIGS) + "/paper.yaml";
+  const auto cold = db("paper_cold.db");
+  auto r = run(kBin + " pretrain -c " + cfg + " --json --no-report -n 100 -t 2 --db " + cold +
+               " --set pretrain.batch=100");
+  ASSERT_EQ(r.status, 0) << r.err;
+  auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["cold"].get<int>(), 100);  // one batch into an empty database: all cold
+  EXPECT_GE(j["converged_rate"]["cold"].get<double>(), 0.9);
+  EXPECT_EQ(j["converged"].get<int>(),
+            static_cast<int>(std::lround(100 * j["converged_rate"]["cold"].get<double>())));
+
+  const auto online = db("paper_online.db");
+  r = run(kBin + " pretrain -c " + cfg + " --json --no-report -n 300 --db " + online);
+  ASSERT_EQ(r.status, 0) << r.err;
+  j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["threads"].get<int>(), 1);  // the config's online run: one worker, batch 1
+  EXPECT_GT(j["hit"].get<int>(), 100);    // later episodes find the data of earlier ones
+  EXPECT_GE(j["converged"].get<int>(), 285);
+
+  r = run(kBin + " eval -c " + cfg + " --json -n 100 --db " + online);
+  ASSERT_EQ(r.status, 0) << r.err;
+  j = nlohmann::json::parse(r.out);
+  EXPECT_GT(j["hit_rate"].get<double>(), 0.6);
+  EXPECT_GE(j["first_move"]["hit_success_rate"].get<double>(), 0.7);
 }
 
 TEST(Track, FollowsTheBallOnTheRenderedCameras) {

@@ -108,6 +108,29 @@ TEST_F(StrategyTest, PluginsLoadWithTheirSchemas) {
   EXPECT_TRUE(o.learn_visited);
 }
 
+// The paper's numbers in its own units (configs/paper.yaml): the learner works in px and mm, so
+// stop_J, c, alpha and max_step are converted once, here.
+TEST_F(StrategyTest, KeysInThePapersUnitsBecomePxAndMm) {
+  const Params p = test::params_from(NeighbourSpsaLearner::schema(), "learner",
+                                     {{"J_unit_px", 0.16},
+                                      {"length_unit_mm", 0.5},
+                                      {"stop_J", 500.0},
+                                      {"spsa.c_mm", 30.0},
+                                      {"spsa.alpha", 2.0},
+                                      {"spsa.max_step_mm", 40.0}});
+  const LearnerOptions o = NeighbourSpsaLearner(p).options();
+  EXPECT_DOUBLE_EQ(o.stop_J_px, 80.0);       // 500 units of 0.16 px
+  EXPECT_DOUBLE_EQ(o.spsa.stop_J_px, 80.0);  // the SPSA's end condition is the same
+  EXPECT_DOUBLE_EQ(o.spsa.c_mm, 15.0);       // 30 units of 0.5 mm
+  EXPECT_DOUBLE_EQ(o.spsa.max_step_mm, 20.0);
+  // dw = -alpha dJ / c s in units is -alpha L^2 / J_px * dJ[px] / c[mm] s in mm
+  EXPECT_DOUBLE_EQ(o.spsa.alpha, 2.0 * 0.5 * 0.5 / 0.16);
+  // database_only has no SPSA, but its end condition is in the same units
+  const Params d = test::params_from(DatabaseOnlyLearner::schema(), "learner",
+                                     {{"J_unit_px", 0.16}, {"stop_J", 500.0}});
+  EXPECT_DOUBLE_EQ(DatabaseOnlyLearner(d).options().stop_J_px, 80.0);
+}
+
 TEST_F(StrategyTest, ColdWhenTheDatabaseIsEmpty) {
   const Key key = start_key(target_);
   auto learner = test::make_learner("neighbour_spsa", kPaperSamples);

@@ -46,6 +46,9 @@ struct PretrainSummary {
   std::vector<BatchStats> curve;
   // moves and episodes per pattern (hit, neighbour, cold), for mean moves per pattern
   std::array<std::pair<std::int64_t, std::int64_t>, 3> pattern_moves{};
+  // episodes that reached the end condition, in all and per pattern (hit, neighbour, cold)
+  std::int64_t converged = 0;
+  std::array<std::int64_t, 3> pattern_converged{};
   std::int64_t db_moves = 0, db_moves_limited = 0;  // database moves; clamped or refused ones
   // The last episode of each pattern (by episode order), with its trace, for Fig. 10 / 11.
   std::vector<EpisodeRun> examples;
@@ -78,6 +81,9 @@ struct EvalRegion {
 struct EvalFirstMove {
   double success_rate = 0, mean_J = 0, mean_tip_error_mm = 0, p95_tip_error_mm = 0;
   double clamped_rate = 0;  // share of targets whose first move was clamped or refused
+  // success among the exact hits alone (the paper: a datum moves the arm there at once); NaN
+  // without hits
+  double hit_success_rate = 0;
 };
 // ... and after at most eval.max_moves database moves.
 struct EvalFinal {

@@ -11,11 +11,10 @@
 // iterations.
 //
 // Units: the tip moves in mm and J is in px, so c is in mm and alpha in mm^2/px: the gradient
-// estimate (J+ - J)/c is px/mm and alpha times it is a step in mm. The paper gives c = 30 and
-// alpha = 2.0 without units; its arm is commanded in mm, so configs/paper.yaml reads them as
-// c = 30 mm and alpha = 2.0 mm^2/px. (The paper's end condition J < 500 is in its image
-// processor's units, which were finer than our pixels; our stop_J is in px of the configured
-// camera resolution.)
+// estimate (J+ - J)/c is px/mm and alpha times it is a step in mm. The paper gives c = 30,
+// alpha = 2.0 and J < 500 in its arm's and image processor's units; the learner keys
+// J_unit_px and length_unit_mm state those units and learner_options() converts them to the
+// px and mm of these options (configs/paper.yaml, docs/paper.md).
 //
 // Options beyond the paper, each off unless set:
 // - decay: Spall's gains a_k = alpha / (k + 1 + A)^0.602 and c_k = c / (k + 1)^0.101, k the

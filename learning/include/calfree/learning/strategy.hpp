@@ -31,8 +31,9 @@
 // the other 3 % start out of view), median 84 moves, the marker 36 mm from the ball's centre
 // (ball 20 mm + marker 10 mm: touching). stop_J cannot be much lower: the marker inside or
 // behind the ball is hidden, so J below about 20-40 px is never observed on this rig. The
-// paper's gains (c = 30 mm, alpha = 2 mm^2/px, configs/paper.yaml)
-// move about 1 mm per iteration here and reach no target within 100 iterations.
+// paper's gains read in mm and px (c = 30 mm, alpha = 2 mm^2/px) move about 1 mm per iteration
+// here and reach no target within 100 iterations; configs/paper.yaml reads them in the paper's
+// units on a rig at the paper's scale instead (docs/paper.md).
 //
 // Learners return samples; they never write the database. Every move and observation goes
 // through the Environment.
