@@ -237,6 +237,13 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
 
   PretrainSummary sum;
   sum.threads = resolve_threads(setup, options.threads);
+  {
+    // for Fig. 11, in the learner's units where it states them (a plugin learner may not)
+    const Params learner = setup.params("learner");
+    if (learner.has("J_unit_px")) sum.J_unit_px = learner.number("J_unit_px");
+    if (learner.has("stop_J") && (!learner.has("stop_ball") || learner.number("stop_ball") == 0))
+      sum.stop_J = learner.number("stop_J");
+  }
   sum.target = target;
   cv::setNumThreads(1);  // OpenCV's own pool would fight TBB's workers
   tbb::task_arena arena(sum.threads);

@@ -1,6 +1,7 @@
 #include <calfree/engine/plot.hpp>
 #include <calfree/engine/report.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -130,7 +131,13 @@ std::vector<std::string> write_pretrain_report(const std::string& dir, const Pre
   {
     plot::Panel xz = panel("Locus of the tip: X-Z plane", "X (mm)", "Z (mm)");
     plot::Panel yz = panel("Locus of the tip: Y-Z plane", "Y (mm)", "Z (mm)");
-    plot::Panel j = panel("Change of the evaluation function", "step", "J = d1 + d2 (px)");
+    char jlabel[96];
+    if (s.J_unit_px == 1)
+      std::snprintf(jlabel, sizeof jlabel, "J = d1 + d2 (px)");
+    else
+      std::snprintf(jlabel, sizeof jlabel, "J = d1 + d2 (units of %g px)", s.J_unit_px);
+    plot::Panel j = panel("Change of the evaluation function", "step", jlabel);
+    int last_step = 0;
     xz.equal_axes = yz.equal_axes = true;
     for (const auto& e : s.examples) {
       const std::string name = to_string(e.result.pattern);
@@ -149,7 +156,8 @@ std::vector<std::string> write_pretrain_report(const std::string& dir, const Pre
         b.x.push_back(st.tip_mm.y());
         b.y.push_back(st.tip_mm.z());
         c.x.push_back(st.index);
-        c.y.push_back(st.complete ? st.J : std::nan(""));
+        c.y.push_back(st.complete ? st.J / s.J_unit_px : std::nan(""));
+        last_step = std::max(last_step, st.index);
       }
       xz.series.push_back(a);
       yz.series.push_back(b);
@@ -163,6 +171,15 @@ std::vector<std::string> write_pretrain_report(const std::string& dir, const Pre
       const std::string csv = join(dir, "episode_" + name + ".csv");
       write_trace_csv(csv, e.trace);
       files.push_back(csv);
+    }
+    if (std::isfinite(s.stop_J)) {
+      char label[64];
+      std::snprintf(label, sizeof label, "end condition J < %g", s.stop_J);
+      j.series.push_back({label,
+                          {0.0, static_cast<double>(last_step)},
+                          {s.stop_J, s.stop_J},
+                          plot::Series::Style::Line,
+                          3});
     }
     const std::string loci = join(dir, "fig10_loci.png");
     plot::write_png(loci, {xz, yz}, 1200, 550);

@@ -9,6 +9,7 @@
 #include <array>
 #include <atomic>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -52,6 +53,10 @@ struct PretrainSummary {
   std::int64_t db_moves = 0, db_moves_limited = 0;  // database moves; clamped or refused ones
   // The last episode of each pattern (by episode order), with its trace, for Fig. 10 / 11.
   std::vector<EpisodeRun> examples;
+  // Fig. 11 plots J in the learner's J unit (learner.J_unit_px; 1: px) with its fixed end
+  // condition (learner.stop_J, in those units) where it has one (stop_ball 0); NaN: none.
+  double J_unit_px = 1;
+  double stop_J = std::numeric_limits<double>::quiet_NaN();
 };
 
 // Runs episodes in batches on `threads` workers, each with its own Session. Within a batch,
