@@ -3,9 +3,20 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
 
 namespace calfree::vision {
+
+// detector.hpp: a colour table (colour_table() below)
+struct ColourTable {
+  std::vector<std::uint8_t> fine = std::vector<std::uint8_t>(std::size_t{1} << 24);
+  std::vector<std::uint8_t> coarse = std::vector<std::uint8_t>(std::size_t{1} << 15);
+};
 
 namespace {
 
@@ -33,6 +44,122 @@ ColourRange read_range(const Params& p, const std::string& pre) {
   if (r.sat_min > r.sat_max) p.fail(pre + "sat_min", "is above " + pre + "sat_max");
   if (r.val_min > r.val_max) p.fail(pre + "val_min", "is above " + pre + "val_max");
   return r;
+}
+
+// mask = pixels of `hsv` (OpenCV's 8-bit HSV: H = deg / 2, S and V 0..255) within `r`
+void threshold(const cv::Mat& hsv, const ColourRange& r, cv::Mat& mask, cv::Mat& scratch) {
+  const double s0 = r.sat_min * 255, s1 = r.sat_max * 255;
+  const double v0 = r.val_min * 255, v1 = r.val_max * 255;
+  if (r.hue_tol_deg >= 180) {
+    cv::inRange(hsv, cv::Scalar(0, s0, v0), cv::Scalar(180, s1, v1), mask);
+    return;
+  }
+  const double lo = std::fmod(r.hue_deg - r.hue_tol_deg + 720.0, 360.0);
+  const double hi = std::fmod(r.hue_deg + r.hue_tol_deg + 720.0, 360.0);
+  if (lo <= hi) {
+    cv::inRange(hsv, cv::Scalar(lo / 2, s0, v0), cv::Scalar(hi / 2, s1, v1), mask);
+  } else {  // the band wraps past 0 deg (red)
+    cv::inRange(hsv, cv::Scalar(lo / 2, s0, v0), cv::Scalar(180, s1, v1), mask);
+    cv::inRange(hsv, cv::Scalar(0, s0, v0), cv::Scalar(hi / 2, s1, v1), scratch);
+    cv::bitwise_or(mask, scratch, mask);
+  }
+}
+
+// The colour table of two ranges: for every BGR colour (index b << 16 | g << 8 | r), bit 0 set
+// when OpenCV's HSV of it lies in `a`, bit 1 when in `b`. Built from cvtColor and inRange
+// themselves, so a lookup gives exactly their mask. 16 MiB, built once per pair of ranges in
+// a process (about 0.2 s) and shared by every detector that uses them. Most pixels of an image
+// are far from both ranges, so a coarse table of 8 x 8 x 8 colour blocks (32 KiB, in the
+// first-level cache) answers for them, and only blocks that straddle a range's edge
+// (kMixed) look in the fine table.
+constexpr std::uint8_t kMixed = 0x80;
+
+std::shared_ptr<const ColourTable> colour_table(const ColourRange& a, const ColourRange& b) {
+  using Key = std::array<double, 12>;
+  const Key key{a.hue_deg, a.hue_tol_deg, a.sat_min, a.sat_max, a.val_min, a.val_max,
+                b.hue_deg, b.hue_tol_deg, b.sat_min, b.sat_max, b.val_min, b.val_max};
+  static std::mutex mutex;
+  static std::map<Key, std::weak_ptr<const ColourTable>> cache;
+  const std::lock_guard<std::mutex> lock(mutex);
+  if (auto t = cache[key].lock()) return t;
+  auto table = std::make_shared<ColourTable>();
+  cv::Mat bgr(256, 256, CV_8UC3), hsv, ma, mb, scratch;
+  for (int r = 0; r < 256; ++r)
+    for (int c = 0; c < 256; ++c) bgr.at<cv::Vec3b>(r, c) = {0, std::uint8_t(r), std::uint8_t(c)};
+  for (int blue = 0; blue < 256; ++blue) {
+    // this plane: every (g, r) = (row, column) with this blue
+    for (int r = 0; r < 256; ++r) {
+      cv::Vec3b* row = bgr.ptr<cv::Vec3b>(r);
+      for (int c = 0; c < 256; ++c) row[c][0] = std::uint8_t(blue);
+    }
+    cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
+    threshold(hsv, a, ma, scratch);
+    threshold(hsv, b, mb, scratch);
+    std::uint8_t* out = table->fine.data() + (std::size_t(blue) << 16);
+    for (int r = 0; r < 256; ++r) {
+      const std::uint8_t* pa = ma.ptr<std::uint8_t>(r);
+      const std::uint8_t* pb = mb.ptr<std::uint8_t>(r);
+      for (int c = 0; c < 256; ++c) out[r * 256 + c] = (pa[c] ? 1 : 0) | (pb[c] ? 2 : 0);
+    }
+  }
+  // the coarse blocks: their common bits, or kMixed
+  std::vector<int> first(table->coarse.size(), -1);
+  for (std::size_t i = 0; i < table->fine.size(); ++i) {
+    const std::size_t block = ((i >> 19) << 10) | (((i >> 11) & 31) << 5) | ((i >> 3) & 31);
+    const std::uint8_t v = table->fine[i];
+    if (first[block] < 0)
+      first[block] = v, table->coarse[block] = v;
+    else if (first[block] != v)
+      table->coarse[block] = kMixed;
+  }
+  cache[key] = table;
+  return table;
+}
+
+// mask(s) of a BGR image through a colour table: `first` gets bit `bit` of each entry, and
+// `second` (if given) bit 1, in the same pass
+void classify(const ColourTable& table, const cv::Mat& bgr, int bit, cv::Mat& first,
+              cv::Mat* second) {
+  const std::uint8_t* coarse = table.coarse.data();
+  const std::uint8_t* fine = table.fine.data();
+  const std::uint8_t want = std::uint8_t(1u << bit);
+  first.create(bgr.size(), CV_8U);
+  if (second) second->create(bgr.size(), CV_8U);
+  for (int y = 0; y < bgr.rows; ++y) {
+    const std::uint8_t* p = bgr.ptr<std::uint8_t>(y);
+    std::uint8_t* a = first.ptr<std::uint8_t>(y);
+    std::uint8_t* b = second ? second->ptr<std::uint8_t>(y) : nullptr;
+    for (int x = 0; x < bgr.cols; ++x, p += 3) {
+      std::uint8_t c = coarse[((p[0] >> 3) << 10) | ((p[1] >> 3) << 5) | (p[2] >> 3)];
+      if (c == kMixed) c = fine[(std::size_t{p[0]} << 16) | (std::size_t{p[1]} << 8) | p[2]];
+      a[x] = c & want ? 255 : 0;
+      if (b) b[x] = c & 2 ? 255 : 0;
+    }
+  }
+}
+
+// The bounding boxes of the grid points (pitch k) whose colour is in range, for bit 0 and 1.
+void sparse_hits(const ColourTable& table, const cv::Mat& bgr, int k, cv::Rect hits[2]) {
+  const std::uint8_t* coarse = table.coarse.data();
+  const std::uint8_t* fine = table.fine.data();
+  int x0[2] = {bgr.cols, bgr.cols}, y0[2] = {bgr.rows, bgr.rows};
+  int x1[2] = {-1, -1}, y1[2] = {-1, -1};
+  for (int y = 0; y < bgr.rows; y += k) {
+    const std::uint8_t* row = bgr.ptr<std::uint8_t>(y);
+    for (int x = 0; x < bgr.cols; x += k) {
+      const std::uint8_t* p = row + 3 * x;
+      std::uint8_t c = coarse[((p[0] >> 3) << 10) | ((p[1] >> 3) << 5) | (p[2] >> 3)];
+      if (c == kMixed) c = fine[(std::size_t{p[0]} << 16) | (std::size_t{p[1]} << 8) | p[2]];
+      if (!c) continue;
+      for (int m = 0; m < 2; ++m)
+        if (c & (1u << m)) {
+          x0[m] = std::min(x0[m], x), x1[m] = std::max(x1[m], x);
+          y0[m] = std::min(y0[m], y), y1[m] = std::max(y1[m], y);
+        }
+    }
+  }
+  for (int m = 0; m < 2; ++m)
+    hits[m] = x1[m] < 0 ? cv::Rect() : cv::Rect(x0[m], y0[m], x1[m] - x0[m] + 1, y1[m] - y0[m] + 1);
 }
 
 }  // namespace
@@ -82,7 +209,8 @@ Image to_image(const cv::Mat& bgr) {
   return out;
 }
 
-MarkerDetector::MarkerDetector(DetectorConfig config) : config_(config) {
+MarkerDetector::MarkerDetector(DetectorConfig config)
+    : config_(config), table_(colour_table(config_.tip, config_.target)) {
   if (config_.morph_px >= 2)
     kernel_ = cv::getStructuringElement(cv::MORPH_RECT, {config_.morph_px, config_.morph_px});
 }
@@ -93,58 +221,70 @@ CameraView MarkerDetector::detect(const Image& image, const CameraModel* camera)
 }
 
 CameraView MarkerDetector::detect(const cv::Mat& bgr, const CameraModel* camera) {
-  to_hsv(bgr);
+  CV_Assert(bgr.type() == CV_8UC3);
   CameraView v;
-  v.tip = find_in_hsv(config_.tip, camera);
-  v.target = find_in_hsv(config_.target, camera);
+  MarkerSighting* out[2] = {&v.tip, &v.target};
+  const int k = std::max(1, config_.morph_px);
+  if (k == 1) {  // no opening: every pixel may be a marker's, so the whole image, both masks
+    classify(*table_, bgr, 0, masks_[0], &masks_[1]);
+    for (int m = 0; m < 2; ++m) *out[m] = *find_in(masks_[m], {0, 0}, bgr.size(), camera, false);
+    return v;
+  }
+  // The opening keeps only pixels of k x k squares wholly inside the mask, and a grid of pitch
+  // k meets every such square: the grid's hits bound every blob that survives, exactly. So the
+  // colours are looked up on the grid (1 / k^2 of the pixels), and in full only in a box
+  // around each marker's hits, wide enough for the squares and the closing.
+  cv::Rect hits[2];
+  sparse_hits(*table_, bgr, k, hits);
+  const int grow = 4 * k;
+  const cv::Rect image(0, 0, bgr.cols, bgr.rows);
+  for (int m = 0; m < 2; ++m) {
+    if (hits[m].empty()) continue;  // no blob survives the opening: not visible
+    const cv::Rect w = cv::Rect(hits[m].x - grow, hits[m].y - grow, hits[m].width + 2 * grow,
+                                hits[m].height + 2 * grow) &
+                       image;
+    classify(*table_, bgr(w), m, masks_[m], nullptr);
+    if (auto s = find_in(masks_[m], w.tl(), bgr.size(), camera, w != image)) {
+      *out[m] = *s;
+      continue;
+    }
+    // (not expected: the box is wide enough by construction) the whole image decides
+    classify(*table_, bgr, m, masks_[m], nullptr);
+    *out[m] = *find_in(masks_[m], {0, 0}, bgr.size(), camera, false);
+  }
   return v;
 }
 
 MarkerSighting MarkerDetector::find(const cv::Mat& bgr, const ColourRange& range,
                                     const CameraModel* camera) {
-  to_hsv(bgr);
-  return find_in_hsv(range, camera);
-}
-
-void MarkerDetector::to_hsv(const cv::Mat& bgr) {
   CV_Assert(bgr.type() == CV_8UC3);
-  cv::cvtColor(bgr, hsv_, cv::COLOR_BGR2HSV);  // 8-bit: H = deg / 2, S and V 0..255
+  const auto table = colour_table(range, range);
+  classify(*table, bgr, 0, masks_[0], nullptr);
+  return *find_in(masks_[0], {0, 0}, bgr.size(), camera, false);
 }
 
-MarkerSighting MarkerDetector::find_in_hsv(const ColourRange& r, const CameraModel* camera) {
-  const double s0 = r.sat_min * 255, s1 = r.sat_max * 255;
-  const double v0 = r.val_min * 255, v1 = r.val_max * 255;
-  if (r.hue_tol_deg >= 180) {
-    cv::inRange(hsv_, cv::Scalar(0, s0, v0), cv::Scalar(180, s1, v1), mask_);
-  } else {
-    const double lo = std::fmod(r.hue_deg - r.hue_tol_deg + 720.0, 360.0);
-    const double hi = std::fmod(r.hue_deg + r.hue_tol_deg + 720.0, 360.0);
-    if (lo <= hi) {
-      cv::inRange(hsv_, cv::Scalar(lo / 2, s0, v0), cv::Scalar(hi / 2, s1, v1), mask_);
-    } else {  // the band wraps past 0 deg (red)
-      cv::inRange(hsv_, cv::Scalar(lo / 2, s0, v0), cv::Scalar(180, s1, v1), mask_);
-      cv::inRange(hsv_, cv::Scalar(0, s0, v0), cv::Scalar(hi / 2, s1, v1), mask2_);
-      cv::bitwise_or(mask_, mask2_, mask_);
-    }
-  }
+std::optional<MarkerSighting> MarkerDetector::find_in(cv::Mat& mask, const cv::Point& offset,
+                                                      const cv::Size& image,
+                                                      const CameraModel* camera, bool window) {
   // clean up and find blobs only where the mask has pixels (with room for the morphology):
-  // outside that box it is all zero, so the result is that of the whole image, for less
+  // outside that box it is all zero, so the result is that of the whole mask, for less
   MarkerSighting s;
-  const cv::Rect any = cv::boundingRect(mask_);
+  const cv::Rect any = cv::boundingRect(mask);
   if (any.empty()) return s;
   const int margin = 2 * std::max(config_.morph_px, 1);
   const cv::Rect roi =
       cv::Rect(any.x - margin, any.y - margin, any.width + 2 * margin, any.height + 2 * margin) &
-      cv::Rect(0, 0, mask_.cols, mask_.rows);
-  cv::Mat work = mask_(roi);
+      cv::Rect(0, 0, mask.cols, mask.rows);
+  cv::Mat work = mask(roi);
   if (!kernel_.empty()) {
     cv::morphologyEx(work, work, cv::MORPH_OPEN, kernel_);
     cv::morphologyEx(work, work, cv::MORPH_CLOSE, kernel_);
   }
 
   // blobs by their outer contours (an order of magnitude cheaper than labelling every pixel);
-  // contour area plus half the perimeter approximates the pixel count for ranking
-  cv::findContours(work, contours_, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE, roi.tl());
+  // contour area plus half the perimeter approximates the pixel count for ranking. Contours
+  // come in image coordinates.
+  cv::findContours(work, contours_, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE, roi.tl() + offset);
   int best = -1;
   double best_size = 0;
   for (int i = 0; i < static_cast<int>(contours_.size()); ++i) {
@@ -153,18 +293,32 @@ MarkerSighting MarkerDetector::find_in_hsv(const ColourRange& r, const CameraMod
   }
   if (best < 0) return s;
   const cv::Rect box = cv::boundingRect(contours_[best]);
+  if (window) {
+    // a blob reaching the window's edge (where that is not the image's) may go on beyond it:
+    // only the whole image tells its true extent
+    const cv::Rect w(offset, mask.size());
+    if ((box.x <= w.x && w.x > 0) || (box.y <= w.y && w.y > 0) ||
+        (box.br().x >= w.br().x && w.br().x < image.width) ||
+        (box.br().y >= w.br().y && w.br().y < image.height))
+      return std::nullopt;
+  }
   if (config_.reject_border &&
-      (box.x == 0 || box.y == 0 || box.br().x == mask_.cols || box.br().y == mask_.rows))
+      (box.x == 0 || box.y == 0 || box.br().x == image.width || box.br().y == image.height))
     return s;
 
-  // the blob's own pixels: its filled contour, minus its holes (AND with the mask)
-  blob_.create(box.size(), CV_8U);
-  blob_.setTo(0);
-  cv::drawContours(blob_, contours_, best, 255, cv::FILLED, cv::LINE_8, cv::noArray(), 0,
-                   -box.tl());
-  cv::drawContours(blob_, contours_, best, 255, 1, cv::LINE_8, cv::noArray(), 0, -box.tl());
-  cv::bitwise_and(blob_, mask_(box), blob_);
-  const cv::Moments m = cv::moments(blob_, true);
+  // the blob's own pixels: its filled contour, minus its holes (AND with the mask); with no
+  // other blob, the mask in its box is just that
+  cv::Mat own = mask(box - offset);
+  if (contours_.size() > 1) {
+    blob_.create(box.size(), CV_8U);
+    blob_.setTo(0);
+    cv::drawContours(blob_, contours_, best, 255, cv::FILLED, cv::LINE_8, cv::noArray(), 0,
+                     -box.tl());
+    cv::drawContours(blob_, contours_, best, 255, 1, cv::LINE_8, cv::noArray(), 0, -box.tl());
+    cv::bitwise_and(blob_, own, blob_);
+    own = blob_;
+  }
+  const cv::Moments m = cv::moments(own, true);
   if (m.m00 < config_.min_area_px) return s;
 
   s.visible = true;
@@ -177,8 +331,8 @@ MarkerSighting MarkerDetector::find_in_hsv(const ColourRange& r, const CameraMod
     double radius = 0;
     // plausible: the visible part of a disc lies within one radius of its centre and spans
     // at least about one radius
-    if (fit_sphere(contours_[best], mask_.size(), *camera, c, radius) &&
-        (c - s.px).norm() <= radius && radius <= std::max(box.width, box.height) + 1.0) {
+    if (fit_sphere(contours_[best], image, *camera, c, radius) && (c - s.px).norm() <= radius &&
+        radius <= std::max(box.width, box.height) + 1.0) {
       s.px = c;
       s.radius_px = radius;
     }
@@ -225,13 +379,15 @@ bool MarkerDetector::fit_sphere(const std::vector<cv::Point>& contour, const cv:
   for (int i = 0; i < m; ++i)
     rays_.row(i) =
         Vec3((boundary_[i].x() - cx) / f, (boundary_[i].y() - cy) / f, 1).normalized().transpose();
-  // distance of ray i from the cone w, in pixels (small-angle form of f (angle - alpha))
-  auto residual = [&](const Vec3& w, int i) {
-    const double wn = w.norm(), cos_a = 1.0 / wn, sin_a = std::sqrt(1.0 - cos_a * cos_a);
-    return f * (cos_a - rays_.row(i).dot(w) / wn) / sin_a;
+  // distance of ray i from the cone w, in pixels (small-angle form of f (angle - alpha)): for
+  // a cone, |f (cos a - r_i . w / |w|) / sin a| = |r_i . w - 1| * scale(w)
+  auto scale = [&](const Vec3& w) {
+    const double wn = w.norm(), cos_a = 1.0 / wn;
+    return f / (wn * std::sqrt(1.0 - cos_a * cos_a));
   };
   auto valid = [](const Vec3& w) { return w.allFinite() && w.norm() > 1.0; };
   constexpr double kInlierPx = 0.7;
+  constexpr double kAcceptShare = 0.9;
 
   // RANSAC over deterministic, spread-out triples (i, i + m/3, i + 2m/3): something touching the
   // marker in the image (another red blob, a bright part of the tool) adds boundary points off
@@ -239,21 +395,29 @@ bool MarkerDetector::fit_sphere(const std::vector<cv::Point>& contour, const cv:
   Vec3 best = Vec3::Zero();
   int best_count = 0;
   const int step = std::max(1, m / 3 / 24);
+  auto count_inliers = [&](const Vec3& w) {
+    const Eigen::VectorXd r = ((rays_ * w).array() - 1.0).abs() * scale(w);
+    return static_cast<int>((r.array() < kInlierPx).count());
+  };
   for (int i = 0; i < m / 3; i += step) {
     Eigen::Matrix3d tri;
     tri << rays_.row(i), rays_.row(i + m / 3), rays_.row(i + 2 * m / 3);
     const Vec3 w = tri.partialPivLu().solve(Vec3::Ones());
     if (!valid(w)) continue;
-    int count = 0;
-    for (int k = 0; k < m; ++k) count += std::abs(residual(w, k)) < kInlierPx;
+    const int count = count_inliers(w);
     if (count > best_count) best_count = count, best = w;
+    // nearly every point on one cone: no other triple can do much better (the refinement
+    // below takes all inliers anyway)
+    if (best_count >= kAcceptShare * m) break;
   }
   if (best_count < 6) return false;
   // least squares on the inliers, twice (the inlier set settles)
   for (int pass = 0; pass < 2; ++pass) {
     inliers_.clear();
+    const double sc = scale(best);
+    const Eigen::VectorXd r = ((rays_ * best).array() - 1.0).abs() * sc;
     for (int k = 0; k < m; ++k)
-      if (std::abs(residual(best, k)) < kInlierPx) inliers_.push_back(k);
+      if (r[k] < kInlierPx) inliers_.push_back(k);
     if (inliers_.size() < 6) break;
     Eigen::MatrixX3d a(inliers_.size(), 3);
     for (std::size_t k = 0; k < inliers_.size(); ++k) a.row(k) = rays_.row(inliers_[k]);

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <map>
 #include <mutex>
 #include <string>
 
@@ -13,16 +14,19 @@ namespace calfree::vision {
 namespace {
 
 // Every GL entry point the renderer uses, fetched from OSMesa itself (see the header).
-#define CALFREE_GL_FUNCS(X)                                                                        \
-  X(glBegin)                                                                                       \
-  X(glEnd)                                                                                         \
-  X(glNormal3d)                                                                                    \
-  X(glVertex3d)                                                                                    \
-  X(glViewport)                                                                                    \
-  X(glClearColor) X(glClear) X(glEnable) X(glDisable) X(glMatrixMode) X(glLoadIdentity)            \
-      X(glLoadMatrixd) X(glFrustum) X(glLightfv) X(glLightModelfv) X(glColorMaterial) X(glColor3f) \
-          X(glFinish) X(glShadeModel) X(glGenLists) X(glNewList) X(glEndList) X(glCallList)        \
-              X(glDeleteLists) X(glDepthFunc) X(glCullFace) X(glFrontFace) X(glGetError)
+#define CALFREE_GL_FUNCS(X)                                                                       \
+  X(glBegin)                                                                                      \
+  X(glEnd)                                                                                        \
+  X(glNormal3d)                                                                                   \
+  X(glVertex3d)                                                                                   \
+  X(glViewport)                                                                                   \
+  X(glClearColor)                                                                                 \
+  X(glClear)                                                                                      \
+  X(glEnable)                                                                                     \
+  X(glDisable) X(glMatrixMode) X(glLoadIdentity) X(glLoadMatrixd) X(glFrustum) X(glLightfv)       \
+      X(glLightModelfv) X(glColorMaterial) X(glColor3f) X(glFinish) X(glShadeModel) X(glGenLists) \
+          X(glNewList) X(glEndList) X(glCallList) X(glDeleteLists) X(glDepthFunc) X(glCullFace)   \
+              X(glFrontFace) X(glGetError)
 
 struct Gl {
 #define CALFREE_GL_MEMBER(name) decltype(&::name) name = nullptr;
@@ -115,22 +119,78 @@ void SceneRenderer::configure_process() {
 }
 
 struct SceneRenderer::Impl {
-  OSMesaContext ctx = nullptr;
   std::vector<std::uint8_t> bgra;  // render target: OSMesa (llvmpipe) cannot write 3-byte BGR
-  unsigned lists = 0;              // sphere, cylinder, box display lists (per context)
 };
+
+namespace {
+
+unsigned compile(const Gl& g, const Mesh& mesh) {
+  const unsigned list = g.glGenLists(1);
+  g.glNewList(list, GL_COMPILE);
+  g.glBegin(GL_TRIANGLES);
+  for (std::size_t k = 0; k < mesh.pos.size(); ++k) {
+    g.glNormal3d(mesh.nrm[k].x(), mesh.nrm[k].y(), mesh.nrm[k].z());
+    g.glVertex3d(mesh.pos[k].x(), mesh.pos[k].y(), mesh.pos[k].z());
+  }
+  g.glEnd();
+  g.glEndList();
+  return list;
+}
+
+// Slices for a round outline of `radius_px` on screen: the inscribed polygon's largest gap to
+// the circle, r (1 - cos(pi / n)), within `tolerance_px`; from a short ladder of levels (few
+// display lists), at most `max_slices`.
+// The outline tolerance of shapes other than the markers, px.
+constexpr double kOtherOutlinePx = 1.0;
+
+int slices_for(double radius_px, double tolerance_px, int max_slices) {
+  static constexpr int kLevels[] = {8, 12, 16, 24, 32, 48, 64, 96, 128, 192, 256};
+  const double need =
+      radius_px <= tolerance_px ? 3.0 : M_PI / std::acos(1.0 - tolerance_px / radius_px);
+  for (int n : kLevels)
+    if (n >= need) return std::min(n, max_slices);
+  return max_slices;
+}
+
+// The GL context of the calling thread, made on its first render and kept current in it until
+// the thread ends. Binding a context to a buffer is what costs (llvmpipe sets its framebuffer
+// up anew: 40 % of a 320 x 240 frame), so it happens only when a thread goes from one
+// renderer's buffer to another's; and a context that lives and dies with its thread is never
+// current anywhere else, so no thread can be left with a destroyed context current.
+struct ThreadGl {
+  OSMesaContext ctx = nullptr;
+  const std::uint8_t* buffer = nullptr;  // what ctx is bound to
+  int width = 0, height = 0;
+  float ambient = -1;  // the lighting set up for it
+  unsigned box = 0;    // the box's display list (0: GL state not set up yet)
+  // display lists of spheres and cylinders by slices, compiled on first use
+  std::map<int, unsigned> spheres, cylinders;
+  ~ThreadGl() {
+    if (!ctx) return;
+    OSMesaMakeCurrent(nullptr, nullptr, 0, 0, 0);
+    OSMesaDestroyContext(ctx);
+  }
+};
+
+ThreadGl& thread_gl() {
+  thread_local ThreadGl t;
+  if (!t.ctx) {
+    t.ctx = OSMesaCreateContextExt(OSMESA_BGRA, 24, 0, 0, nullptr);
+    if (!t.ctx) throw BackendError("OSMesa: cannot create an offscreen GL context");
+  }
+  return t;
+}
+
+}  // namespace
 
 SceneRenderer::SceneRenderer(RenderOptions options)
     : options_(options), impl_(std::make_unique<Impl>()) {
   configure_process();
-  gl();  // fail early if OSMesa lacks an entry point
-  impl_->ctx = OSMesaCreateContextExt(OSMESA_BGRA, 24, 0, 0, nullptr);
-  if (!impl_->ctx) throw BackendError("OSMesa: cannot create an offscreen GL context");
+  gl();         // fail early if OSMesa lacks an entry point
+  thread_gl();  // ... or cannot make a context
 }
 
-SceneRenderer::~SceneRenderer() {
-  if (impl_ && impl_->ctx) OSMesaDestroyContext(impl_->ctx);
-}
+SceneRenderer::~SceneRenderer() = default;
 
 void SceneRenderer::render(const SimScene& scene, const CameraModel& camera, Image& out) {
   render(scene.shapes(), camera, scene.mount_pose(), out);
@@ -144,26 +204,19 @@ void SceneRenderer::render(const std::vector<VisualShape>& shapes, const CameraM
   out.height = h;
   out.bgr.resize(static_cast<std::size_t>(w) * h * 3);
   impl_->bgra.resize(static_cast<std::size_t>(w) * h * 4);
-  if (!OSMesaMakeCurrent(impl_->ctx, impl_->bgra.data(), GL_UNSIGNED_BYTE, w, h))
-    throw BackendError("OSMesa: cannot make the context current for a " + std::to_string(w) + "x" +
-                       std::to_string(h) + " image");
-  OSMesaPixelStore(OSMESA_Y_UP, 0);  // row 0 is the top row
+  ThreadGl& t = thread_gl();
+  if (t.buffer != impl_->bgra.data() || t.width != w || t.height != h) {
+    t.buffer = nullptr;
+    if (!OSMesaMakeCurrent(t.ctx, impl_->bgra.data(), GL_UNSIGNED_BYTE, w, h))
+      throw BackendError("OSMesa: cannot make the context current for a " + std::to_string(w) +
+                         "x" + std::to_string(h) + " image");
+    OSMesaPixelStore(OSMESA_Y_UP, 0);  // row 0 is the top row
+    t.buffer = impl_->bgra.data(), t.width = w, t.height = h;
+  }
 
-  if (!impl_->lists) {
+  if (!t.box) {
     // Display lists are per context: compiled once, on first use, then replayed.
-    impl_->lists = g.glGenLists(3);
-    const Mesh meshes[3] = {sphere_mesh(options_.sphere_slices),
-                            cylinder_mesh(options_.sphere_slices), box_mesh()};
-    for (int i = 0; i < 3; ++i) {
-      g.glNewList(impl_->lists + i, GL_COMPILE);
-      g.glBegin(GL_TRIANGLES);
-      for (std::size_t k = 0; k < meshes[i].pos.size(); ++k) {
-        g.glNormal3d(meshes[i].nrm[k].x(), meshes[i].nrm[k].y(), meshes[i].nrm[k].z());
-        g.glVertex3d(meshes[i].pos[k].x(), meshes[i].pos[k].y(), meshes[i].pos[k].z());
-      }
-      g.glEnd();
-      g.glEndList();
-    }
+    t.box = compile(g, box_mesh());
     g.glEnable(GL_DEPTH_TEST);
     g.glDepthFunc(GL_LESS);
     g.glEnable(GL_CULL_FACE);
@@ -175,6 +228,9 @@ void SceneRenderer::render(const std::vector<VisualShape>& shapes, const CameraM
     g.glEnable(GL_LIGHT0);
     g.glEnable(GL_COLOR_MATERIAL);
     g.glColorMaterial(GL_FRONT, GL_AMBIENT_AND_DIFFUSE);
+  }
+  if (t.ambient != options_.ambient) {  // renderers of one thread may light differently
+    t.ambient = options_.ambient;
     const float amb = options_.ambient, dif = 1.0f - options_.ambient;
     const float model_ambient[4] = {amb, amb, amb, 1};
     const float none[4] = {0, 0, 0, 1};
@@ -206,20 +262,47 @@ void SceneRenderer::render(const std::vector<VisualShape>& shapes, const CameraM
   const float light_at_eye[4] = {0, 0, 0, 1};
   g.glLightfv(GL_LIGHT0, GL_POSITION, light_at_eye);
 
+  // the frustum's side planes in the eye frame (through the eye; unit normals pointing out)
+  const double tx = 0.5 * w / f, ty = 0.5 * h / f;
+  const Vec3 sides[4] = {Vec3(1, 0, tx).normalized(), Vec3(-1, 0, tx).normalized(),
+                         Vec3(0, 1, ty).normalized(), Vec3(0, -1, ty).normalized()};
+  auto list_for = [&](std::map<int, unsigned>& lists, int slices, bool sphere) {
+    unsigned& l = lists[slices];  // of this thread's context
+    if (!l) l = compile(g, sphere ? sphere_mesh(slices) : cylinder_mesh(slices));
+    return l;
+  };
   for (const VisualShape& s : shapes) {
     Eigen::Affine3d m = view * s.pose;
-    unsigned list = impl_->lists;
+    // a bounding sphere of the shape, and its round part's radius (sphere, cylinder)
+    const double round = s.kind == VisualShape::Kind::Box ? 0 : std::max(s.size.x(), s.size.y());
+    const double bound = s.kind == VisualShape::Kind::Sphere ? s.size.x()
+                         : s.kind == VisualShape::Kind::Box  ? 0.5 * s.size.norm()
+                                                             : std::hypot(round, 0.5 * s.size.z());
+    // wholly outside the view (behind the near plane, beyond the far one, beside a side): not
+    // drawn, the same image for less
+    const Vec3 c = m.translation();
+    bool outside = c.z() - bound > -n || -c.z() - bound > options_.far_mm;
+    for (const Vec3& side : sides) outside = outside || side.dot(c) > bound;
+    if (outside) continue;
+    // the tessellation follows the shape's size on screen, at its nearest
+    const double depth = std::max(n, -c.z() - bound);
+    // (the markers' outlines are what the detector measures; anything else only occludes)
+    const bool marker = s.role == "tip_marker" || s.role == "target";
+    const double tolerance =
+        marker ? options_.tessellation_px : std::max(options_.tessellation_px, kOtherOutlinePx);
+    const int slices = slices_for(f * round / depth, tolerance, options_.sphere_slices);
+    unsigned list = t.box;
     switch (s.kind) {
       case VisualShape::Kind::Sphere:
         m.scale(Vec3::Constant(s.size.x()));
+        list = list_for(t.spheres, slices, true);
         break;
       case VisualShape::Kind::Cylinder:
         m.scale(Vec3(s.size.x(), s.size.y(), s.size.z()));
-        list += 1;
+        list = list_for(t.cylinders, slices, false);
         break;
       case VisualShape::Kind::Box:
         m.scale(s.size);
-        list += 2;
         break;
     }
     g.glLoadMatrixd(m.matrix().data());
@@ -228,7 +311,6 @@ void SceneRenderer::render(const std::vector<VisualShape>& shapes, const CameraM
   }
   g.glFinish();  // the pixels land in the buffer here
   const unsigned err = g.glGetError();
-  OSMesaMakeCurrent(nullptr, nullptr, 0, 0, 0);  // release: the next render may be elsewhere
   if (err != GL_NO_ERROR) throw BackendError("OSMesa: GL error " + std::to_string(err));
 
   cv::Mat src(h, w, CV_8UC4, impl_->bgra.data()), dst(h, w, CV_8UC3, out.bgr.data());

@@ -13,6 +13,11 @@
 #include <calfree/vision/renderer.hpp>
 
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <array>
+#include <cstdio>
+#include <map>
 
 #include <unistd.h>
 #include <filesystem>
@@ -152,11 +157,48 @@ void BM_Detector(benchmark::State& state) {
   Image img;
   renderer.render(robot, r.cameras[0], img);
   vision::DetectorConfig c;
-  if (state.range(0)) c.centre = vision::DetectorConfig::Centre::Centroid;
+  if (state.range(0) == 1) c.centre = vision::DetectorConfig::Centre::Centroid;
   vision::MarkerDetector dut(c);
   for (auto _ : state) benchmark::DoNotOptimize(dut.detect(img, &r.cameras[0]));
 }
 BENCHMARK(BM_Detector)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+
+// The detection floor: what any colour detector pays on a whole 320 x 240 image with OpenCV's
+// vectorised primitives: HSV conversion, one colour threshold and the mask's moments.
+void BM_DetectionFloor(benchmark::State& state) {
+  cv::setNumThreads(1);
+  BenchRobot robot;
+  const CameraRig r = rig();
+  vision::SceneRenderer renderer;
+  Image img;
+  renderer.render(robot, r.cameras[0], img);
+  const cv::Mat bgr = vision::as_mat(img);
+  cv::Mat hsv, mask;
+  for (auto _ : state) {
+    cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
+    cv::inRange(hsv, cv::Scalar(0, 128, 51), cv::Scalar(10, 255, 255), mask);
+    benchmark::DoNotOptimize(cv::moments(mask, true));
+  }
+}
+BENCHMARK(BM_DetectionFloor)->Unit(benchmark::kMicrosecond);
+
+// The threshold floor: the cheapest colour threshold there is, a box in BGR (no conversion),
+// and the mask's moments, over a whole 320 x 240 image.
+void BM_ThresholdFloor(benchmark::State& state) {
+  cv::setNumThreads(1);
+  BenchRobot robot;
+  const CameraRig r = rig();
+  vision::SceneRenderer renderer;
+  Image img;
+  renderer.render(robot, r.cameras[0], img);
+  const cv::Mat bgr = vision::as_mat(img);
+  cv::Mat mask;
+  for (auto _ : state) {
+    cv::inRange(bgr, cv::Scalar(0, 0, 128), cv::Scalar(80, 80, 255), mask);
+    benchmark::DoNotOptimize(cv::moments(mask, true));
+  }
+}
+BENCHMARK(BM_ThresholdFloor)->Unit(benchmark::kMicrosecond);
 
 // Rendering alone: one 320 x 240 frame per iteration, each thread with its own renderer (GL
 // context). items_per_second is frames per second over all threads.
@@ -170,7 +212,67 @@ void BM_RenderFrames(benchmark::State& state) {
 }
 BENCHMARK(BM_RenderFrames)->Threads(1)->Threads(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 
+// Rendering the two frames of one observation alone, as RenderedVision::observe() does (the
+// scene's shapes and mount pose read once): observe()'s floor.
+void BM_RenderTwoFrames(benchmark::State& state) {
+  BenchRobot robot;
+  const CameraRig r = rig();
+  vision::SceneRenderer renderer;
+  std::array<Image, 2> img;
+  for (auto _ : state) {
+    const std::vector<VisualShape> shapes = robot.shapes();
+    const Pose mount = robot.mount_pose();
+    for (int c = 0; c < 2; ++c) renderer.render(shapes, r.cameras[c], mount, img[c]);
+  }
+}
+BENCHMARK(BM_RenderTwoFrames)->Unit(benchmark::kMillisecond);
+
+// Prints the table as usual and then each figure against its floor, from the medians when the
+// run has repetitions (else the single runs): detection against the detection floor, rendered
+// observe() against rendering its two frames.
+class RatioReporter : public benchmark::ConsoleReporter {
+ public:
+  void ReportRuns(const std::vector<Run>& runs) override {
+    ConsoleReporter::ReportRuns(runs);
+    for (const Run& run : runs) {
+      if (run.run_type == Run::RT_Aggregate && run.aggregate_name != "median") continue;
+      std::string name = run.benchmark_name();
+      if (const auto cut = name.rfind("_median"); cut != std::string::npos) name.resize(cut);
+      const double to_us = run.time_unit == benchmark::kNanosecond    ? 1e-3
+                           : run.time_unit == benchmark::kMicrosecond ? 1.0
+                           : run.time_unit == benchmark::kMillisecond ? 1e3
+                                                                      : 1e6;
+      (run.run_type == Run::RT_Aggregate ? median_ : single_)[name] =
+          run.GetAdjustedCPUTime() * to_us;
+    }
+  }
+  void Finalize() override {
+    ConsoleReporter::Finalize();
+    const auto& t = median_.empty() ? single_ : median_;
+    auto ratio = [&](const char* what, const std::string& a, const std::string& b) {
+      if (!t.count(a) || !t.count(b)) return;
+      std::printf("%-52s %8.1f us / %8.1f us = %.2fx\n", what, t.at(a), t.at(b), t.at(a) / t.at(b));
+    };
+    std::printf("\nagainst the floors (%s, CPU time):\n",
+                median_.empty() ? "single runs" : "medians");
+    ratio("detector (sphere fit) / HSV threshold floor", "BM_Detector/0", "BM_DetectionFloor");
+    ratio("detector (sphere fit) / BGR threshold floor", "BM_Detector/0", "BM_ThresholdFloor");
+    ratio("rendered observe() / rendering the two frames", "BM_RenderedObserve",
+          "BM_RenderTwoFrames");
+  }
+
+ private:
+  std::map<std::string, double> median_, single_;
+};
+
 }  // namespace
 }  // namespace calfree
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  calfree::RatioReporter reporter;
+  benchmark::RunSpecifiedBenchmarks(&reporter);
+  benchmark::Shutdown();
+  return 0;
+}

@@ -13,6 +13,7 @@ vision::RenderOptions render_options(const Params& p) {
     p.fail("render.background_rgb", "each component must be within 0..1");
   o.background = bg.cast<float>();
   o.sphere_slices = static_cast<int>(p.integer("render.sphere_slices"));
+  o.tessellation_px = p.number("render.tessellation_px");
   return o;
 }
 
@@ -31,7 +32,13 @@ Schema RenderedVision::schema() {
   s.push_back(param::vec3("render.background_rgb", d.background.cast<double>(), "",
                           "clear colour, RGB 0..1"));
   s.push_back(param::integer("render.sphere_slices", d.sphere_slices, "",
-                             "tessellation of spheres and cylinders (slices around)", 8, 256));
+                             "tessellation of spheres and cylinders at most (slices around)", 8,
+                             256));
+  s.push_back(param::number("render.tessellation_px", d.tessellation_px, "px",
+                            "each frame, spheres and cylinders get the fewest slices whose "
+                            "outline stays within this of the true one on screen (the markers; "
+                            "other shapes within 1 px, or this if larger)",
+                            0.01, 10));
   return s;
 }
 
@@ -47,10 +54,10 @@ Observation RenderedVision::observe() {
   const Pose mount = scene_->mount_pose();
   Observation obs;
   obs.time_s = robot_.state().time_s;
-  for (int c = 0; c < 2; ++c) {
-    renderer_.render(shapes, rig_.cameras[c], mount, images_[c]);
-    obs.cameras[c] = detector_.detect(images_[c], &rig_.cameras[c]);
-  }
+  // both frames first, then both detections: each stage keeps its own data in the caches
+  // (rendering between two detections evicts the detector's colour table)
+  for (int c = 0; c < 2; ++c) renderer_.render(shapes, rig_.cameras[c], mount, images_[c]);
+  for (int c = 0; c < 2; ++c) obs.cameras[c] = detector_.detect(images_[c], &rig_.cameras[c]);
   have_images_ = true;
   return obs;
 }

@@ -1,9 +1,10 @@
 // MarkerDetector: finds the white tip marker and the red target in a BGR image (OpenCV).
 //
 // Per marker: threshold in HSV (a hue band that may wrap past 0 deg, a saturation range, a value
-// range), clean the mask (morphological opening removes specks of noise, closing fills pinholes),
-// find the 8-connected blobs (outer contours) and take the largest, so a second, smaller red blob
-// does not move the target. The sighting's area is the blob's pixel count; its position is
+// range), clean the mask (morphological opening
+// removes specks of noise, closing fills pinholes), find the 8-connected blobs (outer contours) and
+// take the largest, so a second, smaller red blob does not move the target. The sighting's area is
+// the blob's pixel count; its position is
 //  - centre: sphere (default; needs the camera model): the centre of a sphere's silhouette
 //    fitted to the blob's outline. Outline pixels on the blob's convex hull are kept, except
 //    along long straight hull edges: where something in front (the tool rod before the tip
@@ -17,6 +18,12 @@
 //    centroid when too few outline points remain or the fit is implausible (its centre farther
 //    than its radius from the blob's centroid).
 //  - centre: centroid: the mean of the blob's pixel centres (sub-pixel); biased when occluded.
+//
+// Speed: a table of every BGR colour (built once from OpenCV's own HSV conversion and
+// threshold) gives both masks by one lookup per pixel, and the lookups are made on a grid of
+// pitch morph_px first: the opening keeps only morph_px x morph_px squares of the mask, the grid
+// meets every one of them, so only a box around each marker's grid hits is looked at in full.
+// The result is exactly that of thresholding the whole image (tests/vision/detector_test.cpp).
 //
 // Not found means not visible, never a guessed position: no blob of at least min_area_px, or
 // (reject_border) the largest blob touches the image border, where part of the marker is cut
@@ -38,6 +45,9 @@
 
 #include <opencv2/core.hpp>
 
+#include <cstdint>
+#include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -66,6 +76,8 @@ struct DetectorConfig {
   static DetectorConfig from_params(const Params& p, const std::string& prefix = "detector.");
 };
 
+struct ColourTable;  // detector.cpp
+
 class MarkerDetector {
  public:
   explicit MarkerDetector(DetectorConfig config = {});
@@ -82,14 +94,20 @@ class MarkerDetector {
   const DetectorConfig& config() const { return config_; }
 
  private:
-  void to_hsv(const cv::Mat& bgr);
-  MarkerSighting find_in_hsv(const ColourRange& range, const CameraModel* camera);
+  // The marker in `mask`, a part of an image of size `image` starting at `offset` (the mask
+  // is cleaned in place). With `window`, nullopt when the blob reaches the part's edge where
+  // that is not the image's (it may go on beyond).
+  std::optional<MarkerSighting> find_in(cv::Mat& mask, const cv::Point& offset,
+                                        const cv::Size& image, const CameraModel* camera,
+                                        bool window);
   bool fit_sphere(const std::vector<cv::Point>& contour, const cv::Size& image,
                   const CameraModel& camera, Vec2& centre, double& radius_px);
 
   DetectorConfig config_;
   cv::Mat kernel_;
-  cv::Mat hsv_, mask_, mask2_, blob_;
+  // the colour table of the tip's and the target's ranges (exactly their HSV thresholds)
+  std::shared_ptr<const ColourTable> table_;
+  cv::Mat masks_[2], blob_;
   std::vector<std::vector<cv::Point>> contours_;
   std::vector<int> hull_;
   std::vector<Vec2> boundary_;

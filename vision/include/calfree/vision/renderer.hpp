@@ -1,11 +1,15 @@
 // SceneRenderer: draws a SimScene's visual shapes from one camera, offscreen, with OSMesa
 // (Mesa's software rasteriser; no display, no GPU).
 //
-// - One GL context per renderer object. render() makes it current in the calling thread and
-//   releases it before returning, so a renderer may move between threads (one at a time);
-//   separate renderers may render in separate threads at once.
+// - One GL context per thread, made on the thread's first render (or renderer) and kept
+//   current in it until the thread ends, bound to the buffer of the renderer that drew last
+//   (binding is the costly part, so a thread that keeps to one renderer binds once). So a
+//   renderer may move between threads (one at a time), and separate renderers may render in
+//   separate threads at once.
 // - The image matches CameraModel::project exactly: pinhole with the principal point at
 //   (width/2, height/2), pixel (i, j) sampled at its centre (i + 0.5, j + 0.5), top row first.
+// - Only what is on screen costs: shapes wholly outside the view are not drawn, and spheres and
+//   cylinders are tessellated for their size on screen (RenderOptions::tessellation_px).
 // - Simple shading: each shape's flat colour, lit by ambient light plus one point light at the
 //   camera (so a sphere shades symmetrically about its line of sight and its blob centroid is
 //   unbiased); no specular, no shadows, no anti-aliasing.
@@ -33,7 +37,11 @@ struct RenderOptions {
   Eigen::Vector3f background{0.12f, 0.12f, 0.15f};  // clear colour, RGB 0..1
   double near_mm = 5;                               // near clipping plane, mm
   double far_mm = 20000;                            // far clipping plane, mm
-  int sphere_slices = 48;  // tessellation: slices around; spheres use slices/2 stacks
+  int sphere_slices = 48;  // tessellation at most: slices around; spheres use slices/2 stacks
+  // tessellation per shape and frame: the fewest slices (of 8, 12, 16, 24, ...) whose outline
+  // stays within this of the true one on screen, px, for the markers (roles tip_marker and
+  // target); other shapes, which only occlude, within 1 px (or this, if larger)
+  double tessellation_px = 0.1;
 };
 
 class SceneRenderer {
