@@ -9,6 +9,7 @@
 
 #include "support.hpp"
 
+#include <cmath>
 #include <random>
 
 namespace calfree::vision {
@@ -172,6 +173,99 @@ TEST(Detector, ConfigFromParamsAndErrors) {
               std::string::npos)
         << e.what();
   }
+}
+
+// The reference the detector's shortcuts (the colour table, the grid of pitch morph_px, the
+// boxes around the grid's hits) must reproduce: OpenCV's HSV conversion and colour threshold of
+// the whole image, opening and closing of the whole mask, its largest blob's centroid.
+// Written here from the documented steps, independent of detector.cpp.
+MarkerSighting reference_centroid(const cv::Mat& bgr, const ColourRange& r, int morph) {
+  cv::Mat hsv, mask, mask2;
+  cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
+  const double s0 = r.sat_min * 255, s1 = r.sat_max * 255, v0 = r.val_min * 255,
+               v1 = r.val_max * 255;
+  if (r.hue_tol_deg >= 180) {
+    cv::inRange(hsv, cv::Scalar(0, s0, v0), cv::Scalar(180, s1, v1), mask);
+  } else {
+    const double lo = std::fmod(r.hue_deg - r.hue_tol_deg + 720.0, 360.0);
+    const double hi = std::fmod(r.hue_deg + r.hue_tol_deg + 720.0, 360.0);
+    if (lo <= hi) {
+      cv::inRange(hsv, cv::Scalar(lo / 2, s0, v0), cv::Scalar(hi / 2, s1, v1), mask);
+    } else {
+      cv::inRange(hsv, cv::Scalar(lo / 2, s0, v0), cv::Scalar(180, s1, v1), mask);
+      cv::inRange(hsv, cv::Scalar(0, s0, v0), cv::Scalar(hi / 2, s1, v1), mask2);
+      mask |= mask2;
+    }
+  }
+  const cv::Mat k = cv::getStructuringElement(cv::MORPH_RECT, {morph, morph});
+  cv::morphologyEx(mask, mask, cv::MORPH_OPEN, k);
+  cv::morphologyEx(mask, mask, cv::MORPH_CLOSE, k);
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8);
+  int best = 0;
+  for (int i = 1; i < n; ++i)
+    if (!best || stats.at<int>(i, cv::CC_STAT_AREA) > stats.at<int>(best, cv::CC_STAT_AREA))
+      best = i;
+  MarkerSighting s;
+  if (!best || stats.at<int>(best, cv::CC_STAT_AREA) < DetectorConfig{}.min_area_px) return s;
+  const int x = stats.at<int>(best, cv::CC_STAT_LEFT), y = stats.at<int>(best, cv::CC_STAT_TOP);
+  if (x == 0 || y == 0 || x + stats.at<int>(best, cv::CC_STAT_WIDTH) == bgr.cols ||
+      y + stats.at<int>(best, cv::CC_STAT_HEIGHT) == bgr.rows)
+    return s;
+  s.visible = true;
+  s.area_px = stats.at<int>(best, cv::CC_STAT_AREA);
+  s.px = Vec2(centroids.at<double>(best, 0) + 0.5, centroids.at<double>(best, 1) + 0.5);
+  return s;
+}
+
+// Rendered images of random rigs and poses, and synthetic ones with specks, a second red blob
+// and markers at the border: the detector gives the reference's answer, to rounding.
+TEST(Detector, ShortcutsGiveTheWholeImageResult) {
+  DetectorConfig c;
+  c.centre = DetectorConfig::Centre::Centroid;
+  MarkerDetector dut(c);
+  Rng rng(episode_seed(20261217, 0));
+  std::uniform_real_distribution<double> u(-1, 1);
+  SceneRenderer renderer;
+  std::vector<cv::Mat> images;
+  for (int r = 0; r < 6; ++r) {
+    const CameraRig rig = test::random_rig(rng);
+    for (int i = 0; i < 10; ++i) {
+      const Vec3 tip(450 + 200 * u(rng), 150 * u(rng), 600 + 150 * u(rng));
+      test::SceneRobot robot(tip, tip + Vec3(150 + 125 * (u(rng) + 1), 200 * u(rng), 150 * u(rng)));
+      Image img;
+      renderer.render(robot, rig.cameras[i % 2], img);
+      images.push_back(as_mat(img).clone());
+    }
+  }
+  std::mt19937_64 g(5);
+  std::uniform_real_distribution<double> v(0, 1);
+  for (int i = 0; i < 30; ++i) {
+    cv::Mat m = canvas();
+    disc(m, {320 * v(g), 240 * v(g)}, 3 + 15 * v(g), kWhite);
+    disc(m, {320 * v(g), 240 * v(g)}, 3 + 20 * v(g), kRed);
+    disc(m, {320 * v(g), 240 * v(g)}, 2 + 8 * v(g), kRed);  // a second, mostly smaller red blob
+    for (int k = 0; k < 40; ++k)                            // specks the opening removes
+      m.at<cv::Vec3b>(static_cast<int>(240 * v(g)), static_cast<int>(320 * v(g))) =
+          k % 2 ? cv::Vec3b(13, 13, 230) : cv::Vec3b(250, 250, 250);
+    images.push_back(m);
+  }
+  int visible = 0;
+  for (std::size_t i = 0; i < images.size(); ++i) {
+    const CameraView got = dut.detect(images[i]);
+    const MarkerSighting want[2] = {reference_centroid(images[i], c.tip, c.morph_px),
+                                    reference_centroid(images[i], c.target, c.morph_px)};
+    const MarkerSighting* have[2] = {&got.tip, &got.target};
+    for (int m = 0; m < 2; ++m) {
+      SCOPED_TRACE("image " + std::to_string(i) + (m ? " target" : " tip"));
+      ASSERT_EQ(have[m]->visible, want[m].visible);
+      if (!want[m].visible) continue;
+      ++visible;
+      EXPECT_NEAR(have[m]->area_px, want[m].area_px, 1e-9);
+      EXPECT_LT((have[m]->px - want[m].px).norm(), 1e-6);
+    }
+  }
+  EXPECT_GT(visible, 100);  // most markers are in view: the comparison is not empty
 }
 
 // On rendered images the detector finds the silhouette centres that project_sphere computes.
