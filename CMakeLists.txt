@@ -4,6 +4,9 @@ project(calfree VERSION 0.1.0 DESCRIPTION "Calibration-free hand-eye robot contr
 
 option(CALFREE_BUILD_TESTS "Build the test suite" ON)
 option(CALFREE_BUILD_BENCHMARKS "Build the benchmarks" ON)
+# Warnings are errors where the project checks itself (scripts/test.sh, CI, the presets of the
+# sanitizer scripts); a user's build of any build type never fails on a warning.
+option(CALFREE_WERROR "Treat compiler warnings as errors in calfree's own code" OFF)
 set(CALFREE_SANITIZE "" CACHE STRING "Build with sanitizers: address (ASan+UBSan) or thread (TSan)")
 set_property(CACHE CALFREE_SANITIZE PROPERTY STRINGS "" address thread)
 
