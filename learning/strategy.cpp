@@ -1,6 +1,7 @@
 #include <calfree/learning/strategy.hpp>
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <string>
 
@@ -8,9 +9,12 @@ namespace calfree {
 
 namespace {
 
+// (snprintf, not "(" + std::to_string(...) + ...: GCC 12's -Wrestrict misfires on that inside
+// std::string at -O3, which made Release builds fail under -Werror)
 std::string key_text(const Key& k) {
-  return "(" + std::to_string(k.ax) + ", " + std::to_string(k.ay) + ", " + std::to_string(k.bx) +
-         ", " + std::to_string(k.by) + ")";
+  char text[64];
+  std::snprintf(text, sizeof text, "(%d, %d, %d, %d)", k.ax, k.ay, k.bx, k.by);
+  return text;
 }
 
 // The samples a converged episode yields: the start (always), and with learn_visited every
