@@ -275,8 +275,10 @@ class HardwareFault : public ::testing::TestWithParam<TwinFaultParam> {
   // The value of the fault's option for `command`: recoverable faults sparse enough that each
   // command meets a few (every 15th final reply; corrupted: every 2nd of reach, whose database
   // hit makes two moves, home and the hit; 16 noise bytes before every 5th; 20 ms on every reply);
-  // fatal ones after 1 move of reach (home: the hit's move meets the fault), 20 of track (home +
-  // streamed goals) and 150 of pretrain (within the second episode: the first takes fewer).
+  // fatal ones after 1 move of reach (home: the hit's move meets the fault), 5 of track (home +
+  // streamed goals; few, so that a loaded machine whose track streams fewer goals in its 2 s
+  // still meets the fault) and 150 of pretrain (within the second episode: the first takes
+  // fewer).
   static std::string value(const TwinFault& f, const std::string& command) {
     // (a dropped Done every 2nd reply of reach sometimes leaves the next observation without the
     // target under load: left for the issue on the hardware path; pretrain and track meet drops)
@@ -284,7 +286,7 @@ class HardwareFault : public ::testing::TestWithParam<TwinFaultParam> {
     if (f.flag == "--corrupt-every") return command == "reach" ? "2" : "15";
     if (f.flag == "--garbage-every") return "5";
     if (f.flag == "--delay") return "0.02";
-    return command == "reach" ? "1" : command == "track" ? "20" : "150";
+    return command == "reach" ? "1" : command == "track" ? "5" : "150";
   }
 };
 
