@@ -116,12 +116,17 @@ std::shared_ptr<const ColourTable> colour_table(const ColourRange& a, const Colo
   return table;
 }
 
+// The entry of BGR pixel `p` (3 bytes): the coarse block's, or the fine one where the block is
+// mixed.
+inline std::uint8_t lookup(const ColourTable& table, const std::uint8_t* p) {
+  const std::uint8_t c = table.coarse[((p[0] >> 3) << 10) | ((p[1] >> 3) << 5) | (p[2] >> 3)];
+  return c != kMixed ? c : table.fine[(std::size_t{p[0]} << 16) | (std::size_t{p[1]} << 8) | p[2]];
+}
+
 // mask(s) of a BGR image through a colour table: `first` gets bit `bit` of each entry, and
 // `second` (if given) bit 1, in the same pass
 void classify(const ColourTable& table, const cv::Mat& bgr, int bit, cv::Mat& first,
               cv::Mat* second) {
-  const std::uint8_t* coarse = table.coarse.data();
-  const std::uint8_t* fine = table.fine.data();
   const std::uint8_t want = std::uint8_t(1u << bit);
   first.create(bgr.size(), CV_8U);
   if (second) second->create(bgr.size(), CV_8U);
@@ -130,8 +135,7 @@ void classify(const ColourTable& table, const cv::Mat& bgr, int bit, cv::Mat& fi
     std::uint8_t* a = first.ptr<std::uint8_t>(y);
     std::uint8_t* b = second ? second->ptr<std::uint8_t>(y) : nullptr;
     for (int x = 0; x < bgr.cols; ++x, p += 3) {
-      std::uint8_t c = coarse[((p[0] >> 3) << 10) | ((p[1] >> 3) << 5) | (p[2] >> 3)];
-      if (c == kMixed) c = fine[(std::size_t{p[0]} << 16) | (std::size_t{p[1]} << 8) | p[2]];
+      const std::uint8_t c = lookup(table, p);
       a[x] = c & want ? 255 : 0;
       if (b) b[x] = c & 2 ? 255 : 0;
     }
@@ -140,16 +144,13 @@ void classify(const ColourTable& table, const cv::Mat& bgr, int bit, cv::Mat& fi
 
 // The bounding boxes of the grid points (pitch k) whose colour is in range, for bit 0 and 1.
 void sparse_hits(const ColourTable& table, const cv::Mat& bgr, int k, cv::Rect hits[2]) {
-  const std::uint8_t* coarse = table.coarse.data();
-  const std::uint8_t* fine = table.fine.data();
   int x0[2] = {bgr.cols, bgr.cols}, y0[2] = {bgr.rows, bgr.rows};
   int x1[2] = {-1, -1}, y1[2] = {-1, -1};
   for (int y = 0; y < bgr.rows; y += k) {
     const std::uint8_t* row = bgr.ptr<std::uint8_t>(y);
     for (int x = 0; x < bgr.cols; x += k) {
       const std::uint8_t* p = row + 3 * x;
-      std::uint8_t c = coarse[((p[0] >> 3) << 10) | ((p[1] >> 3) << 5) | (p[2] >> 3)];
-      if (c == kMixed) c = fine[(std::size_t{p[0]} << 16) | (std::size_t{p[1]} << 8) | p[2]];
+      const std::uint8_t c = lookup(table, p);
       if (!c) continue;
       for (int m = 0; m < 2; ++m)
         if (c & (1u << m)) {
@@ -395,16 +396,15 @@ bool MarkerDetector::fit_sphere(const std::vector<cv::Point>& contour, const cv:
   Vec3 best = Vec3::Zero();
   int best_count = 0;
   const int step = std::max(1, m / 3 / 24);
-  auto count_inliers = [&](const Vec3& w) {
-    const Eigen::VectorXd r = ((rays_ * w).array() - 1.0).abs() * scale(w);
-    return static_cast<int>((r.array() < kInlierPx).count());
+  auto residuals = [&](const Vec3& w) -> Eigen::VectorXd {
+    return ((rays_ * w).array() - 1.0).abs() * scale(w);
   };
   for (int i = 0; i < m / 3; i += step) {
     Eigen::Matrix3d tri;
     tri << rays_.row(i), rays_.row(i + m / 3), rays_.row(i + 2 * m / 3);
     const Vec3 w = tri.partialPivLu().solve(Vec3::Ones());
     if (!valid(w)) continue;
-    const int count = count_inliers(w);
+    const int count = static_cast<int>((residuals(w).array() < kInlierPx).count());
     if (count > best_count) best_count = count, best = w;
     // nearly every point on one cone: no other triple can do much better (the refinement
     // below takes all inliers anyway)
@@ -414,8 +414,7 @@ bool MarkerDetector::fit_sphere(const std::vector<cv::Point>& contour, const cv:
   // least squares on the inliers, twice (the inlier set settles)
   for (int pass = 0; pass < 2; ++pass) {
     inliers_.clear();
-    const double sc = scale(best);
-    const Eigen::VectorXd r = ((rays_ * best).array() - 1.0).abs() * sc;
+    const Eigen::VectorXd r = residuals(best);
     for (int k = 0; k < m; ++k)
       if (r[k] < kInlierPx) inliers_.push_back(k);
     if (inliers_.size() < 6) break;

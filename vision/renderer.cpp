@@ -14,19 +14,35 @@ namespace calfree::vision {
 namespace {
 
 // Every GL entry point the renderer uses, fetched from OSMesa itself (see the header).
-#define CALFREE_GL_FUNCS(X)                                                                       \
-  X(glBegin)                                                                                      \
-  X(glEnd)                                                                                        \
-  X(glNormal3d)                                                                                   \
-  X(glVertex3d)                                                                                   \
-  X(glViewport)                                                                                   \
-  X(glClearColor)                                                                                 \
-  X(glClear)                                                                                      \
-  X(glEnable)                                                                                     \
-  X(glDisable) X(glMatrixMode) X(glLoadIdentity) X(glLoadMatrixd) X(glFrustum) X(glLightfv)       \
-      X(glLightModelfv) X(glColorMaterial) X(glColor3f) X(glFinish) X(glShadeModel) X(glGenLists) \
-          X(glNewList) X(glEndList) X(glCallList) X(glDeleteLists) X(glDepthFunc) X(glCullFace)   \
-              X(glFrontFace) X(glGetError)
+#define CALFREE_GL_FUNCS(X) \
+  X(glBegin)                \
+  X(glEnd)                  \
+  X(glNormal3d)             \
+  X(glVertex3d)             \
+  X(glViewport)             \
+  X(glClearColor)           \
+  X(glClear)                \
+  X(glEnable)               \
+  X(glDisable)              \
+  X(glMatrixMode)           \
+  X(glLoadIdentity)         \
+  X(glLoadMatrixd)          \
+  X(glFrustum)              \
+  X(glLightfv)              \
+  X(glLightModelfv)         \
+  X(glColorMaterial)        \
+  X(glColor3f)              \
+  X(glFinish)               \
+  X(glShadeModel)           \
+  X(glGenLists)             \
+  X(glNewList)              \
+  X(glEndList)              \
+  X(glCallList)             \
+  X(glDeleteLists)          \
+  X(glDepthFunc)            \
+  X(glCullFace)             \
+  X(glFrontFace)            \
+  X(glGetError)
 
 struct Gl {
 #define CALFREE_GL_MEMBER(name) decltype(&::name) name = nullptr;
@@ -137,12 +153,12 @@ unsigned compile(const Gl& g, const Mesh& mesh) {
   return list;
 }
 
-// Slices for a round outline of `radius_px` on screen: the inscribed polygon's largest gap to
-// the circle, r (1 - cos(pi / n)), within `tolerance_px`; from a short ladder of levels (few
-// display lists), at most `max_slices`.
 // The outline tolerance of shapes other than the markers, px.
 constexpr double kOtherOutlinePx = 1.0;
 
+// Slices for a round outline of `radius_px` on screen: the inscribed polygon's largest gap to
+// the circle, r (1 - cos(pi / n)), within `tolerance_px`; from a short ladder of levels (few
+// display lists), at most `max_slices`.
 int slices_for(double radius_px, double tolerance_px, int max_slices) {
   static constexpr int kLevels[] = {8, 12, 16, 24, 32, 48, 64, 96, 128, 192, 256};
   const double need =

@@ -148,14 +148,21 @@ void BM_CapturedObserve(benchmark::State& state) {
 }
 BENCHMARK(BM_CapturedObserve)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
-// The detector alone, per 320 x 240 image (both markers); arg 0 = sphere fit, 1 = centroid.
-void BM_Detector(benchmark::State& state) {
+// Camera A's rendered image of the bench scene, with OpenCV held to one thread: what the
+// detector benchmarks and their floors work on.
+Image camera_a_image() {
   cv::setNumThreads(1);
   BenchRobot robot;
-  const CameraRig r = rig();
   vision::SceneRenderer renderer;
   Image img;
-  renderer.render(robot, r.cameras[0], img);
+  renderer.render(robot, rig().cameras[0], img);
+  return img;
+}
+
+// The detector alone, per 320 x 240 image (both markers); arg 0 = sphere fit, 1 = centroid.
+void BM_Detector(benchmark::State& state) {
+  const CameraRig r = rig();
+  const Image img = camera_a_image();
   vision::DetectorConfig c;
   if (state.range(0) == 1) c.centre = vision::DetectorConfig::Centre::Centroid;
   vision::MarkerDetector dut(c);
@@ -166,12 +173,7 @@ BENCHMARK(BM_Detector)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 // The detection floor: what any colour detector pays on a whole 320 x 240 image with OpenCV's
 // vectorised primitives: HSV conversion, one colour threshold and the mask's moments.
 void BM_DetectionFloor(benchmark::State& state) {
-  cv::setNumThreads(1);
-  BenchRobot robot;
-  const CameraRig r = rig();
-  vision::SceneRenderer renderer;
-  Image img;
-  renderer.render(robot, r.cameras[0], img);
+  const Image img = camera_a_image();
   const cv::Mat bgr = vision::as_mat(img);
   cv::Mat hsv, mask;
   for (auto _ : state) {
@@ -185,12 +187,7 @@ BENCHMARK(BM_DetectionFloor)->Unit(benchmark::kMicrosecond);
 // The threshold floor: the cheapest colour threshold there is, a box in BGR (no conversion),
 // and the mask's moments, over a whole 320 x 240 image.
 void BM_ThresholdFloor(benchmark::State& state) {
-  cv::setNumThreads(1);
-  BenchRobot robot;
-  const CameraRig r = rig();
-  vision::SceneRenderer renderer;
-  Image img;
-  renderer.render(robot, r.cameras[0], img);
+  const Image img = camera_a_image();
   const cv::Mat bgr = vision::as_mat(img);
   cv::Mat mask;
   for (auto _ : state) {

@@ -291,7 +291,6 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
         ++m.second;
         if (r.result.success) ++sum.pattern_converged[static_cast<std::size_t>(r.result.pattern)];
       }
-      if (r.result.success) ++sum.converged;
       if (r.failed) ++b.failed;
       if (r.result.success) ++b.success;
       switch (r.result.pattern) {
@@ -327,6 +326,7 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
     sum.cold += b.cold;
     sum.miss += b.miss;
     sum.failed += b.failed;
+    sum.converged += b.success;
     sum.curve.push_back(b);
     const double n = static_cast<double>(std::max<std::int64_t>(1, done - done_before));
     progress.update(done - done_before,

@@ -54,10 +54,10 @@ Observation RenderedVision::observe() {
   const Pose mount = scene_->mount_pose();
   Observation obs;
   obs.time_s = robot_.state().time_s;
-  // both frames first, then both detections: each stage keeps its own data in the caches
-  // (rendering between two detections evicts the detector's colour table)
-  for (int c = 0; c < 2; ++c) renderer_.render(shapes, rig_.cameras[c], mount, images_[c]);
-  for (int c = 0; c < 2; ++c) obs.cameras[c] = detector_.detect(images_[c], &rig_.cameras[c]);
+  for (int c = 0; c < 2; ++c) {
+    renderer_.render(shapes, rig_.cameras[c], mount, images_[c]);
+    obs.cameras[c] = detector_.detect(images_[c], &rig_.cameras[c]);
+  }
   have_images_ = true;
   return obs;
 }

@@ -10,7 +10,9 @@
 //   detector.* : marker thresholds and cleanup (vision/detector.hpp; defaults fit the scene)
 //   render.ambient (number, 0.6): ambient light 0..1; a point light at the camera adds the rest
 //   render.background_rgb ([0.12, 0.12, 0.15]): clear colour, RGB 0..1
-//   render.sphere_slices (integer, 48): sphere and cylinder tessellation
+//   render.sphere_slices (integer, 48): sphere and cylinder tessellation at most
+//   render.tessellation_px (number, 0.1 px): per frame, the fewest slices whose outline stays
+//     within this of the true one on screen (the markers; other shapes within 1 px)
 #pragma once
 
 #include <calfree/params.hpp>

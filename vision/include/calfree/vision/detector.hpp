@@ -1,10 +1,9 @@
 // MarkerDetector: finds the white tip marker and the red target in a BGR image (OpenCV).
 //
 // Per marker: threshold in HSV (a hue band that may wrap past 0 deg, a saturation range, a value
-// range), clean the mask (morphological opening
-// removes specks of noise, closing fills pinholes), find the 8-connected blobs (outer contours) and
-// take the largest, so a second, smaller red blob does not move the target. The sighting's area is
-// the blob's pixel count; its position is
+// range), clean the mask (morphological opening removes specks of noise, closing fills pinholes),
+// find the 8-connected blobs (outer contours) and take the largest, so a second, smaller red blob
+// does not move the target. The sighting's area is the blob's pixel count; its position is
 //  - centre: sphere (default; needs the camera model): the centre of a sphere's silhouette
 //    fitted to the blob's outline. Outline pixels on the blob's convex hull are kept, except
 //    along long straight hull edges: where something in front (the tool rod before the tip
