@@ -23,8 +23,8 @@ class PointRobot final : public calfree::Robot {
         param::vec3("home_mm", {450, 0, 600}, "mm", "tip position at home"),
         param::number("noise_mm", 0, "mm", "std. deviation of noise added to every move", 0, 50),
         param::integer("seed", 1, "", "seed of the noise"),
-        param::number("box_mm", 800, "mm", "half-size of the cube around home the tip stays in",
-                      1, 1e5),
+        param::number("box_mm", 800, "mm", "half-size of the cube around home the tip stays in", 1,
+                      1e5),
     };
   }
 
