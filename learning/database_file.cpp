@@ -3,7 +3,9 @@
 #include <sqlite3.h>
 
 #include <fcntl.h>
+#include <sys/file.h>
 #include <sys/stat.h>
+#include <sys/sysmacros.h>
 #include <unistd.h>
 #include <cerrno>
 #include <cmath>
@@ -11,6 +13,8 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <sstream>
 
 namespace calfree {
 
@@ -190,6 +194,31 @@ void check_header(const std::string& path) {
                ", expected 1 or 2); refusing to use it, the file is left as it is");
 }
 
+// Who holds the flock on the file `fd` refers to, from /proc/locks: "pid N (command line)", or
+// "another process" where the kernel does not say (another pid namespace, no /proc).
+std::string lock_holder(int fd) {
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) return "another process";
+  char id[64];
+  std::snprintf(id, sizeof id, "%02x:%02x:%llu", major(st.st_dev), minor(st.st_dev),
+                static_cast<unsigned long long>(st.st_ino));
+  std::ifstream locks("/proc/locks");
+  std::string line;
+  while (std::getline(locks, line)) {
+    // "1: FLOCK  ADVISORY  WRITE 4242 00:2f:1234 0 EOF"
+    std::istringstream in(line);
+    std::string n, kind, mode, rw, pid, file;
+    if (!(in >> n >> kind >> mode >> rw >> pid >> file) || kind != "FLOCK" || file != id) continue;
+    std::ifstream cmdline("/proc/" + pid + "/cmdline", std::ios::binary);
+    std::string cmd((std::istreambuf_iterator<char>(cmdline)), std::istreambuf_iterator<char>());
+    while (!cmd.empty() && cmd.back() == '\0') cmd.pop_back();
+    for (char& c : cmd)
+      if (c == '\0') c = ' ';
+    return "pid " + pid + (cmd.empty() ? "" : " (" + cmd + ")");
+  }
+  return "another process";
+}
+
 void sync_dir(const std::filesystem::path& dir) {
   const int fd = ::open(dir.empty() ? "." : dir.c_str(), O_RDONLY | O_DIRECTORY);
   if (fd < 0) return;
@@ -304,6 +333,8 @@ const char* to_string(DatabaseRefused::Reason reason) {
       return "grid";
     case R::Fingerprint:
       return "fingerprint";
+    case R::Busy:
+      return "busy";
   }
   return "?";
 }
@@ -314,6 +345,7 @@ DatabaseFile::DatabaseFile(std::string path, sqlite3* db, bool read_only)
 DatabaseFile::DatabaseFile(DatabaseFile&& o) noexcept
     : path_(std::move(o.path_)),
       db_(std::exchange(o.db_, nullptr)),
+      lock_fd_(std::exchange(o.lock_fd_, -1)),
       read_only_(o.read_only_),
       created_(o.created_),
       schema_version_(o.schema_version_),
@@ -324,8 +356,10 @@ DatabaseFile::DatabaseFile(DatabaseFile&& o) noexcept
 DatabaseFile& DatabaseFile::operator=(DatabaseFile&& o) noexcept {
   if (this != &o) {
     if (db_) sqlite3_close_v2(db_);
+    if (lock_fd_ >= 0) ::close(lock_fd_);
     path_ = std::move(o.path_);
     db_ = std::exchange(o.db_, nullptr);
+    lock_fd_ = std::exchange(o.lock_fd_, -1);
     read_only_ = o.read_only_;
     created_ = o.created_;
     schema_version_ = o.schema_version_;
@@ -338,6 +372,7 @@ DatabaseFile& DatabaseFile::operator=(DatabaseFile&& o) noexcept {
 
 DatabaseFile::~DatabaseFile() {
   if (db_) sqlite3_close_v2(db_);
+  if (lock_fd_ >= 0) ::close(lock_fd_);  // after the connection: the writer is gone first
 }
 
 DatabaseFile DatabaseFile::connect(const std::string& path, bool read_only) {
@@ -375,7 +410,25 @@ DatabaseFile DatabaseFile::open_file(const std::string& path) {
   return f;
 }
 
+void DatabaseFile::lock_for_writing() {
+  const int fd = ::open(path_.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw BackendError(path_ + ": cannot open: " + std::strerror(errno));
+  if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    const int err = errno;
+    const std::string holder = err == EWOULDBLOCK ? lock_holder(fd) : std::string();
+    ::close(fd);
+    if (err != EWOULDBLOCK)
+      throw BackendError(path_ + ": cannot lock for writing: " + std::strerror(err));
+    refuse(DatabaseRefused::Reason::Busy, path_,
+           "being written by " + holder +
+               "; one writer at a time: wait for it to end, or write another file and join "
+               "the two with `calfree db merge`");
+  }
+  lock_fd_ = fd;
+}
+
 void DatabaseFile::make_writable() {
+  lock_for_writing();
   DatabaseFile w = connect(path_, /*read_only=*/false);
   w.read_meta();
   if (w.grid_.rows != grid_.rows || w.grid_.cols != grid_.cols || w.fingerprint_ != fingerprint_)
@@ -450,7 +503,21 @@ void DatabaseFile::read_meta() {
   fingerprint_ = fp->second;
 }
 
-DatabaseFile DatabaseFile::open_existing(const std::string& path) { return open_file(path); }
+DatabaseFile DatabaseFile::open_existing(const std::string& path) {
+  DatabaseFile f = open_file(path);
+  // Checked, the file is read through a read-write connection where it may be written (it never
+  // writes through it: read_only_ stays true): the last connection to close then checkpoints
+  // and removes the -wal and -shm files, which a read-only one leaves behind.
+  sqlite3* rw = nullptr;
+  if (sqlite3_open_v2(path.c_str(), &rw, SQLITE_OPEN_READWRITE | SQLITE_OPEN_NOMUTEX, nullptr) ==
+      SQLITE_OK) {
+    sqlite3_extended_result_codes(rw, 1);
+    sqlite3_busy_timeout(rw, kBusyTimeoutMs);
+    std::swap(f.db_, rw);
+  }
+  sqlite3_close_v2(rw);  // the read-only connection, or the failed read-write one
+  return f;
+}
 
 DatabaseFile DatabaseFile::open(const std::string& path, GridSize grid,
                                 const std::string& fingerprint) {

@@ -18,8 +18,11 @@ extern "C" void on_stop_signal(int) { g_stop.store(true); }
 
 nlohmann::json finite(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
 
+// The report folder, --report or else report.dir; checked before the job's first move.
 std::string report_dir(const engine::Setup& setup, const std::string& flag) {
-  return flag.empty() ? setup.params("report").text("dir") : flag;
+  const std::string dir = flag.empty() ? setup.params("report").text("dir") : flag;
+  check_output_dir(dir, flag.empty() ? "report.dir" : "--report");
+  return dir;
 }
 
 // The options the jobs share. Ranges are spelt out: CLI11's PositiveNumber names DBL_MAX in
@@ -71,6 +74,7 @@ void add_pretrain_command(CLI::App& app, Runner& runner) {
   cmd->callback([&runner, o] {
     runner = [o] {
       auto setup = load_setup(o->config);
+      const std::string report = o->no_report ? "" : report_dir(*setup, o->report);
       if (o->episodes > 0) o->run.episodes = o->episodes;
       if (o->threads >= 0) o->run.threads = o->threads;
       if (o->seed >= 0) o->run.seed = static_cast<std::uint64_t>(o->seed);
@@ -83,7 +87,7 @@ void add_pretrain_command(CLI::App& app, Runner& runner) {
       if (!o->no_report) {
         const std::string path = engine::database_path(*setup, o->run.db_path);
         const Database db = DatabaseFile::open_existing(path).load();
-        for (const auto& f : engine::write_pretrain_report(report_dir(*setup, o->report), s, db))
+        for (const auto& f : engine::write_pretrain_report(report, s, db))
           spdlog::info("wrote {}", f);
       }
       nlohmann::json mean_moves, converged_rate;
@@ -251,6 +255,10 @@ void add_track_command(CLI::App& app, Runner& runner) {
   cmd->callback([&runner, o] {
     runner = [o] {
       auto setup = load_setup(o->config);
+      const std::string report = o->no_report ? "" : report_dir(*setup, o->report);
+      if (!o->run.save_frames_dir.empty())
+        check_output_dir(o->run.save_frames_dir, "--save-frames");
+      if (!o->run.record_dir.empty()) check_output_dir(o->run.record_dir, "--record");
       if (o->duration > 0) o->run.duration_s = o->duration;
       const std::string path = engine::database_path(*setup, o->run.db_path);
       // tracking only reads: a missing file is not created (on_miss: spsa can start from
@@ -262,8 +270,7 @@ void add_track_command(CLI::App& app, Runner& runner) {
         spdlog::warn("{}: no such database file; tracking from an empty database", path);
       const auto s = engine::track(*setup, db, o->run);
       if (!o->no_report)
-        for (const auto& f : engine::write_track_report(report_dir(*setup, o->report), s))
-          spdlog::info("wrote {}", f);
+        for (const auto& f : engine::write_track_report(report, s)) spdlog::info("wrote {}", f);
       if (o->json) {
         print_json({{"cycles", s.cycles},
                     {"mean_error_mm", finite(s.mean_error_mm)},

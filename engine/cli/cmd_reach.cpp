@@ -79,9 +79,12 @@ void add_reach_command(CLI::App& app, Runner& runner) {
             o->target.empty() ? std::nullopt
                               : std::optional<Vec3>(parse_vec3(o->target, "--target"));
         auto setup = load_setup(o->config);
+        if (!o->trace.empty()) check_output_file(o->trace, "--trace");
         const std::string path = engine::database_path(*setup, o->db_path);
         const bool learns = !o->no_learn && setup->plugin("learner").name != "database_only";
 
+        // the plugins first: one that cannot start leaves no database file
+        engine::Session session = setup->make_session();
         // learning opens (or creates) the file for writing; otherwise an absent file is an
         // empty table, and an existing one must still fit the config
         std::optional<DatabaseFile> file;
@@ -93,7 +96,6 @@ void add_reach_command(CLI::App& app, Runner& runner) {
           db = engine::read_database(*setup, path);
         }
 
-        engine::Session session = setup->make_session();
         Rng rng(episode_seed(o->seed, 0));
         const engine::EpisodeRun run = engine::run_episode(*setup, session, db, rng, target);
         const EpisodeResult& r = run.result;

@@ -34,6 +34,13 @@ class UsageError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// Checked before a command moves a robot or writes anything, so that a path it cannot write
+// fails the command at once (UsageError naming `option`) instead of after the work: a folder
+// is made if need be and must take a file; a file must be writable, or creatable in a folder
+// that exists (it is not left behind).
+void check_output_dir(const std::string& path, const std::string& option);
+void check_output_file(const std::string& path, const std::string& option);
+
 // Prints JSON on stdout, two-space indented, with a final newline.
 void print_json(const nlohmann::json& j);
 

@@ -1,5 +1,13 @@
 #include "commands.hpp"
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <vector>
+
 namespace calfree::cli {
 
 void add_config_options(CLI::App& cmd, ConfigOptions& options) {
@@ -13,6 +21,52 @@ void add_config_options(CLI::App& cmd, ConfigOptions& options) {
 
 std::shared_ptr<const engine::Setup> load_setup(const ConfigOptions& options) {
   return engine::Setup::load(options.config, options.sets);
+}
+
+// Permission bits say little to root (access() grants it /proc), so both checks write: a
+// probe file made and removed at once.
+void check_output_dir(const std::string& path, const std::string& option) {
+  namespace fs = std::filesystem;
+  if (path.empty()) throw UsageError(option + ": an empty path");
+  std::error_code ec;
+  // the folders this check makes, deepest first: removed again, the job makes them when it writes
+  std::vector<fs::path> made;
+  for (fs::path p = fs::absolute(path); !p.empty() && !fs::exists(fs::symlink_status(p, ec));
+       p = p.parent_path()) {
+    made.push_back(p);
+    if (p == p.parent_path()) break;
+  }
+  auto remove_made = [&] {
+    for (const auto& d : made) fs::remove(d, ec);
+  };
+  fs::create_directories(path, ec);
+  if (ec) {
+    const std::string why = ec.message();
+    remove_made();
+    throw UsageError(option + ": cannot make the folder " + path + ": " + why);
+  }
+  std::string probe = (fs::path(path) / ".calfree-probe-XXXXXX").string();
+  const int fd = ::mkstemp(probe.data());
+  const int err = errno;
+  if (fd >= 0) {
+    ::close(fd);
+    ::unlink(probe.c_str());
+  }
+  remove_made();
+  if (fd < 0) throw UsageError(option + ": cannot write into " + path + ": " + std::strerror(err));
+}
+
+void check_output_file(const std::string& path, const std::string& option) {
+  if (path.empty()) throw UsageError(option + ": an empty path");
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw UsageError(option + ": " + path + " is a folder");
+  const bool existed = std::filesystem::exists(path, ec);
+  const int fd =
+      ::open(path.c_str(), O_WRONLY | O_CLOEXEC | (existed ? 0 : O_CREAT | O_EXCL), 0644);
+  if (fd < 0) throw UsageError(option + ": cannot write " + path + ": " + std::strerror(errno));
+  ::close(fd);
+  if (!existed) ::unlink(path.c_str());
 }
 
 // Bytes that are not UTF-8 (a Latin-1 file name, a meta value of a foreign file) print as U+FFFD

@@ -204,6 +204,10 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
   // refused before open_database() would create the file: a refusal leaves nothing behind
   if (options.resume && !std::filesystem::exists(path))
     throw ConfigError(path + ": --resume: no such database file");
+  // every plugin is made (this thread's session) before the file is created or written: a
+  // plugin that fails to load or construct leaves no database and no run record behind
+  SessionPool pool(setup, pretrain_vision(setup));
+  pool.local();
   DatabaseFile file = open_database(setup, path);
   Database db = load_database(setup, file);
 
@@ -247,7 +251,6 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
   sum.target = target;
   cv::setNumThreads(1);  // OpenCV's own pool would fight TBB's workers
   tbb::task_arena arena(sum.threads);
-  SessionPool pool(setup, pretrain_vision(setup));
   Progress progress("pretrain", target - done_before, options.quiet);
   std::int64_t done = done_before;
   std::vector<std::optional<EpisodeRun>> examples(3);  // hit, neighbour, cold

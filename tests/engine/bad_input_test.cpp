@@ -165,6 +165,29 @@ TEST_F(BadInput, CameraSourceThatIsNotThere) {
                  "vision 'captured': camera A source '" + path("a.avi") +
                      "' (video file): cannot open: no "
                      "such file");
+  EXPECT_TRUE(fs::is_empty(dir_)) << "a refused command left a file";
+}
+
+// Every output path is checked before the first move or the first write: a path the command
+// cannot write fails it at once, with no database made and nothing else left behind.
+TEST_F(BadInput, OutputPathsAreCheckedBeforeTheFirstMove) {
+  const std::string db = path("r.db");
+  expect_refused(program({"reach", "--trace", path("no/such/x.csv"), "--db", db}, kFast),
+                 "calfree: --trace: cannot write " + path("no/such/x.csv"));
+  expect_refused(program({"reach", "--trace", dir_.string(), "--db", db}, kFast),
+                 "calfree: --trace: " + dir_.string() + " is a folder");
+  // /proc takes no new folder, even from root
+  expect_refused(
+      program({"pretrain", "-n", "5", "--report", "/proc/calfree-report", "--db", db}, kFast),
+      "calfree: --report: cannot make the folder /proc/calfree-report");
+  expect_refused(
+      program({"pretrain", "-n", "5", "--set", "report.dir=/proc/calfree-report", "--db", db},
+              kFast),
+      "calfree: report.dir: cannot make the folder /proc/calfree-report");
+  for (const char* option : {"--report", "--save-frames", "--record"})
+    expect_refused(program({"track", "-d", "1", option, "/proc/calfree-out", "--db", db}, kFast),
+                   std::string("calfree: ") + option + ": cannot make the folder");
+  EXPECT_TRUE(fs::is_empty(dir_)) << "a refused command left a file";
 }
 
 }  // namespace

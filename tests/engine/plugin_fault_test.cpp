@@ -86,6 +86,8 @@ class PluginFault : public calfree::test::TempDirTest, public ::testing::WithPar
   }
 };
 
+using PluginFactoryFault = PluginFault;
+
 std::string describe(const Result& r) {
   return "exit " + std::to_string(r.status) + (r.timed_out ? " (killed: it hung)" : "") +
          "\nstdout:\n" + r.out + "\nstderr:\n" + r.err;
@@ -184,6 +186,30 @@ TEST_P(PluginFault, EndsTheEpisodeOrStopsTheJobCleanly) {
     }
     EXPECT_EQ(calfree::test::read_text(db), before) << "track changed the database";
   }
+}
+
+// A plugin whose factory fails is found before the database is made or written: pretraining a
+// new file leaves no file, and an existing one keeps its bytes (no run recorded).
+TEST_F(PluginFactoryFault, LeavesNoDatabaseAndNoRunRecord) {
+  const FaultKind kind{"RobotCannotStart", "faulty_robot", "construct", false, ""};
+  const std::string cfg = config(kind, 0, 0);
+  const std::string db = path("new.db");
+  const Result r =
+      program({"pretrain", "-c", cfg, "-n", "20", "-t", "1", "--no-report", "--db", db});
+  EXPECT_NE(r.status, 0) << describe(r);
+  EXPECT_THAT(r.err, HasSubstr("faulty_robot: cannot start (injected)")) << describe(r);
+  EXPECT_FALSE(std::filesystem::exists(db)) << "a failed factory left a database file";
+
+  // an existing database of the same rig (the fingerprint is the cameras', not the robot's),
+  // pretrained by the same robot without the failure
+  const std::string old = path("old.db");
+  ASSERT_EQ(program({"pretrain", "-c", cfg, "-n", "1", "--set", "robot.failure=throw",
+                     "--no-report", "--db", old})
+                .status,
+            0);
+  const std::string before = calfree::test::read_text(old);
+  EXPECT_NE(program({"pretrain", "-c", cfg, "-n", "20", "--no-report", "--db", old}).status, 0);
+  EXPECT_EQ(calfree::test::read_text(old), before) << "the failed run changed the database";
 }
 
 INSTANTIATE_TEST_SUITE_P(EveryKindAndJob, PluginFault,

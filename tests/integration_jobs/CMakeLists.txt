@@ -12,15 +12,17 @@ calfree_warnings(jobs_test)
 gtest_discover_tests(jobs_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
 # SIGKILL at random moments: the file stays sound and holds every batch reported committed, and
-# --resume reaches the uninterrupted run's database (the SQLite C API checks the file)
+# --resume reaches the uninterrupted run's database (the SQLite C API checks the file); one
+# writer at a time, readers during a run, a killed writer releases the file
 add_executable(crash_safety_test crash_safety_test.cpp)
 target_include_directories(crash_safety_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(crash_safety_test PRIVATE GTest::gtest_main SQLite::SQLite3)
+target_link_libraries(crash_safety_test PRIVATE GTest::gtest_main SQLite::SQLite3
+                      nlohmann_json::nlohmann_json)
 target_compile_definitions(crash_safety_test PRIVATE
   CALFREE_BIN="$<TARGET_FILE:calfree>"
   CALFREE_CONFIGS="${PROJECT_SOURCE_DIR}/configs")
 add_dependencies(crash_safety_test calfree calfree_plugin_bullet_pa10 calfree_plugin_projected
-                 calfree_plugin_neighbour_spsa)
+                 calfree_plugin_neighbour_spsa calfree_plugin_database_only)
 calfree_warnings(crash_safety_test)
 # 25 pretraining runs: about 25 s normally, 150 s alone under ASan's fake stacks, twice that
 # beside another test

@@ -12,7 +12,9 @@
 
 #include <gtest/gtest.h>
 #include <sqlite3.h>
+#include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <csignal>
 #include <filesystem>
@@ -241,6 +243,96 @@ TEST_F(CrashSafety, KilledPretrainingKeepsEveryReportedBatchAndResumesToTheSameD
   RecordProperty("reference_after_first_commit_s", std::to_string(after_first_commit_s));
   RecordProperty("runs", runs);
   RecordProperty("mid_run_kills", mid_run_kills);
+}
+
+// One writer at a time (learning/database_file.hpp): while one `calfree pretrain` writes a file,
+// a second writer of any seed is refused at once (exit 2, naming the holder's pid and command),
+// readers (db stats, eval, a merge reading it) work and see committed batches, and a SIGKILL of
+// the writer releases the file to the next one, whose run alone is then recorded.
+TEST_F(CrashSafety, OneWriterAtATimeReadersDuringARunAndAKilledWriterReleasesTheFile) {
+  const std::string db = path("shared.db");
+  auto writer = [&](int seed, int episodes) {
+    return std::vector<std::string>{kBin,
+                                    "--log-level",
+                                    "debug",
+                                    "pretrain",
+                                    "-c",
+                                    config(),
+                                    "-t",
+                                    "1",
+                                    "-n",
+                                    std::to_string(episodes),
+                                    "--seed",
+                                    std::to_string(seed),
+                                    "--no-report",
+                                    "--db",
+                                    db};
+  };
+  auto stats = [&] {
+    const Result r = run_for({kBin, "db", "stats", db, "--check", "--json"}, dir_, kTimeout);
+    EXPECT_EQ(r.status, 0) << r.err;
+    return r.status == 0 ? nlohmann::json::parse(r.out) : nlohmann::json();
+  };
+  // a run far longer than this test: it ends by the SIGKILL below
+  Child first(writer(1, 1'000'000), dir_, db + ".1.out", db + ".1.err");
+  ASSERT_TRUE(wait_for_first_commit(first, db + ".1.err", kTimeout)) << first.err();
+
+  for (int seed : {2, 3, 4}) {
+    const Result r = run_for(writer(seed, 100), dir_, kTimeout);
+    SCOPED_TRACE("second writer, seed " + std::to_string(seed) + ":\n" + r.err);
+    EXPECT_EQ(r.status, 2);
+    EXPECT_NE(r.err.find(db + ": being written by pid " + std::to_string(first.pid()) + " (" +
+                         kBin + " --log-level debug pretrain"),
+              std::string::npos);
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << "one line";
+    EXPECT_LT(r.wall_s, 20) << "refused at once, not after a wait";
+  }
+  ASSERT_TRUE(first.running()) << "the refusals disturbed the writer: " << first.err();
+
+  // readers during the run: each sees whole batches, more of them as the run goes on
+  long long seen = 0;
+  for (int i = 0; i < 3; ++i) {
+    const nlohmann::json s = stats();
+    const long long done = std::stoll(s["meta"]["episodes_done"].get<std::string>());
+    EXPECT_EQ(done % kBatch, 0) << "a reader saw part of a batch";
+    EXPECT_GE(done, seen);
+    EXPECT_GT(s["cells"].get<long long>(), 0);
+    seen = done;
+  }
+  const Result eval =
+      run_for({kBin, "eval", "-c", config(), "-n", "10", "--db", db}, dir_, kTimeout);
+  EXPECT_EQ(eval.status, 0) << eval.err;
+  // a merge reads the file being written; into it, it is refused like any taken path
+  const std::string other = path("other.db");
+  ASSERT_EQ(run_for(writer(5, 40), dir_, kTimeout).status, 2);  // still busy: prove the lock
+  {
+    std::vector<std::string> w = writer(5, 40);
+    w[w.size() - 1] = other;
+    ASSERT_EQ(run_for(w, dir_, kTimeout).status, 0);
+  }
+  EXPECT_EQ(
+      run_for({kBin, "db", "merge", db, other, "-o", path("merged.db")}, dir_, kTimeout).status, 0);
+  const Result into = run_for({kBin, "db", "merge", db, other, "-o", db}, dir_, kTimeout);
+  EXPECT_EQ(into.status, 2) << into.err;
+  EXPECT_NE(into.err.find("already exists"), std::string::npos) << into.err;
+
+  // SIGKILL: the kernel drops the lock with the process
+  ASSERT_TRUE(first.running()) << first.err();
+  first.kill(SIGKILL);
+  const FileState killed = inspect(db);
+  ASSERT_EQ(killed.integrity, "ok");
+  ASSERT_TRUE(killed.done.has_value());
+  const Result next = run_for(writer(2, 80), dir_, kTimeout);
+  ASSERT_EQ(next.status, 0) << next.err;
+  const nlohmann::json after = stats();
+  // the resume state is the new run's alone, continuing the killed run's committed episodes
+  EXPECT_EQ(after["meta"]["run_seed"], "2");
+  EXPECT_EQ(after["meta"]["run_start"], std::to_string(*killed.done));
+  EXPECT_EQ(after["meta"]["episodes_done"], std::to_string(*killed.done + 80));
+  EXPECT_EQ(after["meta"]["episodes_target"], std::to_string(*killed.done + 80));
+  // and the last process to close the file removed SQLite's side files
+  EXPECT_FALSE(fs::exists(db + "-wal"));
+  EXPECT_FALSE(fs::exists(db + "-shm"));
 }
 
 }  // namespace

@@ -12,6 +12,7 @@
 #include <csignal>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <random>
 #include <regex>
 #include <sstream>
@@ -151,6 +152,39 @@ TEST_F(DatabaseFileTest, CreateIsAtomicAndNeverReplaces) {
   EXPECT_EQ(files, 0);
   // a missing folder is a backend failure, not a refusal
   EXPECT_THROW(DatabaseFile::create(path("nodir/x.db"), GridSize{}, "fp"), BackendError);
+}
+
+// One writer at a time, in this process as across processes (the crash-safety test runs real
+// ones): a second writer is refused while the first lives, readers are not, and the file is free
+// again once the writer is gone.
+TEST_F(DatabaseFileTest, OneWriterAtATime) {
+  const Database db = random_db(20, 3);
+  std::optional<DatabaseFile> w(DatabaseFile::open(path("w.db"), GridSize{}, "fp"));
+  w->commit_all(db);
+  expect_refused([&] { DatabaseFile::open(path("w.db"), GridSize{}, "fp"); }, Reason::Busy,
+                 "w\\.db: being written by pid " + std::to_string(::getpid()) + " \\(");
+  // migrating a file already at this schema writes nothing, so it needs no lock
+  EXPECT_EQ(DatabaseFile::migrate(path("w.db")), kDatabaseSchemaVersion);
+  // readers: the committed cells, while the writer holds the file
+  expect_same(DatabaseFile::open_existing(path("w.db")).load(), db);
+  w.reset();
+  EXPECT_NO_THROW(DatabaseFile::open(path("w.db"), GridSize{}, "fp"));
+}
+
+// A reader that closes the file last removes SQLite's -wal and -shm (a read-only connection
+// would leave them, empty, beside the database).
+TEST_F(DatabaseFileTest, ReadersLeaveNoSideFiles) {
+  const Database db = random_db(20, 4);
+  DatabaseFile::create(path("r.db"), GridSize{}, "fp", &db);
+  for (int i = 0; i < 2; ++i) {
+    expect_same(DatabaseFile::open_existing(path("r.db")).load(), db);
+    EXPECT_FALSE(fs::exists(path("r.db-wal")));
+    EXPECT_FALSE(fs::exists(path("r.db-shm")));
+  }
+  // a file the reader may not write (read-only permission bits; root ignores them, so the
+  // folder's are no help either) is still read
+  fs::permissions(path("r.db"), fs::perms::owner_read, fs::perm_options::replace);
+  expect_same(DatabaseFile::open_existing(path("r.db")).load(), db);
 }
 
 TEST_F(DatabaseFileTest, OpenExistingRefusesAMissingFile) {

@@ -8,6 +8,7 @@
 //   backend  the call throws BackendError, and so does every later one but stop() (the device
 //            is gone): the job stops
 //   nan      the robot reports a NaN tip position from then until the next home
+//   construct  the factory itself throws (a plugin that cannot start: missing device, model)
 #include <calfree/plugin.hpp>
 #include <calfree/scene.hpp>
 
@@ -26,7 +27,8 @@ class FaultyRobot final : public Robot, public SimScene {
         param::vec3("target_mm", {700, 0, 600}, "mm", "initial position of the target ball"),
         param::integer("fail_at_move", 0, "", "first move that misbehaves (0: none)", 0),
         param::integer("fail_every", 0, "", "then every this many moves (0: only once)", 0),
-        param::text("failure", "throw", "how a move misbehaves", {"throw", "backend", "nan"}),
+        param::text("failure", "throw", "how a move misbehaves",
+                    {"throw", "backend", "nan", "construct"}),
     };
   }
 
@@ -36,6 +38,7 @@ class FaultyRobot final : public Robot, public SimScene {
         fail_at_(p.integer("fail_at_move")),
         every_(p.integer("fail_every")),
         failure_(p.text("failure")) {
+    if (failure_ == "construct") throw std::runtime_error("faulty_robot: cannot start (injected)");
     tip_ = goal_ = home_;
   }
 

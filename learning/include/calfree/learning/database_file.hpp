@@ -23,8 +23,18 @@
 // - Every commit is one transaction (synchronous = FULL): a process killed at any moment leaves a
 //   file that opens and holds every batch committed before the kill, and no part of a later one.
 //
-// Thread rules: one DatabaseFile is used by one thread at a time. Several processes may open the
-// same file; SQLite serialises their writes (a writer waits up to 5 s for the lock).
+// Writers: one at a time. open(), create() and migrate() take an exclusive flock(2) on the file
+// for as long as the DatabaseFile lives; a second writer (another process, or a second
+// DatabaseFile in this one) is refused at once with DatabaseRefused(Busy) naming the holder's
+// pid and command line. The kernel drops the lock when the holder exits, however it exits
+// (SIGKILL included), so there is never a stale lock to clear. Chosen over merging concurrent
+// commits: the resume state (episodes_done, run_seed) stays one run's, and two runs on one
+// file are a mistake to report, not to paper over.
+// Readers (open_existing) take no lock and work during a run: each read sees the batches
+// committed before it, never part of one (WAL). A reader closing last removes the -wal and
+// -shm files, as a writer does.
+//
+// Thread rules: one DatabaseFile is used by one thread at a time.
 #pragma once
 
 #include <calfree/database.hpp>
@@ -57,7 +67,8 @@ class DatabaseRefused : public std::runtime_error {
     Damaged,        // SQLite reports corruption (quick_check / integrity_check, malformed rows)
     SchemaVersion,  // written by a calfree with another schema version
     Grid,           // made for another grid size
-    Fingerprint     // made with another camera/robot config
+    Fingerprint,    // made with another camera/robot config
+    Busy            // open() for writing: another process is writing the file
   };
   DatabaseRefused(Reason reason, const std::string& message)
       : std::runtime_error(message), reason_(reason) {}
@@ -73,7 +84,8 @@ class DatabaseFile {
   // Opens `path` for reading and writing, creating it when it does not exist. An existing file
   // must be a calfree database of schema kDatabaseSchemaVersion made for `grid` with
   // `fingerprint` (the engine's digest of the camera and robot config); otherwise
-  // DatabaseRefused. Other failures (permissions, disk) throw BackendError.
+  // DatabaseRefused; a file another writer holds: DatabaseRefused(Busy). Other failures
+  // (permissions, disk) throw BackendError.
   static DatabaseFile open(const std::string& path, GridSize grid, const std::string& fingerprint);
   // Migrates an existing file to kDatabaseSchemaVersion in place (one transaction; nothing
   // happens to a file already there). Returns the version it had. Refusals as for open_existing.
@@ -127,6 +139,7 @@ class DatabaseFile {
   DatabaseFile(std::string path, sqlite3* db, bool read_only);
   static DatabaseFile connect(const std::string& path, bool read_only);
   static DatabaseFile open_file(const std::string& path);
+  void lock_for_writing();
   void make_writable();
   void read_meta();
   void write_cells(const std::vector<std::pair<Key, Cell>>& cells);
@@ -134,6 +147,7 @@ class DatabaseFile {
 
   std::string path_;
   sqlite3* db_ = nullptr;
+  int lock_fd_ = -1;  // the writer's flock (writers only)
   bool read_only_ = true;
   bool created_ = false;
   int schema_version_ = 0;
