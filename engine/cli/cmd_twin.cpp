@@ -234,6 +234,10 @@ void add_twin_command(CLI::App& app, Runner& runner) {
       const auto c = device.counters();
       spdlog::info("twin: served {} frames, {} moves ({} retransmissions answered from cache)",
                    c.frames, c.executed_moves, c.retransmits_served);
+      if (opts->faults.any())
+        spdlog::info(
+            "twin: faults injected: {} replies dropped, {} corrupted, {} after noise, {} delayed",
+            c.dropped, c.corrupted, c.noisy, c.delayed);
       return 0;
     };
   });

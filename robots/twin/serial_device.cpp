@@ -151,6 +151,8 @@ void SerialDevice::send_final(const Frame& f) {
       if (b == kStartByte) b = 0x5A;  // noise that never looks like a frame start
     }
     write_bytes(noise);
+    std::lock_guard lock(counters_mu_);
+    ++counters_.noisy;
   }
   if (F.drop_every && n % static_cast<std::uint64_t>(F.drop_every) == 0) {
     std::lock_guard lock(counters_mu_);
@@ -165,7 +167,11 @@ void SerialDevice::send_final(const Frame& f) {
     std::lock_guard lock(counters_mu_);
     ++counters_.corrupted;
   }
-  if (F.delay_s > 0) std::this_thread::sleep_for(std::chrono::duration<double>(F.delay_s));
+  if (F.delay_s > 0) {
+    std::this_thread::sleep_for(std::chrono::duration<double>(F.delay_s));
+    std::lock_guard lock(counters_mu_);
+    ++counters_.delayed;
+  }
   write_bytes(bytes);
 }
 

@@ -248,22 +248,23 @@ TEST(Hardware, TwinRefusesTwoTargetPlacements) {
 // move after the fault, and the database keeps everything committed before it.
 struct TwinFault {
   const char* name;
-  std::string flag;    // the twin's option
-  bool fatal;          // the job ends at the fault
-  const char* reason;  // the driver's reason (fatal faults)
-  bool logged;         // the driver says it recovered ("reply to ... lost; asking the device"):
-                       // for a corrupted reply; a lost one after the device's busy ack is a
-                       // plain status check, and lost replies to queries are resent silently
+  std::string flag;     // the twin's option
+  const char* counter;  // recoverable faults: what the twin's count of them says ("dropped")
+  bool fatal;           // the job ends at the fault
+  const char* reason;   // the driver's reason (fatal faults)
+  bool logged;          // the driver says it recovered ("reply to ... lost; asking the device"):
+                        // for a corrupted reply; a lost one after the device's busy ack is a
+                        // plain status check, and lost replies to queries are resent silently
 };
 
 const TwinFault kTwinFaults[] = {
-    {"DroppedReplies", "--drop-every", false, "", false},
-    {"CorruptedReplies", "--corrupt-every", false, "", true},
-    {"NoiseBetweenReplies", "--garbage-every", false, "", false},
-    {"SlowReplies", "--delay", false, "", false},
-    {"StalledDevice", "--stall-after", true, "no valid reply", false},
-    {"Disconnect", "--disconnect-after", true, "line lost", false},
-    {"DriveFault", "--fault-after", true, "device fault: drive fault", false},
+    {"DroppedReplies", "--drop-every", "dropped", false, "", false},
+    {"CorruptedReplies", "--corrupt-every", "corrupted", false, "", true},
+    {"NoiseBetweenReplies", "--garbage-every", "after noise", false, "", false},
+    {"SlowReplies", "--delay", "delayed", false, "", false},
+    {"StalledDevice", "--stall-after", "", true, "no valid reply", false},
+    {"Disconnect", "--disconnect-after", "", true, "line lost", false},
+    {"DriveFault", "--fault-after", "", true, "device fault: drive fault", false},
 };
 
 void PrintTo(const TwinFault& f, std::ostream* os) { *os << f.name; }
@@ -273,18 +274,19 @@ using TwinFaultParam = std::tuple<TwinFault, std::string>;  // the fault, the co
 class HardwareFault : public ::testing::TestWithParam<TwinFaultParam> {
  protected:
   // The value of the fault's option for `command`: recoverable faults sparse enough that each
-  // command meets a few (every 15th final reply; corrupted: every 2nd of reach, whose database
-  // hit makes two moves, home and the hit; 16 noise bytes before every 5th; 20 ms on every reply);
+  // command meets a few (every 15th final reply, every 5th after noise; reach, whose database
+  // hit makes few moves, home and the hit: every 3rd dropped, every 2nd corrupted or after
+  // noise; 20 ms on every reply); the test asserts the twin's count of them;
   // fatal ones after 1 move of reach (home: the hit's move meets the fault), 5 of track (home +
   // streamed goals; few, so that a loaded machine whose track streams fewer goals in its 2 s
   // still meets the fault) and 150 of pretrain (within the second episode: the first takes
   // fewer).
   static std::string value(const TwinFault& f, const std::string& command) {
     // (a dropped Done every 2nd reply of reach sometimes leaves the next observation without the
-    // target under load: left for the issue on the hardware path; pretrain and track meet drops)
-    if (f.flag == "--drop-every") return "15";
+    // target under load: left for the issue on the hardware path)
+    if (f.flag == "--drop-every") return command == "reach" ? "3" : "15";
     if (f.flag == "--corrupt-every") return command == "reach" ? "2" : "15";
-    if (f.flag == "--garbage-every") return "5";
+    if (f.flag == "--garbage-every") return command == "reach" ? "2" : "5";
     if (f.flag == "--delay") return "0.02";
     return command == "reach" ? "1" : command == "track" ? "5" : "150";
   }
@@ -325,6 +327,13 @@ TEST_P(HardwareFault, EndsCleanly) {
   EXPECT_THAT(log, HasSubstr("fault injection is on")) << log;
 
   if (!fault.fatal) {
+    // the fault fired: the twin counts what it injected ("N replies dropped, N corrupted, ...")
+    std::smatch m;
+    const std::regex count(std::string(R"(faults injected: .*?(\d+) (replies )?)") + fault.counter +
+                           "[ ,\n]");
+    ASSERT_TRUE(std::regex_search(log, m, count)) << log;
+    EXPECT_GE(std::stoi(m[1]), 1) << "the fault never fired: " << m[0];
+    RecordProperty("injected", m[1].str());
     // ridden out: the job ends as it would without the fault
     ASSERT_EQ(r.status, 0) << describe(r);
     const json j = json::parse(r.out);
@@ -363,10 +372,11 @@ TEST_P(HardwareFault, EndsCleanly) {
     const std::string done = after["meta"]["episodes_done"].get<std::string>();
     EXPECT_THAT(r.err, HasSubstr("pretraining stopped after " + done + " episodes, all committed"))
         << describe(r);
+    // the fault comes within the second episode (150 moves, more than one episode takes), so
+    // the first one is committed: a fault in the first would not show that
+    EXPECT_GE(std::stoi(done), 1);
     EXPECT_LT(std::stoi(done), 3);
-    if (done != "0") {
-      EXPECT_GT(after["cells"].get<int>(), 0);
-    }
+    EXPECT_GT(after["cells"].get<int>(), 0);
   } else {
     // reach and track: the database is as it was
     EXPECT_EQ(after["cells"], before["cells"]);

@@ -67,7 +67,9 @@ class SerialDevice {
     std::uint64_t executed_moves = 0;      // motion commands that reached the robot
     std::uint64_t retransmits_served = 0;  // motion commands answered from the cache
     std::uint64_t final_replies = 0;
-    std::uint64_t dropped = 0, corrupted = 0;
+    // the faults injected (DeviceFaults): final replies dropped, corrupted, preceded by noise,
+    // held back by the delay
+    std::uint64_t dropped = 0, corrupted = 0, noisy = 0, delayed = 0;
   };
 
   // Serves `robot` on `fd`, which it takes over (closes it when done or on a hang-up). The
