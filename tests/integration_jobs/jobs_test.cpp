@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <csignal>
 #include <filesystem>
@@ -90,12 +91,30 @@ TEST(Pretrain, InterruptedRunResumesToTheSameDatabase) {
   const auto cfg = config("pa10r.yaml", "bullet_pa10");
   const auto full = db("full.db"), part = db("part.db");
   ASSERT_EQ(run(kBin + " pretrain -c " + cfg + " -n 600 --no-report --db " + full).status, 0);
-  // SIGTERM in the middle: the run stops after its current batch, everything merged committed
-  const auto r = run("(" + kBin + " pretrain -c " + cfg + " -n 600 --no-report --json --db " +
-                     part + " & pid=$!; sleep 1.5; kill -TERM $pid; wait $pid; echo status=$?)");
-  EXPECT_THAT(r.out, ::testing::AnyOf(HasSubstr("status=130"), HasSubstr("status=0")));
+  // SIGTERM right after the first of 24 batches is committed: the run stops after its current
+  // batch, everything merged committed, and says it was interrupted (exit 130)
+  const std::string out = (kDir / "part.out").string(), err = (kDir / "part.err").string();
+  calfree::test::Child c({kBin, "--log-level", "debug", "pretrain", "-c", cfg, "-n", "600",
+                          "--no-report", "--json", "--db", part},
+                         kDir, out, err);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (c.err().find("committed batch ") == std::string::npos && c.running() &&
+         std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  ASSERT_TRUE(c.running()) << "the run ended before it could be interrupted:\n" << c.err();
+  c.kill(SIGTERM);
+  const auto status = c.wait_for(120);
+  ASSERT_TRUE(status.has_value()) << "pretraining did not stop after SIGTERM";
+  EXPECT_EQ(*status, 130) << c.err();
+  const auto j = nlohmann::json::parse(c.out());
+  EXPECT_TRUE(j["interrupted"].get<bool>());
   const auto s = run(kBin + " db stats " + part + " --json");
   ASSERT_EQ(s.status, 0) << s.err;
+  const long long done =
+      std::stoll(nlohmann::json::parse(s.out)["meta"]["episodes_done"].get<std::string>());
+  EXPECT_GE(done, 25);
+  EXPECT_LT(done, 600) << "not interrupted";
+  EXPECT_EQ(done, j["episodes_done"].get<long long>());
   const auto resumed = run(kBin + " pretrain -c " + cfg + " --resume --no-report --db " + part);
   ASSERT_EQ(resumed.status, 0) << resumed.err;
   EXPECT_EQ(export_csv(full), export_csv(part));
