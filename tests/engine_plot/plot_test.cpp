@@ -228,13 +228,49 @@ TEST(Plot, BadArgumentsAreRejected) {
   EXPECT_THROW(calfree::plot::write_heatmap_png(path, m), std::invalid_argument);
 }
 
+// Explicit ranges set the axes and clip what lies outside: with x in [0, 2] and y in [0, 50], a
+// line at y = 10 over x in [-5, 10] spans the plot box's width, a line at x = 1 over y in
+// [-100, 100] its height, so the first sits 1/5 of the box up and the second in its middle; a
+// line at y = 100 is not drawn at all (it is, with the ranges taken from the data). The series
+// have no labels, so no legend: every pixel of a colour is its line's.
 TEST(Plot, ExplicitRangesClipTheData) {
-  const auto path = tmp("ranges.png");
-  Panel p = two_series();
+  auto line = [](double x0, double y0, double x1, double y1, int color) {
+    Series s;
+    s.color = color;
+    for (int i = 0; i <= 100; ++i) {
+      s.x.push_back(x0 + (x1 - x0) * i / 100.0);
+      s.y.push_back(y0 + (y1 - y0) * i / 100.0);
+    }
+    return s;
+  };
+  Panel p;
+  p.series = {line(-5, 10, 10, 10, 0), line(1, -100, 1, 100, 1), line(-5, 100, 10, 100, 3)};
   p.xrange = std::pair{0.0, 2.0};
   p.yrange = std::pair{0.0, 50.0};
+  const auto path = tmp("ranges.png");
   calfree::plot::write_png(path, {p}, 600, 400);
-  EXPECT_EQ(read(path).cols, 600);
+  const cv::Mat img = read(path);
+  const cv::Rect across = find(img, kPalette[0], 40).box, up = find(img, kPalette[1], 40).box;
+  ASSERT_GT(across.width, 300) << "the y = 10 line is missing or short";
+  ASSERT_GT(up.height, 200) << "the x = 1 line is missing or short";
+  // the box: the clipped lines' extents
+  const double left = across.x, right = across.x + across.width - 1;
+  const double top = up.y, bottom = up.y + up.height - 1;
+  EXPECT_NEAR(up.x + (up.width - 1) / 2.0, (left + right) / 2, 3) << "x = 1 is not mid-box";
+  EXPECT_NEAR(across.y + (across.height - 1) / 2.0, bottom - (bottom - top) / 5, 3)
+      << "y = 10 is not 1/5 up the box";
+  EXPECT_EQ(find(img, kPalette[3], 30).count, 0) << "the y = 100 line was drawn";
+
+  // the same panel with the ranges from the data: the y = 100 line is there, the box is wider
+  p.xrange.reset();
+  p.yrange.reset();
+  const auto free_path = tmp("ranges_free.png");
+  calfree::plot::write_png(free_path, {p}, 600, 400);
+  const cv::Mat free_img = read(free_path);
+  EXPECT_GT(find(free_img, kPalette[3], 40).box.width, 300);
+  EXPECT_LT(find(free_img, kPalette[1], 40).box.width, 10);
+  EXPECT_GT(std::abs(find(free_img, kPalette[1], 40).box.x - up.x), 20)
+      << "x = 1 stays where the range [0, 2] put it";
 }
 
 TEST(Heatmap, CellsInViridisEmptyCellsWhite) {
