@@ -52,9 +52,12 @@ TEST(FuzzReplay, SeedCorpus) {
 }
 
 TEST(FuzzReplay, Regressions) {
-  // every crash a fuzzer found, kept after its fix (the folder may not exist yet)
+  // every crash a fuzzer found, kept after its fix, and hand-made edge inputs; committed for
+  // every target, so an empty or missing folder means the path is wrong
+  ASSERT_TRUE(fs::is_directory(FUZZ_REGRESSIONS)) << "no folder " << FUZZ_REGRESSIONS;
   const std::size_t n = replay(FUZZ_REGRESSIONS);
-  std::cout << FUZZ_TARGET << ": " << n << " regression inputs" << std::endl;
+  EXPECT_GT(n, 0u) << "no regression inputs in " << FUZZ_REGRESSIONS;
+  RecordProperty("inputs", static_cast<int>(n));
 }
 
 }  // namespace
