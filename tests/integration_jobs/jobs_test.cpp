@@ -189,7 +189,10 @@ TEST(Track, FollowsTheBallOnTheRenderedCameras) {
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_NEAR(j["loop_hz"].get<double>(), 100, 1);
   EXPECT_GT(j["db_hit_rate"].get<double>(), 0.5);
-  EXPECT_LT(j["mean_error_mm"].get<double>(), 150);  // it follows the ball (it starts 300 away)
+  // it follows the ball (which starts 300 mm away): about 19 mm after the warm-up here, against
+  // some 60 mm for an arm that lags the ball by a third of a second
+  EXPECT_LT(j["mean_error_mm"].get<double>(), 35);
+  RecordProperty("mean_error_mm", std::to_string(j["mean_error_mm"].get<double>()));
   EXPECT_TRUE(std::filesystem::exists(out + "/tracking.png"));
   EXPECT_TRUE(std::filesystem::exists(out + "/track.csv"));
   // what the cameras saw, one PNG per camera and cycle
