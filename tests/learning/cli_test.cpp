@@ -112,8 +112,31 @@ TEST_F(CliTest, DbStatsExportAndMerge) {
   r = run(kBin + " db merge " + a + " " + b + " -o " + path("m.db") + " --json");
   ASSERT_EQ(r.status, 0) << r.err;
   const auto m = nlohmann::json::parse(r.out);
-  EXPECT_EQ(m["cells"].get<int>(),
-            m["cells_a"].get<int>() + m["cells_b"].get<int>() - m["shared"].get<int>());
+  // against what the two inputs hold, read on their own: the union of their keys (the first
+  // four columns of the export) and the sum of their samples
+  auto keys = [&](const std::string& db) {
+    std::set<std::string> out;
+    std::istringstream rows(run(kBin + " db export " + db + " --csv").out);
+    std::string row;
+    std::getline(rows, row);  // header
+    while (std::getline(rows, row)) {
+      std::size_t end = 0;
+      for (int comma = 0; comma < 4; ++comma) end = row.find(',', end) + 1;
+      out.insert(row.substr(0, end));
+    }
+    return out;
+  };
+  std::set<std::string> both = keys(a);
+  const std::set<std::string> of_b = keys(b);
+  both.insert(of_b.begin(), of_b.end());
+  EXPECT_EQ(m["cells"].get<std::size_t>(), both.size());
+  const auto merged =
+      nlohmann::json::parse(run(kBin + " db stats " + path("m.db") + " --json").out);
+  const auto sb = nlohmann::json::parse(run(kBin + " db stats " + b + " --json").out);
+  EXPECT_EQ(merged["cells"].get<std::size_t>(), both.size());
+  EXPECT_EQ(merged["samples"].get<long long>(),
+            s["samples"].get<long long>() + sb["samples"].get<long long>());
+  EXPECT_EQ(keys(path("m.db")), both);
   r = run(kBin + " db merge " + a + " " + b + " -o " + a);
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("already exists"), std::string::npos) << r.err;

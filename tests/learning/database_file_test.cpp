@@ -545,19 +545,54 @@ TEST_F(DatabaseFileTest, CsvExportIsStableAndInKeyOrder) {
 }
 
 TEST_F(DatabaseFileTest, MergeFilesWeightsByCountsAndRefusesMismatches) {
-  const Database a = random_db(200, 5), b = random_db(200, 6);
+  // the oracle does not merge: one table gets every sample of both files, one by one (the
+  // samples of b after those of a, as merging b into a means)
+  std::mt19937_64 rng(5);
+  std::uniform_int_distribution<int> idx(-3, 3);
+  std::normal_distribution<double> n(0, 50);
+  Database a, b, all;
+  std::vector<Sample> of_b;
+  for (int i = 0; i < 3000; ++i) {
+    const Sample s{Key{idx(rng), idx(rng), idx(rng), idx(rng)}, Vec3(n(rng), n(rng), n(rng)),
+                   std::abs(n(rng)), Vec4(n(rng), n(rng), n(rng), n(rng)), i % 3 != 0};
+    if (i % 2) {
+      b.add(s, i);
+      of_b.push_back(s);
+    } else {
+      a.add(s, i);
+      all.add(s, i);
+    }
+  }
+  for (std::size_t k = 0; k < of_b.size(); ++k) all.add(of_b[k], 2 * static_cast<int>(k) + 1);
   DatabaseFile::create(path("a.db"), GridSize{}, "fp", &a);
   DatabaseFile::create(path("b.db"), GridSize{}, "fp", &b);
   const MergeSummary m = merge_files(path("a.db"), path("b.db"), path("c.db"));
-  Database want = a;
-  want.merge(b);
   const DatabaseFile c = DatabaseFile::open_existing(path("c.db"));
-  expect_same(c.load(), want);
+  const Database got = c.load();
+  ASSERT_EQ(got.size(), all.size());
+  std::size_t shared = 0;
+  for (const auto& [k, want] : all.sorted()) {
+    const Cell* g = got.find(k);
+    ASSERT_NE(g, nullptr);
+    shared += a.find(k) && b.find(k);
+    EXPECT_EQ(g->count, want.count);
+    EXPECT_EQ(g->best_J, want.best_J);
+    EXPECT_EQ(g->updated, want.updated);
+    EXPECT_EQ(g->fit_count, want.fit_count);
+    EXPECT_LT((g->mean_mm - want.mean_mm).norm(), 1e-9);
+    EXPECT_LT((g->m2 - want.m2).norm(), 1e-6 * (1 + want.m2.norm()));
+    EXPECT_LT((g->fit_px - want.fit_px).norm(), 1e-9);
+    EXPECT_LT((g->fit_mm - want.fit_mm).norm(), 1e-9);
+    EXPECT_LT((g->fit_pp - want.fit_pp).norm(), 1e-6 * (1 + want.fit_pp.norm()));
+    EXPECT_LT((g->fit_pd - want.fit_pd).norm(), 1e-6 * (1 + want.fit_pd.norm()));
+  }
+  EXPECT_GT(shared, 100u) << "the files share too few cells to test the weighting";
   EXPECT_EQ(c.fingerprint(), "fp");
   EXPECT_TRUE(c.meta("merged_from").has_value());
-  EXPECT_EQ(m.cells_out, static_cast<std::int64_t>(want.size()));
-  EXPECT_EQ(m.cells_a + m.cells_b - m.shared, m.cells_out);
-  EXPECT_EQ(to_json(m)["samples"], want.samples());
+  EXPECT_EQ(m.cells_out, static_cast<std::int64_t>(all.size()));
+  EXPECT_EQ(m.shared, static_cast<std::int64_t>(shared));
+  EXPECT_EQ(m.cells_a, static_cast<std::int64_t>(a.size()));
+  EXPECT_EQ(to_json(m)["samples"], 3000);
   // the output is never replaced
   const std::string before = read_text(path("c.db"));
   expect_refused([&] { merge_files(path("a.db"), path("b.db"), path("c.db")); }, Reason::Exists,
