@@ -2,6 +2,9 @@
 #include <gtest/gtest.h>
 #include <calfree/vision/geometry.hpp>
 
+#include <cmath>
+#include <numbers>
+
 #include "projected_vision.hpp"
 #include "support.hpp"
 
@@ -23,6 +26,24 @@ TEST(Projected, NeedsASimulatedRobot) {
   }
 }
 
+// The centre of a sphere's silhouette by brute force, independent of the backend's ellipse
+// formula (vision::project_sphere): the bounding box of the projections of 720 x 360 points on
+// the sphere, whose centre is the centre of the elliptic outline.
+Vec2 silhouette_centre(const CameraModel& camera, const Pose& mount, const Vec3& c, double r) {
+  Vec2 lo = Vec2::Constant(1e18), hi = Vec2::Constant(-1e18);
+  for (int i = 0; i < 720; ++i)
+    for (int j = 0; j <= 360; ++j) {
+      const double az = i * std::numbers::pi / 360, el = (j - 180) * std::numbers::pi / 360;
+      const Vec3 p =
+          c + r * Vec3(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+      const auto px = camera.project(mount, p);
+      if (!px) continue;
+      lo = lo.cwiseMin(*px);
+      hi = hi.cwiseMax(*px);
+    }
+  return (lo + hi) / 2;
+}
+
 TEST(Projected, PositionsAreSilhouetteCentres) {
   test::SceneRobot robot({450, 0, 600}, {700, 60, 650});
   robot.advance(4.5);
@@ -32,12 +53,15 @@ TEST(Projected, PositionsAreSilhouetteCentres) {
   ASSERT_TRUE(obs.complete());
   EXPECT_DOUBLE_EQ(obs.time_s, 4.5);
   for (int c = 0; c < 2; ++c) {
-    const auto tip = vision::project_sphere(rig.cameras[c], robot.mount_pose(), robot.tip_marker(),
-                                            robot.marker_radius);
-    const auto target = vision::project_sphere(rig.cameras[c], robot.mount_pose(), robot.target(),
-                                               robot.target_radius);
-    EXPECT_EQ(obs.cameras[c].tip.px, tip->centre);
-    EXPECT_EQ(obs.cameras[c].target.px, target->centre);
+    const CameraModel& cam = rig.cameras[c];
+    const Vec2 tip =
+        silhouette_centre(cam, robot.mount_pose(), robot.tip_marker(), robot.marker_radius);
+    const Vec2 target =
+        silhouette_centre(cam, robot.mount_pose(), robot.target(), robot.target_radius);
+    EXPECT_LT((obs.cameras[c].tip.px - tip).norm(), 0.02) << "camera " << c;
+    EXPECT_LT((obs.cameras[c].target.px - target).norm(), 0.02) << "camera " << c;
+    // the ball off the optical axis: its silhouette centre is not where its centre projects
+    EXPECT_GT((target - *cam.project(robot.mount_pose(), robot.target())).norm(), 0.05);
     EXPECT_EQ(obs.cameras[c].target.area_px, 0);
   }
   // the tip marker rides with the cameras: it stays put in the images when the arm moves
