@@ -10,6 +10,11 @@
 #include <opencv2/videoio.hpp>
 
 #include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <future>
+#include <thread>
 
 namespace calfree::twin {
 namespace {
@@ -99,8 +104,28 @@ TEST(TwinMjpeg, StopsWithAClientStillStreaming) {
   ASSERT_TRUE(cap.isOpened());
   cv::Mat img;
   ASSERT_TRUE(cap.read(img));
-  server.reset();  // must not hang
-  SUCCEED();
+  // stopping must not wait for the client: bounded, in a thread the test can give up on (a
+  // hang aborts the test program with the reason; ctest's timeout would be far later)
+  std::promise<void> stopped;
+  auto done = stopped.get_future();
+  const auto t0 = std::chrono::steady_clock::now();
+  std::thread stopper([&] {
+    server.reset();
+    stopped.set_value();
+  });
+  if (done.wait_for(std::chrono::seconds(10)) != std::future_status::ready) {
+    std::fprintf(stderr, "TwinMjpeg: stopping the server hung with a client streaming\n");
+    std::abort();
+  }
+  stopper.join();
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 5);
+  // the server is gone: no frame is made any more, and the client's stream ends
+  const int made = frames.load();
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_EQ(frames.load(), made);
+  int more = 0;
+  while (more < 1000 && cap.read(img)) ++more;  // what was in flight, then the end
+  EXPECT_LT(more, 1000) << "the stream goes on after the server stopped";
 }
 
 }  // namespace
