@@ -164,17 +164,6 @@ Schema BulletPa10::schema() {
       vec3("table.max_mm", {1150, 600, 250}, "mm", "upper corner of the table (z: its top)"),
       vec3("target.position_mm", {700, 0, 600}, "mm", "initial centre of the red target ball"),
       number("target.radius_mm", 20, "mm", "radius of the target ball", 1, 500),
-      text("target.motion", "fixed",
-           "how the ball moves with time from where it was placed: fixed, sine, circle",
-           {"fixed", "sine", "circle"}),
-      vec3("target.amplitude_mm", {0, 100, 0}, "mm",
-           "sine: p(t) = p0 + amplitude * sin(2 pi t / period)"),
-      number("target.circle_radius_mm", 100, "mm",
-             "circle: radius of the circle in the y-z plane through p0", 0, 1e4),
-      number("target.period_s", 4, "s", "period of the sine or circle motion", 0.01, 1e6),
-      vec3("target.region_min_mm", {500, -250, 400}, "mm",
-           "lower corner of the region random targets are drawn from"),
-      vec3("target.region_max_mm", {950, 250, 800}, "mm", "upper corner of that region"),
   };
 }
 
@@ -204,24 +193,12 @@ BulletPa10::BulletPa10(const Params& p)
       table_(p.flag("table.enabled")),
       table_min_mm_(p.vec3("table.min_mm")),
       table_max_mm_(p.vec3("table.max_mm")),
-      target_origin_mm_(p.vec3("target.position_mm")),
-      target_now_(target_origin_mm_),
-      target_radius_mm_(p.number("target.radius_mm")),
-      amplitude_mm_(p.vec3("target.amplitude_mm")),
-      circle_radius_mm_(p.number("target.circle_radius_mm")),
-      period_s_(p.number("target.period_s")),
-      region_min_mm_(p.vec3("target.region_min_mm")),
-      region_max_mm_(p.vec3("target.region_max_mm")) {
+      target_mm_(p.vec3("target.position_mm")),
+      target_radius_mm_(p.number("target.radius_mm")) {
   if ((box_min_mm_.array() >= box_max_mm_.array()).any())
     p.fail("workspace.max_mm", "must be above workspace.min_mm on every axis");
   if (table_ && (table_min_mm_.array() >= table_max_mm_.array()).any())
     p.fail("table.max_mm", "must be above table.min_mm on every axis");
-  if ((region_min_mm_.array() > region_max_mm_.array()).any())
-    p.fail("target.region_max_mm", "must not be below target.region_min_mm on any axis");
-  const std::string& motion = p.text("target.motion");
-  motion_ = motion == "sine"     ? TargetMotion::Sine
-            : motion == "circle" ? TargetMotion::Circle
-                                 : TargetMotion::Fixed;
 
   const int n = chain_.dof();
   ik_options_.max_iterations = static_cast<int>(p.integer("ik.max_iterations"));
@@ -292,7 +269,7 @@ BulletPa10::BulletPa10(const Params& p)
     if (!c.empty()) p.fail("home_deg", "the arm collides at home: " + describe(c));
   }
   if (dynamics_ == Dynamics::Full)
-    physics_ = std::make_unique<PhysicsWorld>(chain_, wo, q_home_, target_now_ / 1000);
+    physics_ = std::make_unique<PhysicsWorld>(chain_, wo, q_home_, target_mm_ / 1000);
 
   q_ = q_cmd_ = q_free_ = q_home_;
   qd_ = v_cmd_ = Eigen::VectorXd::Zero(n);
@@ -356,24 +333,6 @@ double BulletPa10::orientation_drift_rad() const {
   return rotation_angle(chain_.tip_pose(q_).linear(), tip_home_.linear());
 }
 
-void BulletPa10::update_target() {
-  const double t = time_s_ - target_t0_;
-  const double w = 2 * M_PI / period_s_;
-  switch (motion_) {
-    case TargetMotion::Fixed:
-      target_now_ = target_origin_mm_;
-      break;
-    case TargetMotion::Sine:
-      target_now_ = target_origin_mm_ + amplitude_mm_ * std::sin(w * t);
-      break;
-    case TargetMotion::Circle:
-      target_now_ =
-          target_origin_mm_ + circle_radius_mm_ * Vec3(0, std::sin(w * t), 1 - std::cos(w * t));
-      break;
-  }
-  if (physics_) physics_->set_target(target_now_ / 1000);
-}
-
 bool BulletPa10::step_once() {
   if (physics_) {
     physics_->command(q_cmd_, v_cmd_);
@@ -388,7 +347,6 @@ bool BulletPa10::step_once() {
     qd_ = v_cmd_;
   }
   time_s_ += dt_;
-  update_target();
   return true;
 }
 
@@ -541,7 +499,6 @@ MoveResult BulletPa10::run_path(std::vector<Eigen::VectorXd> path, const Vec3& g
     q_ = q_cmd_ = q_end;
     qd_ = v_cmd_ = Eigen::VectorXd::Zero(q_.size());
     time_s_ += traj.duration();
-    update_target();
   } else {
     const std::vector<ContactPair> before = physics_->contacts();
     for (int k = 1; k <= traj.steps(); ++k) {
@@ -693,11 +650,10 @@ void BulletPa10::advance(double dt_s) {
   pending_s_ += dt_s;
   while (pending_s_ >= dt_ * (1 - 1e-9)) {
     if (!physics_ && !streaming_) {
-      // kinematic and at rest: nothing moves but the clock (and the target with it)
+      // kinematic and at rest: nothing moves but the clock
       const double steps = std::floor(pending_s_ / dt_ + 1e-9);
       time_s_ += steps * dt_;
       pending_s_ -= steps * dt_;
-      update_target();
       break;
     }
     pending_s_ -= dt_;
@@ -753,7 +709,7 @@ std::vector<VisualShape> BulletPa10::shapes() const {
   VisualShape ball;
   ball.kind = VisualShape::Kind::Sphere;
   ball.size = Vec3::Constant(target_radius_mm_);
-  ball.pose = Pose(Eigen::Translation3d(target_now_));
+  ball.pose = Pose(Eigen::Translation3d(target_mm_));
   ball.rgb = {0.9f, 0.05f, 0.05f};
   ball.role = "target";
   out.push_back(ball);
@@ -770,31 +726,10 @@ Pose BulletPa10::mount_pose() const {
 
 Vec3 BulletPa10::tip_marker() const { return tip_m(q_) * 1000; }
 
+// The ball stays where it is put: the engine places it (targets) and moves it (track.trajectory).
 void BulletPa10::set_target(const Vec3& position_mm) {
-  target_origin_mm_ = position_mm;
-  target_t0_ = time_s_;
-  update_target();
-}
-
-Vec3 BulletPa10::sample_target(Rng& rng) const {
-  Vec3 out;
-  for (int i = 0; i < 3; ++i) {  // drawn in a fixed order: x, y, z
-    std::uniform_real_distribution<double> u(region_min_mm_[i], region_max_mm_[i]);
-    out[i] = u(rng);
-  }
-  return out;
-}
-
-void BulletPa10::set_target_motion(TargetMotion motion, const Vec3& amplitude_mm,
-                                   double circle_radius_mm, double period_s) {
-  if (!(period_s > 0)) throw std::invalid_argument("set_target_motion: period must be positive");
-  motion_ = motion;
-  amplitude_mm_ = amplitude_mm;
-  circle_radius_mm_ = circle_radius_mm;
-  period_s_ = period_s;
-  target_origin_mm_ = target_now_;
-  target_t0_ = time_s_;
-  update_target();
+  target_mm_ = position_mm;
+  if (physics_) physics_->set_target(target_mm_ / 1000);
 }
 
 }  // namespace calfree::bullet_pa10

@@ -53,10 +53,8 @@
 //   collision.self [true], collision.world [true], collision.step_mm [10],
 //   collision.margin_mm [1], collision.tolerance_mm [0]
 //   table.enabled [true], table.min_mm [350, -600, 0], table.max_mm [1150, 600, 250]
-//   target.position_mm [700, 0, 600], target.radius_mm [20],
-//   target.motion [fixed] (fixed | sine | circle), target.amplitude_mm [0, 100, 0] (sine),
-//   target.circle_radius_mm [100] (circle in the y-z plane), target.period_s [4],
-//   target.region_min_mm [500, -250, 400], target.region_max_mm [950, 250, 800] (sampling)
+//   target.position_mm [700, 0, 600], target.radius_mm [20] (the ball where it starts; the
+//   engine places it from `targets` and moves it along `track.trajectory`)
 #pragma once
 
 #include "chain.hpp"
@@ -77,7 +75,6 @@ class CollisionChecker;
 class PhysicsWorld;
 
 enum class Dynamics { Full, Kinematic };
-enum class TargetMotion { Fixed, Sine, Circle };
 
 class BulletPa10 final : public Robot, public SimScene {
  public:
@@ -95,15 +92,10 @@ class BulletPa10 final : public Robot, public SimScene {
   std::vector<VisualShape> shapes() const override;
   Pose mount_pose() const override;
   Vec3 tip_marker() const override;
-  Vec3 target() const override { return target_now_; }
+  Vec3 target() const override { return target_mm_; }
   double target_radius_mm() const override { return target_radius_mm_; }
-  // Places the ball; a moving target restarts its motion from there.
+  // Places the ball, which stays there until placed again.
   void set_target(const Vec3& position_mm) override;
-
-  // Target control beyond SimScene (pretraining and tracking).
-  Vec3 sample_target(Rng& rng) const;  // uniform in target.region_min_mm .. region_max_mm
-  void set_target_motion(TargetMotion motion, const Vec3& amplitude_mm, double circle_radius_mm,
-                         double period_s);
 
   // Introspection, for tests, benchmarks and reports.
   const Chain& chain() const { return chain_; }
@@ -127,7 +119,6 @@ class BulletPa10 final : public Robot, public SimScene {
   MoveResult run_path(std::vector<Eigen::VectorXd> path, const Vec3& goal_m, MoveStatus ok_status,
                       std::string note, int ik_iterations);
   bool step_once();  // one time step of the world with the current commands; false on fault
-  void update_target();
   Vec3 tip_m(const Eigen::VectorXd& q) const;
   const std::vector<Pose>& bodies_at(const Eigen::VectorXd& q) const;  // cached for the last q
   bool inside_box(const Vec3& p_mm) const;
@@ -178,13 +169,8 @@ class BulletPa10 final : public Robot, public SimScene {
   // table and target
   bool table_;
   Vec3 table_min_mm_, table_max_mm_;
-  Vec3 target_origin_mm_, target_now_;
+  Vec3 target_mm_;
   double target_radius_mm_;
-  double target_t0_ = 0;
-  TargetMotion motion_ = TargetMotion::Fixed;
-  Vec3 amplitude_mm_;
-  double circle_radius_mm_, period_s_;
-  Vec3 region_min_mm_, region_max_mm_;
 };
 
 }  // namespace calfree::bullet_pa10

@@ -140,27 +140,25 @@ TEST(BulletPa10, SceneHasEveryShapeWithRolesAndPoses) {
   EXPECT_LT(Eigen::AngleAxisd(r.mount_pose().linear()).angle(), 0.5 * kDeg);
 }
 
-TEST(BulletPa10, TargetIsPlacedMovedAndSampled) {
+// The ball starts at target.position_mm and stays where it is put, while time passes and the
+// arm moves (the engine moves it; the backend has no motion of its own).
+TEST(BulletPa10, TargetIsPlacedAndStays) {
   BulletPa10 r(make_params({{"dynamics", std::string("kinematic")},
-                            {"target.motion", std::string("sine")},
-                            {"target.amplitude_mm", std::vector<double>{0, 100, 0}},
-                            {"target.period_s", 2.0}}));
-  EXPECT_TRUE(r.target().isApprox(Vec3(700, 0, 600)));
+                            {"target.position_mm", std::vector<double>{650, 20, 610}}}));
+  EXPECT_TRUE(r.target().isApprox(Vec3(650, 20, 610)));
   EXPECT_EQ(r.target_radius_mm(), 20);
   r.set_target(Vec3(800, 0, 500));
   EXPECT_TRUE(r.target().isApprox(Vec3(800, 0, 500)));
-  r.advance(0.5);  // a quarter period: at the amplitude
-  EXPECT_LT((r.target() - Vec3(800, 100, 500)).norm(), 1e-6);
-  r.set_target_motion(TargetMotion::Circle, Vec3::Zero(), 50, 4);
-  r.advance(2);  // half a circle in the y-z plane: 2 r above
-  EXPECT_LT((r.target() - Vec3(800, 100, 600)).norm(), 1e-6);
-  Rng a(5), b(5);
-  for (int i = 0; i < 20; ++i) {
-    const Vec3 p = r.sample_target(a);
-    EXPECT_EQ(p, r.sample_target(b));
-    EXPECT_TRUE((p.array() >= Vec3(500, -250, 400).array()).all());
-    EXPECT_TRUE((p.array() <= Vec3(950, 250, 800).array()).all());
-  }
+  r.advance(0.5);
+  r.move_by(Vec3(20, 0, 0));
+  EXPECT_EQ(r.target(), Vec3(800, 0, 500));
+  int balls = 0;
+  for (const VisualShape& s : r.shapes())
+    if (s.role == "target") {
+      ++balls;
+      EXPECT_TRUE(s.pose.translation().isApprox(Vec3(800, 0, 500)));
+    }
+  EXPECT_EQ(balls, 1);
 }
 
 // --- reaching across the workspace -------------------------------------------------------
