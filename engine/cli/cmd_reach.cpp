@@ -97,7 +97,8 @@ void add_reach_command(CLI::App& app, Runner& runner) {
         }
 
         Rng rng(episode_seed(o->seed, 0));
-        const engine::EpisodeRun run = engine::run_episode(*setup, session, db, rng, target);
+        const engine::EpisodeRun run =
+            engine::run_episode(*setup, session, db, rng, engine::fixed_target(target));
         const EpisodeResult& r = run.result;
 
         std::size_t stored = 0;

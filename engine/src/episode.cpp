@@ -71,8 +71,19 @@ std::string implausible_marker(const Observation& obs, const CameraRig& rig) {
   return "";
 }
 
+PlaceTarget fixed_target(const std::optional<Vec3>& target) {
+  return [target](Robot&) { return target; };
+}
+
+PlaceTarget drawn_target(const Setup& setup, Rng& rng) {
+  return [&setup, &rng](Robot& robot) -> std::optional<Vec3> {
+    if (!robot.scene()) return std::nullopt;
+    return sample_target(setup, robot, rng);
+  };
+}
+
 EpisodeRun run_episode(const Setup& setup, Session& session, const Database& db, Rng& rng,
-                       const std::optional<Vec3>& target) {
+                       const PlaceTarget& place) {
   EpisodeRun run;
   Robot& robot = *session.robot;
   CheckedVision vision(*session.vision, setup.rig());
@@ -81,6 +92,7 @@ EpisodeRun run_episode(const Setup& setup, Session& session, const Database& db,
     const MoveResult home = robot.home();
     if (home.status == MoveStatus::Fault)
       throw EpisodeStopped("robot fault at home: " + home.message);
+    const std::optional<Vec3> target = place ? place(robot) : std::nullopt;
     if (target) {
       SimScene* scene = robot.scene();
       if (!scene)

@@ -149,35 +149,6 @@ Override pretrain_vision(const Setup& setup) {
   return {&plugin, adapt_params(setup, "vision", plugin)};
 }
 
-// In simulation the engine homes the robot and places the ball; on hardware the world does (a
-// person, or the twin's --target-on-home), and the episode takes whatever the cameras see.
-std::optional<Vec3> place_target(const Setup& setup, Session& s, Rng& rng) {
-  if (!s.robot->scene()) return std::nullopt;
-  s.robot->home();
-  return sample_target(setup, *s.robot, rng);
-}
-
-// One pretraining or evaluation episode: place the ball, then run_episode. Whatever the plugins
-// throw while placing is the episode's failure too (a BackendError stops the job, as in
-// run_episode); bad input (ConfigError) ends the job.
-EpisodeRun place_and_run(const Setup& setup, Session& s, const Database& db, Rng& rng) {
-  std::optional<Vec3> t;
-  try {
-    t = place_target(setup, s, rng);
-  } catch (const ConfigError&) {
-    throw;
-  } catch (const std::exception& e) {
-    EpisodeRun run;
-    run.failed = true;
-    run.result.message = e.what();
-    if (dynamic_cast<const BackendError*>(&e))
-      run.robot_fault = std::string("device failure: ") + e.what();
-    spdlog::debug("episode failed: {}", run.result.message);
-    return run;
-  }
-  return run_episode(setup, s, db, rng, t);
-}
-
 std::int64_t meta_int(const DatabaseFile& f, const std::string& key, std::int64_t fallback) {
   const auto v = f.meta(key);
   if (!v) return fallback;
@@ -264,7 +235,7 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
       const std::uint64_t index = static_cast<std::uint64_t>(first + k);
       Rng rng(episode_seed(seed, index));
       Session& s = pool.local();
-      runs[static_cast<std::size_t>(k)] = place_and_run(setup, s, db, rng);
+      runs[static_cast<std::size_t>(k)] = run_episode(setup, s, db, rng, drawn_target(setup, rng));
     });
     // merge in episode order
     std::set<Key> touched;
@@ -380,9 +351,9 @@ EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& 
     run_parallel(arena, first, std::min(n, first + chunk), [&](std::int64_t i) {
       Session& s = pool.local();
       Rng rng(episode_seed(seed, static_cast<std::uint64_t>(i)));
-      const std::optional<Vec3> t = place_target(setup, s, rng);
-      out[static_cast<std::size_t>(i)] =
-          Outcome{t.value_or(Vec3::Zero()), run_episode(setup, s, db, rng, t)};
+      EpisodeRun run = run_episode(setup, s, db, rng, drawn_target(setup, rng));
+      const Vec3 target = run.target.value_or(Vec3::Zero());
+      out[static_cast<std::size_t>(i)] = Outcome{target, std::move(run)};
     });
     progress.update(std::min(n, first + chunk));
   }

@@ -29,6 +29,10 @@ class Child {
   Child(const std::vector<std::string>& argv, const std::filesystem::path& cwd,
         const std::filesystem::path& out, const std::filesystem::path& err)
       : out_(out), err_(err) {
+    // the child truncates them only once it runs: until then out() and err() must not read a
+    // last run's lines as this one's
+    std::filesystem::remove(out);
+    std::filesystem::remove(err);
     std::vector<char*> args;
     for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
     args.push_back(nullptr);

@@ -201,7 +201,8 @@ EpisodeFigure episode(const engine::Setup& setup, engine::Session& s,
   Database db(setup.rig().grid);  // empty: the learner's cold path, SPSA from scratch
   Rng rng(episode_seed(1, 0));
   const auto t = Clock::now();
-  const engine::EpisodeRun run = engine::run_episode(setup, s, db, rng, target);
+  const engine::EpisodeRun run =
+      engine::run_episode(setup, s, db, rng, engine::fixed_target(target));
   EpisodeFigure f;
   f.wall_s = ms_since(t) / 1000;
   f.moves = run.result.moves;

@@ -7,6 +7,7 @@
 #include <calfree/engine/setup.hpp>
 #include <calfree/learner.hpp>
 
+#include <functional>
 #include <optional>
 #include <vector>
 
@@ -20,10 +21,21 @@ struct EpisodeRun {
   std::string robot_fault;       // "robot fault: ..." or "device failure: ..." (empty: none)
 };
 
-// Runs one episode with `session`'s learner from the home pose. `target` places the ball first
-// (needs a simulated robot). Never throws for what happens inside the episode.
+// Where the ball goes once the robot is home (called once, at home): a point (needs a simulated
+// robot), or nullopt for wherever it is (hardware: what the cameras see).
+using PlaceTarget = std::function<std::optional<Vec3>(Robot&)>;
+
+// A fixed target, or none.
+PlaceTarget fixed_target(const std::optional<Vec3>& target);
+// A target drawn by sample_target() for each episode where the robot has a scene; none on
+// hardware, where the world places the ball.
+PlaceTarget drawn_target(const Setup& setup, Rng& rng);
+
+// Runs one episode with `session`'s learner: homes the robot once, places the ball, lets the
+// learner run. Never throws for what happens inside the episode (placing the ball included),
+// only ConfigError for bad input.
 EpisodeRun run_episode(const Setup& setup, Session& session, const Database& db, Rng& rng,
-                       const std::optional<Vec3>& target);
+                       const PlaceTarget& place);
 
 // Draws a target uniformly from the `targets` box that both cameras see from the home pose (the
 // ball fully inside both images). Needs a simulated robot; the robot must be at home. Throws
