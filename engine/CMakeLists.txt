@@ -34,6 +34,7 @@ add_executable(calfree
   cli/cmd_check.cpp
   cli/cmd_move.cpp
   cli/cmd_reference.cpp
+  cli/cmd_compare.cpp
   cli/cmd_jobs.cpp
   cli/cmd_twin.cpp
   cli/cmd_db.cpp

@@ -5,7 +5,7 @@
 # calfree_database_file: the SQLite store and the db stats/export/merge functions.
 # Both are static PIC libraries so plugins, the engine and the tests link them directly.
 # (learning/database.cpp, the in-memory table, is compiled into calfree::sdk by plugins/.)
-add_library(calfree_learning STATIC spsa.cpp strategy.cpp)
+add_library(calfree_learning STATIC spsa.cpp broyden.cpp strategy.cpp)
 add_library(calfree::learning ALIAS calfree_learning)
 target_include_directories(calfree_learning PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)

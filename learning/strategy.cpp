@@ -81,11 +81,16 @@ Schema learner_schema(Strategy strategy) {
                             "detections: image data only), so it follows the ball's depth; 0: the "
                             "fixed stop_J",
                             0, 1000));
-  if (strategy != Strategy::Spsa) {
+  const bool answers = strategy == Strategy::NeighbourSpsa || strategy == Strategy::DatabaseOnly;
+  const bool spsa = strategy == Strategy::Spsa || strategy == Strategy::NeighbourSpsa;
+  const bool broyden = strategy == Strategy::Broyden || strategy == Strategy::NeighbourSpsa;
+  if (strategy != Strategy::Spsa)
     s.push_back(param::integer("search_window", d.search_window, "cells",
                                "search area around the key: every index within this many cells "
-                               "(the paper's Fig. 8); 0 = exact hits only",
+                               "(the paper's Fig. 8); 0 = exact hits only (broyden: where "
+                               "broyden.init = database looks for the affine model)",
                                0, 50));
+  if (answers) {
     s.push_back(param::integer("db_corrections", d.db_corrections, "",
                                "closed-loop database reaching: after a database move, while the "
                                "end condition is not met and the database answers the new view, "
@@ -95,21 +100,48 @@ Schema learner_schema(Strategy strategy) {
   }
   if (strategy == Strategy::DatabaseOnly) return s;
   s.push_back(param::integer("max_iterations", d.spsa.max_iterations, "",
-                             "SPSA iteration budget of an episode (each: perturbation + update)", 1,
-                             1e6));
+                             "optimiser budget of an episode: SPSA iterations (each: perturbation "
+                             "+ update), Broyden moves (probes, steps, returns)",
+                             1, 1e6));
   s.push_back(param::flag("learn_visited", d.learn_visited,
                           "every position visited on the way to a converged goal also yields a "
                           "sample for its own key (beyond the paper; false: the paper's one "
                           "sample per episode)"));
-  if (strategy == Strategy::NeighbourSpsa)
+  if (strategy == Strategy::NeighbourSpsa) {
     s.push_back(param::flag("learn_hits", d.learn_hits,
                             "also store a sample when a database hit reached the target without "
                             "refinement (the paper leaves the database unchanged then)"));
+    s.push_back(param::text("optimiser", "spsa",
+                            "the distance optimiser where the database did not reach: spsa (the "
+                            "paper) or broyden (uncalibrated visual servoing)",
+                            {"spsa", "broyden"}));
+  }
   s.push_back(param::number("length_unit_mm", 1, "mm",
                             "the unit of length in spsa.c_mm, spsa.alpha and spsa.max_step_mm: one "
                             "unit is this many mm (1: mm). The paper's c = 30 is in its arm's "
                             "units; configs/paper.yaml derives its value in docs/paper.md",
                             1e-6, 1e6));
+  if (broyden) {
+    s.push_back(param::text("broyden.init", d.broyden_seeded ? "database" : "probe",
+                            "where the Jacobian starts: probe (three exploratory moves) or "
+                            "database (the affine model of the start view's cell; probes where "
+                            "there is none)",
+                            {"probe", "database"}));
+    s.push_back(param::number("broyden.probe_mm", d.broyden.probe_mm, "mm",
+                              "length of each exploratory move", 0.1, 1000));
+    s.push_back(param::number("broyden.trust_mm", d.broyden.trust_mm, "mm",
+                              "largest step (the trust radius halves on a step that makes J "
+                              "worse or loses the target, and grows back to this)",
+                              0.1, 10000));
+    s.push_back(param::number("broyden.damping", d.broyden.damping, "",
+                              "Levenberg-Marquardt damping lambda over the mean diagonal of "
+                              "A^T A",
+                              0, 100));
+    s.push_back(param::integer("broyden.max_lost", d.broyden.max_lost, "",
+                               "steps that lose the target per episode before it gives up", 0,
+                               1e6));
+  }
+  if (!spsa) return s;
   s.push_back(param::number("spsa.c_mm", d.spsa.c_mm, "mm",
                             "perturbation c of eq. (3)-(4) (the paper: c = 30); in units of "
                             "length_unit_mm when that is not 1",
@@ -144,16 +176,31 @@ LearnerOptions learner_options(const Params& p, Strategy strategy) {
   o.stop_ball = p.number("stop_ball");
   o.spsa.stop_J_px = o.stop_J_px;
   o.spsa.stop_ball = o.stop_ball;
-  if (strategy != Strategy::Spsa) {
-    o.search_window = static_cast<int>(p.integer("search_window"));
+  if (strategy != Strategy::Spsa) o.search_window = static_cast<int>(p.integer("search_window"));
+  if (strategy == Strategy::NeighbourSpsa || strategy == Strategy::DatabaseOnly)
     o.db_corrections = static_cast<int>(p.integer("db_corrections"));
-  }
   if (strategy == Strategy::DatabaseOnly) return o;
   o.spsa.max_iterations = static_cast<int>(p.integer("max_iterations"));
   o.learn_visited = p.flag("learn_visited");
   if (strategy == Strategy::NeighbourSpsa) o.learn_hits = p.flag("learn_hits");
-  // dw [mm] = -alpha L^2 / J_px * (dJ [px]) / (c [mm]) s, L = length_unit_mm
   const double L = p.number("length_unit_mm");
+  if (strategy == Strategy::Broyden || strategy == Strategy::NeighbourSpsa) {
+    o.broyden.stop_J_px = o.stop_J_px;
+    o.broyden.stop_ball = o.stop_ball;
+    o.broyden.max_iterations = o.spsa.max_iterations;
+    o.broyden.probe_mm = p.number("broyden.probe_mm") * L;
+    o.broyden.trust_mm = p.number("broyden.trust_mm") * L;
+    o.broyden.damping = p.number("broyden.damping");
+    o.broyden.max_lost = static_cast<int>(p.integer("broyden.max_lost"));
+    o.broyden_seeded = p.text("broyden.init") == "database";
+  }
+  if (strategy == Strategy::Broyden) {
+    o.optimiser = LearnerOptions::Optimiser::Broyden;
+    return o;
+  }
+  if (strategy == Strategy::NeighbourSpsa && p.text("optimiser") == "broyden")
+    o.optimiser = LearnerOptions::Optimiser::Broyden;
+  // dw [mm] = -alpha L^2 / J_px * (dJ [px]) / (c [mm]) s, L = length_unit_mm
   o.spsa.c_mm = p.number("spsa.c_mm") * L;
   o.spsa.alpha = p.number("spsa.alpha") * L * L / J_px;
   o.spsa.decay = p.flag("spsa.decay");
@@ -192,7 +239,7 @@ EpisodeResult run_episode(Strategy strategy, const LearnerOptions& o, Environmen
 
   // the database's answer for the start view (spsa never asks)
   std::optional<Answer> answer;
-  if (strategy != Strategy::Spsa)
+  if (strategy == Strategy::NeighbourSpsa || strategy == Strategy::DatabaseOnly)
     answer = db.answer(start.key, start.obs.offsets_px(), o.search_window);
   if (strategy == Strategy::DatabaseOnly && !answer) {
     res.message = "no datum for key " + key_text(start.key) + " within " +
@@ -266,12 +313,23 @@ EpisodeResult run_episode(Strategy strategy, const LearnerOptions& o, Environmen
   if (reached(env.last())) {
     res.success = true;
   } else {
-    SpsaOptions so = o.spsa;
-    so.stop_J_px = o.stop_J_px;
-    so.stop_ball = o.stop_ball;
-    const SpsaResult sr = run_spsa(env, rng, so);
-    res.success = sr.converged;
-    res.message = sr.message;
+    if (o.optimiser == LearnerOptions::Optimiser::Broyden) {
+      BroydenOptions bo = o.broyden;
+      bo.stop_J_px = o.stop_J_px;
+      bo.stop_ball = o.stop_ball;
+      const auto seed =
+          o.broyden_seeded ? jacobian_from_database(db, env.last(), o.search_window) : std::nullopt;
+      const BroydenResult br = run_broyden(env, bo, seed);
+      res.success = br.converged;
+      res.message = br.message;
+    } else {
+      SpsaOptions so = o.spsa;
+      so.stop_J_px = o.stop_J_px;
+      so.stop_ball = o.stop_ball;
+      const SpsaResult sr = run_spsa(env, rng, so);
+      res.success = sr.converged;
+      res.message = sr.message;
+    }
   }
   finish(res, start_tip);
   if (res.success && (!single_hit || o.learn_hits))

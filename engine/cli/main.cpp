@@ -33,6 +33,7 @@ int main(int argc, char** argv) {
   cli::add_check_command(app, runner);
   cli::add_move_command(app, runner);
   cli::add_reach_command(app, runner);
+  cli::add_compare_command(app, runner);
   cli::add_reference_command(app, runner);
   cli::add_pretrain_command(app, runner);
   cli::add_eval_command(app, runner);

@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <exception>
 #include <filesystem>
 #include <mutex>
@@ -426,6 +427,115 @@ EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& 
     s.regions.push_back(g);
   }
   return s;
+}
+
+const std::vector<std::string>& compare_methods() {
+  static const std::vector<std::string> names = {"spsa_paper",     "spsa",      "neighbour_spsa",
+                                                 "database_mean",  "database",  "broyden",
+                                                 "broyden_seeded", "calibrated"};
+  return names;
+}
+
+std::vector<CompareMethod> compare(const Setup& setup, const Database& db,
+                                   const CompareOptions& options) {
+  const Params& p = setup.params("eval");
+  const std::int64_t n = options.targets ? *options.targets : p.integer("targets");
+  const std::uint64_t seed =
+      options.seed ? *options.seed : static_cast<std::uint64_t>(p.integer("seed"));
+  const std::vector<std::string> names =
+      options.methods.empty() ? compare_methods() : options.methods;
+  for (const auto& name : names)
+    if (std::find(compare_methods().begin(), compare_methods().end(), name) ==
+        compare_methods().end())
+      throw ConfigError("compare: unknown method '" + name +
+                        "' (known: spsa_paper, spsa, "
+                        "neighbour_spsa, database_mean, database, broyden, broyden_seeded, "
+                        "calibrated)");
+  Database mean_db = db;  // database_mean: the paper's cell means
+  AnswerOptions mean_answers = db.answer_options();
+  mean_answers.mode = AnswerOptions::Mode::Mean;
+  mean_db.set_answer_options(mean_answers);
+
+  cv::setNumThreads(1);
+  tbb::task_arena arena(resolve_threads(setup, options.threads));
+  Progress progress("compare", n * static_cast<std::int64_t>(names.size()), options.quiet);
+  std::vector<CompareMethod> out;
+  for (const std::string& name : names) {
+    const std::string plugin_name = name == "spsa_paper" ? "spsa"
+                                    : name == "database" || name == "database_mean"
+                                        ? "database_only"
+                                    : name == "broyden_seeded" ? "broyden"
+                                                               : name;
+    const PluginInfo& plugin = setup.plugins().require(PluginKind::Learner, plugin_name, "compare");
+    Params learner = adapt_params(setup, "learner", plugin);
+    auto set = [&](const std::string& key, ParamValue v) {
+      learner.set(key, Params::Entry{std::move(v), "compare: " + name, ""});
+    };
+    if (name == "spsa_paper") set("spsa.c_mm", 30.0), set("spsa.alpha", 2.0);
+    if (name == "database") set("db_corrections", ParamValue{p.integer("max_moves") - 1});
+    if (name == "database_mean") set("db_corrections", ParamValue{std::int64_t{0}});
+    if (name == "broyden") set("broyden.init", std::string("probe"));
+    if (name == "broyden_seeded") set("broyden.init", std::string("database"));
+    const Database& use = name == "database_mean" ? mean_db : db;
+
+    SessionPool pool(setup, {}, {&plugin, learner});
+    std::vector<EpisodeRun> runs(static_cast<std::size_t>(n));
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::int64_t chunk = 20;
+    for (std::int64_t first = 0; first < n; first += chunk) {
+      run_parallel(arena, first, std::min(n, first + chunk), [&](std::int64_t i) {
+        Session& s = pool.local();
+        // eval's held-out stream: target i is the same for every method
+        Rng rng(episode_seed(seed, static_cast<std::uint64_t>(i)));
+        runs[static_cast<std::size_t>(i)] =
+            run_episode(setup, s, use, rng, drawn_target(setup, rng));
+      });
+      progress.update(static_cast<std::int64_t>(out.size()) * n + std::min(n, first + chunk));
+    }
+    CompareMethod m;
+    m.name = name;
+    m.n = n;
+    m.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::vector<double> moves, observations, first_errors, final_errors;
+    std::size_t longest = 0;
+    for (const EpisodeRun& r : runs) longest = std::max(longest, r.trace.size());
+    m.mean_J_by_move.assign(longest, 0);
+    m.reached_by_move.assign(longest, 0);
+    std::vector<int> J_count(longest, 0);
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      const EpisodeRun& r = runs[i];
+      if (r.result.success)
+        ++m.success_rate;
+      else
+        spdlog::debug("compare: {} did not reach target {}: {}", name, i, r.result.message);
+      moves.push_back(r.result.moves);
+      observations.push_back(r.result.observations);
+      if (std::isfinite(r.result.tip_error_mm)) final_errors.push_back(r.result.tip_error_mm);
+      // the tip after the first move (the trace's second step), against the placed ball
+      if (r.target && r.trace.size() > 1)
+        first_errors.push_back((r.trace[1].tip_mm - *r.target).norm());
+      double J = std::nan("");
+      for (std::size_t k = 0; k < longest; ++k) {
+        if (k < r.trace.size() && r.trace[k].complete) J = r.trace[k].J;
+        if (std::isfinite(J)) m.mean_J_by_move[k] += J, ++J_count[k];
+        if (r.result.success && static_cast<int>(k) >= r.result.moves) ++m.reached_by_move[k];
+      }
+    }
+    const double dn = static_cast<double>(std::max<std::int64_t>(1, n));
+    m.success_rate /= dn;
+    for (std::size_t k = 0; k < longest; ++k) {
+      m.mean_J_by_move[k] = J_count[k] ? m.mean_J_by_move[k] / J_count[k] : std::nan("");
+      m.reached_by_move[k] /= dn;
+    }
+    m.median_moves = percentile(moves, 0.5);
+    m.p95_moves = percentile(moves, 0.95);
+    m.median_observations = percentile(observations, 0.5);
+    m.mean_first_tip_error_mm = mean_of(first_errors);
+    m.mean_final_tip_error_mm = mean_of(final_errors);
+    out.push_back(std::move(m));
+  }
+  progress.finish();
+  return out;
 }
 
 }  // namespace calfree::engine

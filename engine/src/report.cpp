@@ -229,4 +229,44 @@ std::vector<std::string> write_track_report(const std::string& dir, const TrackS
   return files;
 }
 
+std::vector<std::string> write_compare_report(const std::string& dir,
+                                              const std::vector<CompareMethod>& methods) {
+  std::vector<std::string> files;
+  const std::string csv = join(dir, "compare.csv");
+  std::ofstream out(csv);
+  out << "method,targets,success_rate,median_moves,p95_moves,median_observations,"
+         "mean_first_tip_error_mm,mean_final_tip_error_mm,wall_s\n";
+  plot::Panel J = panel("Evaluation function J = d1 + d2 (mean over the targets)",
+                        "moves (observations after the start)", "J (px)");
+  J.log_y = true;
+  plot::Panel reached = panel("Targets reached", "moves", "share of the targets");
+  reached.yrange = std::pair{0.0, 1.0};
+  int colour = 0;
+  for (const CompareMethod& m : methods) {
+    char row[512];
+    std::snprintf(row, sizeof row, "%s,%lld,%.4f,%.1f,%.1f,%.1f,%.3f,%.3f,%.3f\n", m.name.c_str(),
+                  static_cast<long long>(m.n), m.success_rate, m.median_moves, m.p95_moves,
+                  m.median_observations, m.mean_first_tip_error_mm, m.mean_final_tip_error_mm,
+                  m.wall_s);
+    out << row;
+    plot::Series j{m.name, {}, {}, plot::Series::Style::Line, colour % 8};
+    plot::Series r{m.name, {}, {}, plot::Series::Style::Line, colour % 8};
+    ++colour;
+    for (std::size_t k = 0; k < m.mean_J_by_move.size() && k <= 150; ++k) {
+      j.x.push_back(static_cast<double>(k));
+      j.y.push_back(m.mean_J_by_move[k]);
+      r.x.push_back(static_cast<double>(k));
+      r.y.push_back(m.reached_by_move[k]);
+    }
+    J.series.push_back(std::move(j));
+    reached.series.push_back(std::move(r));
+  }
+  if (!out.flush()) throw std::runtime_error(csv + ": writing failed");
+  files.push_back(csv);
+  const std::string png = join(dir, "compare.png");
+  plot::write_png(png, {J, reached}, 1400, 560);
+  files.push_back(png);
+  return files;
+}
+
 }  // namespace calfree::engine

@@ -4,7 +4,7 @@
 namespace calfree {
 
 Environment::Environment(Robot& robot, Vision& vision, const CameraRig& rig, EpisodeLimits limits)
-    : robot_(robot), vision_(vision), grid_(rig), limits_(limits) {}
+    : robot_(robot), vision_(vision), rig_(rig), grid_(rig), limits_(limits) {}
 
 const View& Environment::observe(const std::string& action) {
   if (observations_ >= limits_.max_observations)

@@ -305,13 +305,20 @@ TEST_P(HardwareFault, EndsCleanly) {
   Twin twin(dir, twin_flags);
   ASSERT_TRUE(twin.ready()) << twin.why_not();
 
-  // recoverable faults: reach --json says whether it reached; pretrain runs one episode (over
-  // the twin an episode takes seconds), fatal ones three (the fault comes in the second)
+  // recoverable faults: reach --json says whether it reached; pretrain runs two episodes, fatal
+  // ones three (the fault comes in the second)
   std::vector<std::string> args;
   if (command == "reach" && !fault.fatal) args = {"--json"};
   if (command == "track") args = {"--duration", "2", "--json", "--no-report"};
-  if (command == "pretrain")
-    args = {"--threads", "1", "-n", fault.fatal ? "3" : "1", "--json", "--no-report"};
+  // (recoverable faults: two episodes refined by Broyden's method, some 15 moves each where
+  // SPSA takes about 100: over the twin a cold SPSA episode took up to a minute and under load
+  // sometimes did not converge, so nothing was learnt; fatal ones keep SPSA, whose first
+  // episode ends before the 150th move)
+  if (command == "pretrain" && fault.fatal)
+    args = {"--threads", "1", "-n", "3", "--json", "--no-report"};
+  if (command == "pretrain" && !fault.fatal)
+    args = {"--threads", "1",           "-n",    "2",
+            "--json",    "--no-report", "--set", "learner.optimiser=broyden"};
   const double timeout = fault.fatal             ? kFaultTimeout
                          : command == "pretrain" ? kPretrainTimeout
                          : command == "track"    ? kTrackTimeout
@@ -344,10 +351,10 @@ TEST_P(HardwareFault, EndsCleanly) {
       EXPECT_EQ(j["cycles"], 200);
     }
     if (command == "pretrain") {
-      EXPECT_EQ(j["episodes"], 1);
+      EXPECT_EQ(j["episodes"], 2);
       EXPECT_EQ(j["failed"], 0);
       EXPECT_GT(j["cells"].get<int>(), 0);
-      EXPECT_EQ(db_stats(dir, db)["meta"]["episodes_done"], "1");
+      EXPECT_EQ(db_stats(dir, db)["meta"]["episodes_done"], "2");
     }
     // track streams goals: it waits for few replies
     if (fault.logged && command != "track") {

@@ -12,6 +12,7 @@
 #include <csignal>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <thread>
 
@@ -144,6 +145,46 @@ TEST(Eval, ReportsRatesOnHeldOutTargets) {
   EXPECT_NEAR(sum, 1.0, 1e-9);
   EXPECT_GT(j["hit_rate"].get<double>(), 0.5);
   EXPECT_EQ(j["regions"].size(), 8u);
+}
+
+// calfree compare (issue 17): every method on the same held-out targets, the database unchanged;
+// the JSON the issue names, the figure, and the peers' standing (the paper's gains reach
+// nothing in px and mm; Broyden and the calibrated oracle reach; the database in one move).
+TEST(Compare, EveryMethodOnTheSameTargetsWithTheDatabaseUnchanged) {
+  const auto cfg = config("compare.yaml", "mock");
+  const auto p = db("compare.db");
+  ASSERT_EQ(run(kBin + " pretrain -c " + cfg + " -n 1500 --no-report --db " + p).status, 0);
+  const std::string before = calfree::test::read_text(p);
+  const auto out = (kDir / "compare_report").string();
+  std::filesystem::remove_all(out);
+  const auto r = run(kBin + " compare -c " + cfg + " --json -n 30 --db " + p + " --report " + out);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  std::map<std::string, nlohmann::json> m;
+  for (const auto& method : j["methods"]) m[method["name"].get<std::string>()] = method;
+  for (const char* name : {"spsa_paper", "spsa", "neighbour_spsa", "database_mean", "database",
+                           "broyden", "broyden_seeded", "calibrated"}) {
+    ASSERT_TRUE(m.count(name)) << name;
+    for (const char* key : {"success_rate", "median_moves", "p95_moves", "median_observations",
+                            "mean_first_tip_error_mm", "mean_final_tip_error_mm", "wall_s"})
+      EXPECT_TRUE(m[name].contains(key)) << name << " " << key;
+    EXPECT_EQ(m[name]["targets"], 30);
+  }
+  EXPECT_LT(m["spsa_paper"]["success_rate"].get<double>(), 0.2);
+  EXPECT_GE(m["broyden"]["success_rate"].get<double>(), 0.9);
+  EXPECT_LE(m["broyden"]["median_moves"].get<double>(), 15);
+  EXPECT_GE(m["calibrated"]["success_rate"].get<double>(), 0.95);
+  EXPECT_LE(m["calibrated"]["median_moves"].get<double>(), 2);
+  EXPECT_EQ(m["database"]["median_moves"].get<double>(), 1);
+  EXPECT_EQ(m["database_mean"]["p95_moves"].get<double>(), 1);  // the paper's one move
+  EXPECT_TRUE(std::filesystem::exists(out + "/compare.png"));
+  EXPECT_TRUE(std::filesystem::exists(out + "/compare.csv"));
+  EXPECT_EQ(calfree::test::read_text(p), before) << "compare changed the database";
+  // a method it does not know: one line, exit 2
+  const auto bad =
+      run(kBin + " compare -c " + cfg + " -n 2 --no-report --methods spsa,nope --db " + p);
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_THAT(bad.err, HasSubstr("compare: unknown method 'nope'"));
 }
 
 // configs/paper.yaml as a reader starts from it (issue 14): its cold episodes converge with the

@@ -25,6 +25,9 @@ calfree_learning_test(strategy_test
   LINK calfree::learning calfree_spsa_impl calfree_neighbour_spsa_impl calfree_database_only_impl
        calfree_learning_test_support
   PLUGINS mock projected spsa neighbour_spsa database_only)
+calfree_learning_test(peers_test
+  LINK calfree::learning calfree_learning_test_support
+  PLUGINS mock projected broyden calibrated)
 calfree_learning_test(pa10_integration_test
   LINK calfree_learning_test_support
   PLUGINS bullet_pa10 rendered spsa neighbour_spsa database_only)

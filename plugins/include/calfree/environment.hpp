@@ -74,10 +74,17 @@ class Environment {
   // Simulation only, for reports (learners must not use it): distance tip marker to target
   // surface centre, mm. nullopt on hardware.
   std::optional<double> true_error_mm();
+  // Simulation only, for the `calibrated` oracle of `calfree compare`, which stands for a system
+  // with calibrated cameras (the learners of this framework must not use them): the true camera
+  // models and the simulated scene (its mount pose: the hand-eye transform and the arm's
+  // kinematics). nullptr on hardware.
+  const CameraRig& true_rig() const { return rig_; }
+  SimScene* true_scene() { return robot_.scene(); }
 
  private:
   Robot& robot_;
   Vision& vision_;
+  CameraRig rig_;
   Grid grid_;
   EpisodeLimits limits_;
   int moves_ = 0;

@@ -111,6 +111,41 @@ struct EvalSummary {
 // eval.max_moves database moves.
 EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& options);
 
+// ---- peers on the same targets (`calfree compare`, docs/peers.md) ----
+
+// The methods compare() knows, in report order: spsa_paper (spsa with the paper's c = 30 mm,
+// alpha = 2 mm^2/px), spsa (tuned), neighbour_spsa, database_mean (database_only, the cell means,
+// one move: the paper), database (database_only, the default answers with eval.max_moves - 1
+// corrections), broyden (cold), broyden_seeded (its Jacobian from the database), calibrated (the
+// oracle with the true cameras). Each runs with the config's learner keys where it has them.
+const std::vector<std::string>& compare_methods();
+
+struct CompareOptions {
+  std::optional<std::int64_t> targets;  // default: eval.targets
+  std::optional<std::uint64_t> seed;    // default: eval.seed (eval's held-out stream)
+  std::optional<int> threads;           // default: pretrain.threads
+  std::vector<std::string> methods;     // empty: all of compare_methods()
+  bool quiet = false;
+};
+
+struct CompareMethod {
+  std::string name;
+  std::int64_t n = 0;
+  double success_rate = 0;
+  double median_moves = 0, p95_moves = 0, median_observations = 0;
+  double mean_first_tip_error_mm = 0;  // after the first move (simulation truth)
+  double mean_final_tip_error_mm = 0;
+  double wall_s = 0;
+  // per move k = 0, 1, ...: mean J over the targets (each episode's last J carried on after its
+  // end) and the share of targets reached within k moves
+  std::vector<double> mean_J_by_move, reached_by_move;
+};
+
+// Every method on the same held-out targets from home, the database unchanged (no method's
+// samples are merged). Simulation only (the targets are placed).
+std::vector<CompareMethod> compare(const Setup& setup, const Database& db,
+                                   const CompareOptions& options);
+
 // ---- tracking ----
 
 struct TrackOptions {

@@ -14,6 +14,11 @@
 // - database_only:  the same database moves (the first and up to db_corrections more), then
 //                   stop; no exploration, no learning. Nothing found: pattern miss, no move.
 //                   The real-time mode.
+// - broyden:        uncalibrated visual servoing (broyden.hpp) from the start position every
+//                   episode (pattern cold), its Jacobian from three probes or, with
+//                   broyden.init = database, from the database's affine model at the start
+//                   view; stores what it found like spsa. A peer for `calfree compare`.
+// neighbour_spsa with `optimiser: broyden` refines with Broyden's method instead of SPSA.
 //
 // End condition: J < stop_ball (r_A + r_B), the target ball's image radii (stop_threshold());
 // with stop_ball = 0 (the paper's settings) or no radius from the vision backend, J < stop_J.
@@ -42,12 +47,13 @@
 #include <calfree/database.hpp>
 #include <calfree/environment.hpp>
 #include <calfree/learner.hpp>
+#include <calfree/learning/broyden.hpp>
 #include <calfree/learning/spsa.hpp>
 #include <calfree/params.hpp>
 
 namespace calfree {
 
-enum class Strategy { Spsa, NeighbourSpsa, DatabaseOnly };
+enum class Strategy { Spsa, NeighbourSpsa, DatabaseOnly, Broyden };
 
 // The default end condition relative to the ball (learner.stop_ball): J < r_A + r_B. At the goal
 // the ball is about 19 px in radius in each default camera and the floor of J (the marker
@@ -62,15 +68,22 @@ struct LearnerOptions {
   bool learn_visited = true;
   bool learn_hits = false;
   SpsaOptions spsa;  // spsa.stop_J_px is stop_J_px
+  // the distance optimiser where the database did not reach: SPSA (the paper) or Broyden
+  enum class Optimiser { Spsa, Broyden } optimiser = Optimiser::Spsa;
+  BroydenOptions broyden;       // broyden.stop_J_px is stop_J_px
+  bool broyden_seeded = false;  // broyden.init = database
 };
 
 // Tuned defaults for the simulated arms (see docs in the schema): used by the schemas below.
 LearnerOptions default_learner_options();
 
 // The config keys of `learner: {plugin: <strategy>, ...}` for one strategy:
-//   stop_J (px), search_window (cells; not spsa), max_iterations, learn_visited (not
-//   database_only), learn_hits (neighbour_spsa), spsa.c_mm, spsa.alpha, spsa.decay,
-//   spsa.decay_A, spsa.max_step_mm, spsa.on_lost, spsa.max_lost (not database_only).
+//   stop_J (px), J_unit_px, stop_ball; search_window (cells; not spsa), db_corrections
+//   (neighbour_spsa, database_only); max_iterations, learn_visited, length_unit_mm (not
+//   database_only); learn_hits, optimiser (neighbour_spsa); spsa.c_mm, spsa.alpha, spsa.decay,
+//   spsa.decay_A, spsa.max_step_mm, spsa.on_lost, spsa.max_lost (spsa, neighbour_spsa);
+//   broyden.init, broyden.probe_mm, broyden.trust_mm, broyden.damping, broyden.max_lost
+//   (broyden, neighbour_spsa).
 Schema learner_schema(Strategy strategy);
 // Reads the keys of learner_schema(strategy) from validated params.
 LearnerOptions learner_options(const Params& params, Strategy strategy);

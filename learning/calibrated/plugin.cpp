@@ -1,0 +1,154 @@
+// The `calibrated` learner plugin: what a perfectly calibrated stereo system does, as the upper
+// bound in `calfree compare`. Simulation only: it reads the true camera models and the mount pose
+// (Environment::true_rig(), true_scene()), which calfree's own learners never do.
+//
+// Each move: triangulate the tip marker and the ball from their detections in A and B (the
+// midpoint of the two viewing rays' closest points), then move the tip to standoff_mm short of
+// the ball's centre on the bisector of the cameras' views of the ball: in front of it, lined up
+// with it in both images (J below the end condition). Where the marker then hides the ball from
+// a camera, the oracle backs off toward the cameras to twice the standoff. Stops when J meets the
+// end condition or after max_iterations moves. Returns no samples: it teaches the database nothing.
+//
+// Config keys: stop_J [50] px, stop_ball [1], max_iterations [10] moves, standoff_mm [15] mm.
+#include <calfree/learning/spsa.hpp>
+#include <calfree/learning/strategy.hpp>
+#include <calfree/plugin.hpp>
+#include <calfree/scene.hpp>
+
+#include <algorithm>
+#include <limits>
+#include <optional>
+
+namespace calfree {
+namespace {
+
+// The world point nearest both viewing rays of pixel px_a in camera A and px_b in camera B.
+std::optional<Vec3> triangulate(const CameraRig& rig, const Pose& mount, const Vec2& px_a,
+                                const Vec2& px_b) {
+  Vec3 origin[2], dir[2];
+  const Vec2 px[2] = {px_a, px_b};
+  for (int c = 0; c < 2; ++c) {
+    const CameraModel& cam = rig.cameras[c];
+    const Pose pose = mount * cam.mount;  // camera frame: x right, y down, z forward
+    const double f = cam.focal_px();
+    const Vec3 ray((px[c].x() - 0.5 * cam.width) / f, (px[c].y() - 0.5 * cam.height) / f, 1);
+    origin[c] = pose.translation();
+    dir[c] = (pose.linear() * ray).normalized();
+  }
+  // closest points o0 + s d0 and o1 + t d1
+  const Vec3 w = origin[0] - origin[1];
+  const double b = dir[0].dot(dir[1]), d = dir[0].dot(w), e = dir[1].dot(w);
+  const double den = 1 - b * b;
+  if (!(den > 1e-9)) return std::nullopt;  // parallel rays
+  const double s = (b * e - d) / den, t = (e - b * d) / den;
+  return 0.5 * (origin[0] + s * dir[0] + origin[1] + t * dir[1]);
+}
+
+class CalibratedOracle final : public Learner {
+ public:
+  static Schema schema() {
+    const LearnerOptions d = default_learner_options();
+    return {
+        param::number("stop_J", d.stop_J_px, "px",
+                      "fixed end condition J < stop_J (where stop_ball is 0)", 0, 1e6),
+        param::number("stop_ball", d.stop_ball, "",
+                      "end condition relative to the ball: J < stop_ball (r_A + r_B); 0: stop_J", 0,
+                      1000),
+        param::integer("max_iterations", 10, "", "moves per episode", 1, 1e6),
+        param::number("standoff_mm", 15, "mm",
+                      "how far short of the ball's centre the tip is sent, toward the cameras "
+                      "(halved after a move that did not end the episode, doubled after one "
+                      "that lost the view)",
+                      0, 1e4),
+    };
+  }
+  explicit CalibratedOracle(const Params& p)
+      : stop_J_(p.number("stop_J")),
+        stop_ball_(p.number("stop_ball")),
+        max_moves_(static_cast<int>(p.integer("max_iterations"))),
+        standoff_mm_(p.number("standoff_mm")) {}
+
+  EpisodeResult run(Environment& env, const Database&, Rng&) override {
+    SimScene* scene = env.true_scene();
+    if (!scene)
+      throw ConfigError(
+          "learner 'calibrated' needs a simulated robot: it stands for a calibrated system and "
+          "reads the true cameras, which only a simulation has");
+    EpisodeResult res;
+    res.pattern = Pattern::Cold;
+    const int moves0 = env.moves(), observations0 = env.observations();
+    const Vec3 start_tip = env.tip_mm();
+    auto finish = [&] {
+      res.moves = env.moves() - moves0;
+      res.observations = env.observations() - observations0;
+      res.deviation_mm = env.tip_mm() - start_tip;
+      res.final_J = env.last().complete ? env.last().J : std::numeric_limits<double>::quiet_NaN();
+      res.tip_error_mm = env.true_error_mm().value_or(std::numeric_limits<double>::quiet_NaN());
+      return res;
+    };
+    const View* v = &env.observe("start");
+    double standoff = standoff_mm_;
+    Vec3 last_move = Vec3::Zero();
+    Vec3 toward_ball = Vec3::UnitX();  // the cameras' mean view direction of the ball
+    for (;;) {
+      if (!v->complete) {
+        // the marker hides the ball (or the ball the marker) from a camera: back off toward the
+        // cameras, to twice the standoff (one move)
+        if (last_move.norm() < 1e-6 || env.moves() - moves0 >= max_moves_) {
+          res.message = "target not seen by " + missing_cameras(*v);
+          return finish();
+        }
+        const double further = std::max(standoff, standoff_mm_);
+        last_move = -further * toward_ball;
+        standoff = 2 * further;
+        env.move_by(last_move);
+        v = &env.observe("back off");
+        continue;
+      }
+      if (v->J < stop_threshold(*v, stop_J_, stop_ball_)) {
+        res.success = true;
+        return finish();
+      }
+      if (env.moves() - moves0 >= max_moves_) {
+        res.message =
+            "J = " + std::to_string(v->J) + " px after " + std::to_string(max_moves_) + " moves";
+        return finish();
+      }
+      const Pose mount = scene->mount_pose();
+      const auto& a = v->obs.cameras[0];
+      const auto& b = v->obs.cameras[1];
+      const auto tip = triangulate(env.true_rig(), mount, a.tip.px, b.tip.px);
+      const auto ball = triangulate(env.true_rig(), mount, a.target.px, b.target.px);
+      if (!tip || !ball) {
+        res.message = "the viewing rays are parallel; cannot triangulate";
+        return finish();
+      }
+      // the goal: standoff short of the ball on the bisector of the two cameras' views of it,
+      // where the marker lines up with the ball in both images at once (the cameras ride with
+      // the tip, so they keep their view directions)
+      Vec3 view = Vec3::Zero();
+      for (const CameraModel& cam : env.true_rig().cameras)
+        view += (*ball - (mount * cam.mount).translation()).normalized();
+      toward_ball = view.normalized();
+      const Vec3 goal = *ball - standoff * toward_ball;
+      const Vec3 move = goal - *tip;
+      env.move_by(move);
+      last_move = move;
+      standoff /= 2;
+      v = &env.observe("calibrated");
+    }
+  }
+
+ private:
+  double stop_J_, stop_ball_;
+  int max_moves_;
+  double standoff_mm_;
+};
+
+}  // namespace
+}  // namespace calfree
+
+CALFREE_REGISTER_LEARNER(calfree::CalibratedOracle, "calibrated", "1.0.0",
+                         "oracle with the true cameras (simulation only): triangulates the tip and "
+                         "the ball and moves by the difference; the bound a calibrated system "
+                         "reaches")
