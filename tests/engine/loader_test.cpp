@@ -68,7 +68,9 @@ TEST(Loader, NoEntryPoint) {
 TEST(Loader, AbiVersionMismatch) {
   PluginRegistry dut;
   EXPECT_THAT(error_of([&] { dut.load_dir(bad("abi_version")); }),
-              MatchesRegex(".*/calfree-badabi.so: ABI version 999, this calfree needs 2: rebuild "
+              MatchesRegex(".*/calfree-badabi.so: ABI version 999, this calfree needs " +
+                           std::to_string(calfree::kAbiVersion) +
+                           ": rebuild "
                            "the plugin against this SDK"));
 }
 
