@@ -37,29 +37,20 @@ void add_compare_command(CLI::App& app, Runner& runner) {
       "calfree's methods and their peers (SPSA with the paper's gains, Broyden visual servoing, "
       "a calibrated oracle) on the same held-out targets, the database unchanged");
   add_config_options(*cmd, o->config);
-  cmd->add_option("--db", o->db_path, "database file (default: database.path)");
+  add_db_option(*cmd, o->db_path);
   cmd->add_option("-n,--targets", o->targets, "held-out targets (default: eval.targets)")
       ->check(CLI::Range(std::int64_t{1}, std::int64_t{1'000'000'000}));
-  cmd->add_option("--seed", o->seed, "seed of the targets (default: eval.seed)")
-      ->check(CLI::Range(std::int64_t{0}, std::int64_t{9'000'000'000'000'000}));
-  cmd->add_option("-t,--threads", o->threads, "worker threads, 0 = every core")
-      ->check(CLI::Range(0, 4096));
+  add_seed_option(*cmd, o->seed, "seed of the targets (default: eval.seed)");
+  add_threads_option(*cmd, o->threads, "");
   cmd->add_option("--methods", o->methods,
                   "comma-separated subset of spsa_paper, spsa, neighbour_spsa, database_mean, "
                   "database, broyden, broyden_seeded, calibrated (default: all)");
   cmd->add_flag("--json", o->json, "print {methods: [{name, success_rate, median_moves, ...}]}");
-  cmd->add_option("--report", o->report,
-                  "folder for compare.png and compare.csv (default: "
-                  "report.dir)");
-  cmd->add_flag("--no-report", o->no_report, "write no figure");
+  add_report_options(*cmd, o->report, o->no_report);
   cmd->callback([&runner, o] {
     runner = [o] {
       auto setup = load_setup(o->config);
-      std::string report;
-      if (!o->no_report) {
-        report = o->report.empty() ? setup->params("report").text("dir") : o->report;
-        check_output_dir(report, o->report.empty() ? "report.dir" : "--report");
-      }
+      const std::string report = o->no_report ? "" : report_dir(*setup, o->report);
       if (o->targets > 0) o->run.targets = o->targets;
       if (o->seed >= 0) o->run.seed = static_cast<std::uint64_t>(o->seed);
       if (o->threads >= 0) o->run.threads = o->threads;

@@ -18,31 +18,6 @@ extern "C" void on_stop_signal(int) { g_stop.store(true); }
 
 nlohmann::json finite(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
 
-// The report folder, --report or else report.dir; checked before the job's first move.
-std::string report_dir(const engine::Setup& setup, const std::string& flag) {
-  const std::string dir = flag.empty() ? setup.params("report").text("dir") : flag;
-  check_output_dir(dir, flag.empty() ? "report.dir" : "--report");
-  return dir;
-}
-
-// The options the jobs share. Ranges are spelt out: CLI11's PositiveNumber names DBL_MAX in
-// its message, all 309 digits of it.
-void add_db_option(CLI::App& cmd, std::string& path) {
-  cmd.add_option("--db", path, "database file (default: database.path)");
-}
-void add_threads_option(CLI::App& cmd, int& threads, const std::string& fallback) {
-  cmd.add_option("-t,--threads", threads, "worker threads, 0 = every core" + fallback)
-      ->check(CLI::Range(0, 4096));
-}
-void add_seed_option(CLI::App& cmd, std::int64_t& seed, const std::string& what) {
-  cmd.add_option("--seed", seed, what)
-      ->check(CLI::Range(std::int64_t{0}, std::int64_t{9'000'000'000'000'000}));
-}
-void add_report_options(CLI::App& cmd, std::string& dir, bool& none) {
-  cmd.add_option("--report", dir, "folder for figures and traces (default: report.dir)");
-  cmd.add_flag("--no-report", none, "write no figures");
-}
-
 }  // namespace
 
 void add_pretrain_command(CLI::App& app, Runner& runner) {

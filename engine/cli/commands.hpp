@@ -41,6 +41,16 @@ class UsageError : public std::runtime_error {
 void check_output_dir(const std::string& path, const std::string& option);
 void check_output_file(const std::string& path, const std::string& option);
 
+// The report folder, --report or else report.dir; checked (check_output_dir) before the job's
+// first move.
+std::string report_dir(const engine::Setup& setup, const std::string& flag);
+
+// The options the jobs (pretrain, eval, track, compare) share.
+void add_db_option(CLI::App& cmd, std::string& path);
+void add_threads_option(CLI::App& cmd, int& threads, const std::string& fallback);
+void add_seed_option(CLI::App& cmd, std::int64_t& seed, const std::string& what);
+void add_report_options(CLI::App& cmd, std::string& dir, bool& none);
+
 // Prints JSON on stdout, two-space indented, with a final newline.
 void print_json(const nlohmann::json& j);
 
