@@ -31,12 +31,15 @@ using ::testing::Not;
 
 const std::string kBin = CALFREE_BIN;
 const std::string kConfigs = CALFREE_CONFIGS;
-// bounds for a loaded 2-core machine, several times what the steps take here
-constexpr double kStartupTimeout = 60;
-constexpr double kReachTimeout = 120;
-constexpr double kTrackTimeout = 150;
-constexpr double kPretrainTimeout = 200;
-constexpr double kFaultTimeout = 60;  // a fault ends a run in seconds: 4 replies of 0.5 s at most
+// bounds for a loaded 2-core machine, several times what the steps take here in an optimised
+// build (CALFREE_TEST_TIME_SCALE: 5 for Debug and sanitizer builds, tests/CMakeLists.txt)
+constexpr double kScale = CALFREE_TEST_TIME_SCALE;
+constexpr double kStartupTimeout = 60 * kScale;
+constexpr double kReachTimeout = 120 * kScale;
+constexpr double kTrackTimeout = 150 * kScale;
+constexpr double kPretrainTimeout = 200 * kScale;
+// a fault ends a run in seconds (4 replies of 0.5 s at most) after the steps before it
+constexpr double kFaultTimeout = 60 * kScale;
 
 // A fresh folder for the test that is running.
 fs::path test_dir() {

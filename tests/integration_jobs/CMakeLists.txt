@@ -9,7 +9,8 @@ target_compile_definitions(jobs_test PRIVATE
   CALFREE_CONFIGS="${PROJECT_SOURCE_DIR}/configs")
 add_dependencies(jobs_test calfree)
 calfree_warnings(jobs_test)
-gtest_discover_tests(jobs_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+math(EXPR jobs_timeout "300 * ${CALFREE_TEST_TIME_SCALE}")
+gtest_discover_tests(jobs_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${jobs_timeout})
 
 # SIGKILL at random moments: the file stays sound and holds every batch reported committed, and
 # --resume reaches the uninterrupted run's database (the SQLite C API checks the file); one
@@ -25,10 +26,6 @@ add_dependencies(crash_safety_test calfree calfree_plugin_bullet_pa10 calfree_pl
                  calfree_plugin_neighbour_spsa calfree_plugin_database_only)
 calfree_warnings(crash_safety_test)
 # 25 pretraining runs: about 25 s normally, 150 s alone under ASan's fake stacks, twice that
-# beside another test
-if(CALFREE_SANITIZE)
-  set(crash_safety_timeout 900)
-else()
-  set(crash_safety_timeout 300)
-endif()
+# beside another test (CALFREE_TEST_TIME_SCALE: tests/CMakeLists.txt)
+math(EXPR crash_safety_timeout "300 * ${CALFREE_TEST_TIME_SCALE}")
 gtest_discover_tests(crash_safety_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${crash_safety_timeout})
