@@ -20,6 +20,7 @@ target_include_directories(crash_safety_test PRIVATE ${PROJECT_SOURCE_DIR}/tests
 target_link_libraries(crash_safety_test PRIVATE GTest::gtest_main SQLite::SQLite3
                       nlohmann_json::nlohmann_json)
 target_compile_definitions(crash_safety_test PRIVATE
+  CALFREE_TEST_TIME_SCALE=${CALFREE_TEST_TIME_SCALE}
   CALFREE_BIN="$<TARGET_FILE:calfree>"
   CALFREE_CONFIGS="${PROJECT_SOURCE_DIR}/configs")
 add_dependencies(crash_safety_test calfree calfree_plugin_bullet_pa10 calfree_plugin_projected

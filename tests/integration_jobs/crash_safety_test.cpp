@@ -37,7 +37,9 @@ constexpr int kKills = 24;  // SIGKILLs in all
 // database corrections an episode is a few moves: 1200 episodes take about 3 s on 2 cores)
 constexpr int kEpisodes = 1200;
 constexpr int kBatch = 40;
-constexpr double kTimeout = 120;  // any command that takes longer than this has hung
+// any command that takes longer than this has hung (scaled for Debug and sanitizer builds:
+// tests/CMakeLists.txt)
+constexpr double kTimeout = 120 * CALFREE_TEST_TIME_SCALE;
 
 // What the file says after a kill, read through the SQLite C API (not through calfree).
 struct FileState {
