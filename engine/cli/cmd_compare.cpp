@@ -13,6 +13,8 @@
 #include <calfree/engine/report.hpp>
 #include <calfree/engine/runs.hpp>
 
+#include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <spdlog/spdlog.h>
 
 #include <cmath>
@@ -43,8 +45,8 @@ void add_compare_command(CLI::App& app, Runner& runner) {
   add_seed_option(*cmd, o->seed, "seed of the targets (default: eval.seed)");
   add_threads_option(*cmd, o->threads, "");
   cmd->add_option("--methods", o->methods,
-                  "comma-separated subset of spsa_paper, spsa, neighbour_spsa, database_mean, "
-                  "database, broyden, broyden_seeded, calibrated (default: all)");
+                  fmt::format("comma-separated subset of {} (default: all)",
+                              fmt::join(engine::compare_methods(), ", ")));
   cmd->add_flag("--json", o->json, "print {methods: [{name, success_rate, median_moves, ...}]}");
   add_report_options(*cmd, o->report, o->no_report);
   cmd->callback([&runner, o] {

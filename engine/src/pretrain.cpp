@@ -2,6 +2,7 @@
 #include <calfree/engine/runs.hpp>
 #include <calfree/engine/sections.hpp>
 
+#include <fmt/ranges.h>
 #include <spdlog/spdlog.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
@@ -448,9 +449,7 @@ std::vector<CompareMethod> compare(const Setup& setup, const Database& db,
     if (std::find(compare_methods().begin(), compare_methods().end(), name) ==
         compare_methods().end())
       throw ConfigError("compare: unknown method '" + name +
-                        "' (known: spsa_paper, spsa, "
-                        "neighbour_spsa, database_mean, database, broyden, broyden_seeded, "
-                        "calibrated)");
+                        "' (known: " + fmt::format("{}", fmt::join(compare_methods(), ", ")) + ")");
   Database mean_db = db;  // database_mean: the paper's cell means
   AnswerOptions mean_answers = db.answer_options();
   mean_answers.mode = AnswerOptions::Mode::Mean;
