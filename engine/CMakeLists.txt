@@ -16,6 +16,9 @@ add_library(calfree_engine STATIC
   src/episode.cpp
   src/progress.cpp
   src/pretrain.cpp
+  src/messages.cpp
+  src/ranks.cpp
+  src/ranks_mpi.cpp
   src/track.cpp
   src/report.cpp
   "${embedded}")
@@ -26,6 +29,11 @@ target_link_libraries(calfree_engine PUBLIC calfree::sdk calfree::database_file 
                       TBB::tbb spdlog::spdlog fmt::fmt ${OpenCV_LIBS} ${CMAKE_DL_LIBS}
                       PRIVATE calfree::plot calfree::vision calfree::learning)
 calfree_warnings(calfree_engine)
+# MPI for `calfree pretrain --mpi` where it is found (CALFREE_MPI; docs/scale-out.md)
+if(CALFREE_HAVE_MPI)
+  target_link_libraries(calfree_engine PRIVATE MPI::MPI_C)
+  set_source_files_properties(src/ranks_mpi.cpp PROPERTIES COMPILE_DEFINITIONS CALFREE_HAVE_MPI=1)
+endif()
 
 add_executable(calfree
   cli/main.cpp

@@ -29,6 +29,7 @@ void add_pretrain_command(CLI::App& app, Runner& runner) {
     bool json = false;
     std::string report;
     bool no_report = false;
+    bool mpi = false;
   };
   auto o = std::make_shared<Options>();
   auto* cmd =
@@ -44,21 +45,41 @@ void add_pretrain_command(CLI::App& app, Runner& runner) {
   cmd->add_flag("--resume", o->run.resume,
                 "finish the interrupted run recorded in the database (same seed and episodes)");
   cmd->add_flag("--json", o->json,
-                "print {episodes, cells, wall_s, episodes_per_s, hit, neighbour, cold, failed}");
+                "print {episodes, cells, wall_s, episodes_per_s, threads, ranks, hit, neighbour, cold, failed, ...}");
   add_report_options(*cmd, o->report, o->no_report);
+  cmd->add_flag("--mpi", o->mpi,
+                "share the run between the processes of an MPI launch (mpirun -np N calfree "
+                "pretrain --mpi ...): the same database as one process; docs/scale-out.md");
   cmd->callback([&runner, o] {
     runner = [o] {
-      auto setup = load_setup(o->config);
-      const std::string report = o->no_report ? "" : report_dir(*setup, o->report);
+      std::unique_ptr<engine::Ranks> ranks = o->mpi ? engine::mpi_world() : nullptr;
+      if (const int n = engine::launched_ranks(); !ranks && n > 1)
+        throw UsageError("pretrain: started by an MPI launcher as one of " + std::to_string(n) +
+                         " processes, without --mpi: each would run the whole pretraining on "
+                         "the same file; add --mpi to share the run between them");
+      const bool lead = !ranks || ranks->lead();
+      if (!lead) spdlog::set_level(spdlog::level::off);  // rank 0 alone logs
+      std::shared_ptr<const engine::Setup> setup;
+      std::string report;
+      auto prepare = [&] {
+        setup = load_setup(o->config);
+        if (!o->no_report && lead) report = report_dir(*setup, o->report);
+      };
+      if (ranks)
+        ranks->agree(prepare);
+      else
+        prepare();
       if (o->episodes > 0) o->run.episodes = o->episodes;
       if (o->threads >= 0) o->run.threads = o->threads;
       if (o->seed >= 0) o->run.seed = static_cast<std::uint64_t>(o->seed);
       o->run.quiet = false;
+      o->run.ranks = ranks.get();
       std::signal(SIGINT, on_stop_signal);
       std::signal(SIGTERM, on_stop_signal);
       const auto s = engine::pretrain(*setup, o->run, g_stop);
       std::signal(SIGINT, SIG_DFL);
       std::signal(SIGTERM, SIG_DFL);
+      if (!lead) return 0;  // rank 0 reports the run
       if (!o->no_report) {
         const std::string path = engine::database_path(*setup, o->run.db_path);
         const Database db = DatabaseFile::open_existing(path).load();
@@ -83,6 +104,9 @@ void add_pretrain_command(CLI::App& app, Runner& runner) {
                     {"wall_s", s.wall_s},
                     {"episodes_per_s", s.episodes_per_s},
                     {"threads", s.threads},
+                    {"ranks", s.ranks},
+                    {"bytes_to_rank0", s.bytes_to_lead},
+                    {"bytes_from_rank0", s.bytes_from_lead},
                     {"hit", s.hit},
                     {"neighbour", s.neighbour},
                     {"cold", s.cold},
@@ -95,10 +119,11 @@ void add_pretrain_command(CLI::App& app, Runner& runner) {
                     {"interrupted", s.interrupted}});
       } else {
         std::printf(
-            "pretrain: %lld episodes in %.1f s (%.1f/s, %d threads): %lld cells; hit %lld, "
+            "pretrain: %lld episodes in %.1f s (%.1f/s, %s%d threads): %lld cells; hit %lld, "
             "neighbour %lld, cold %lld, failed %lld; %lld converged; %lld of %lld database moves "
             "clamped%s\n",
-            static_cast<long long>(s.episodes), s.wall_s, s.episodes_per_s, s.threads,
+            static_cast<long long>(s.episodes), s.wall_s, s.episodes_per_s,
+            s.ranks > 1 ? (std::to_string(s.ranks) + " ranks x ").c_str() : "", s.threads,
             static_cast<long long>(s.cells), static_cast<long long>(s.hit),
             static_cast<long long>(s.neighbour), static_cast<long long>(s.cold),
             static_cast<long long>(s.failed), static_cast<long long>(s.converged),

@@ -28,10 +28,11 @@ struct ConfigOptions {
 void add_config_options(CLI::App& cmd, ConfigOptions& options);
 std::shared_ptr<const engine::Setup> load_setup(const ConfigOptions& options);
 
-// Bad input found while running a command (a file it cannot use, conflicting flags): exit 2.
-class UsageError : public std::runtime_error {
+// Bad input found while running a command (a file it cannot use, conflicting flags): exit 2,
+// "calfree: <what>" (engine::error_exit, as any ConfigError).
+class UsageError : public ConfigError {
  public:
-  using std::runtime_error::runtime_error;
+  explicit UsageError(const std::string& what) : ConfigError("calfree: " + what) {}
 };
 
 // Checked before a command moves a robot or writes anything, so that a path it cannot write

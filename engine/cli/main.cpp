@@ -2,6 +2,7 @@
 #include "commands.hpp"
 
 #include <calfree/engine/loader.hpp>
+#include <calfree/engine/ranks.hpp>
 #include <calfree/learning/database_file.hpp>
 
 #include <spdlog/sinks/stdout_color_sinks.h>
@@ -51,20 +52,11 @@ int main(int argc, char** argv) {
   if (!runner) return 0;
   try {
     return runner();
-  } catch (const ConfigError& e) {
-    std::fprintf(stderr, "%s\n", e.what());
-    return 2;
-  } catch (const engine::PluginError& e) {
-    std::fprintf(stderr, "%s\n", e.what());
-    return 2;
-  } catch (const DatabaseRefused& e) {
-    std::fprintf(stderr, "%s\n", e.what());
-    return 2;
-  } catch (const cli::UsageError& e) {
-    std::fprintf(stderr, "calfree: %s\n", e.what());
-    return 2;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "calfree: error: %s\n", e.what());
-    return 1;
+  } catch (const engine::RanksStopped& e) {
+    return e.code();  // another rank failed; rank 0 says why
+  } catch (...) {
+    const engine::ErrorExit e = engine::error_exit(std::current_exception());
+    std::fprintf(stderr, "%s\n", e.text.c_str());
+    return e.code;
   }
 }

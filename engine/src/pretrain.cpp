@@ -1,6 +1,9 @@
 #include <calfree/engine/progress.hpp>
 #include <calfree/engine/runs.hpp>
 #include <calfree/engine/sections.hpp>
+#include <calfree/engine/ranks.hpp>
+
+#include "messages.hpp"
 
 #include <fmt/ranges.h>
 #include <spdlog/spdlog.h>
@@ -170,24 +173,22 @@ int resolve_threads(const Setup& setup, const std::optional<int>& threads) {
 
 }  // namespace
 
-PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
-                         const std::atomic<bool>& stop) {
-  const Params& p = setup.params("pretrain");
-  const std::string path = database_path(setup, options.db_path);
-  // refused before open_database() would create the file: a refusal leaves nothing behind
-  if (options.resume && !std::filesystem::exists(path))
-    throw ConfigError(path + ": --resume: no such database file");
-  // every plugin is made (this thread's session) before the file is created or written: a
-  // plugin that fails to load or construct leaves no database and no run record behind
-  SessionPool pool(setup, pretrain_vision(setup));
-  pool.local();
-  DatabaseFile file = open_database(setup, path);
-  Database db = load_database(setup, file);
+namespace {
 
-  // the run: episodes [done, target) seeded from (seed, i); --resume takes both from the file
-  const std::int64_t done_before = meta_int(file, "episodes_done", 0);
-  std::uint64_t seed = options.seed ? *options.seed : static_cast<std::uint64_t>(p.integer("seed"));
-  std::int64_t target;
+// What every rank must know of the run before its first batch; rank 0 reads it from the file.
+struct RunPlan {
+  std::uint64_t seed = 0;
+  // the run: episodes [done_before, target), batches aligned to run_start
+  std::int64_t done_before = 0, target = 0, run_start = 0;
+};
+
+// The run the file records (--resume) or a new one, recorded in the file.
+RunPlan plan_run(const Setup& setup, const PretrainOptions& options, DatabaseFile& file) {
+  const Params& p = setup.params("pretrain");
+  const std::string& path = file.path();
+  RunPlan plan;
+  plan.done_before = meta_int(file, "episodes_done", 0);
+  plan.seed = options.seed ? *options.seed : static_cast<std::uint64_t>(p.integer("seed"));
   if (options.resume) {
     if (!file.meta("episodes_target"))
       throw ConfigError(path + ": --resume: the database records no pretraining run");
@@ -195,25 +196,92 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
     if (options.seed && *options.seed != stored_seed)
       throw ConfigError(path + ": --resume: the run used seed " + std::to_string(stored_seed) +
                         ", not " + std::to_string(*options.seed));
-    seed = stored_seed;
-    target = meta_int(file, "episodes_target", 0);
-    if (options.episodes && *options.episodes != target - meta_int(file, "run_start", 0))
+    plan.seed = stored_seed;
+    plan.target = meta_int(file, "episodes_target", 0);
+    if (options.episodes && *options.episodes != plan.target - meta_int(file, "run_start", 0))
       throw ConfigError(path + ": --resume: the run was for " +
-                        std::to_string(target - meta_int(file, "run_start", 0)) +
+                        std::to_string(plan.target - meta_int(file, "run_start", 0)) +
                         " episodes, not " + std::to_string(*options.episodes));
   } else {
     // a new run, continuing the episode numbering of whatever the file holds
-    target = done_before + (options.episodes ? *options.episodes : p.integer("episodes"));
-    file.commit_cells({}, {{"run_seed", std::to_string(seed)},
-                           {"run_start", std::to_string(done_before)},
-                           {"episodes_target", std::to_string(target)},
-                           {"episodes_done", std::to_string(done_before)}});
+    plan.target = plan.done_before + (options.episodes ? *options.episodes : p.integer("episodes"));
+    file.commit_cells({}, {{"run_seed", std::to_string(plan.seed)},
+                           {"run_start", std::to_string(plan.done_before)},
+                           {"episodes_target", std::to_string(plan.target)},
+                           {"episodes_done", std::to_string(plan.done_before)}});
   }
-  const std::int64_t run_start = meta_int(file, "run_start", 0);
-  const std::int64_t batch = p.integer("batch");
+  plan.run_start = meta_int(file, "run_start", 0);
+  return plan;
+}
+
+// One merged episode in the run's and its batch's counts.
+void count_episode(const EpisodeRun& r, PretrainSummary& sum, BatchStats& b, double& moves) {
+  moves += r.result.moves;
+  sum.db_moves += r.result.db_moves;
+  sum.db_moves_limited += r.result.db_moves_limited;
+  if (r.result.pattern != Pattern::Miss) {
+    auto& m = sum.pattern_moves[static_cast<std::size_t>(r.result.pattern)];
+    m.first += r.result.moves;
+    ++m.second;
+    if (r.result.success) ++sum.pattern_converged[static_cast<std::size_t>(r.result.pattern)];
+  }
+  if (r.failed) ++b.failed;
+  if (r.result.success) ++b.success;
+  switch (r.result.pattern) {
+    case Pattern::Hit:
+      ++b.hit;
+      break;
+    case Pattern::Neighbour:
+      ++b.neighbour;
+      break;
+    case Pattern::Cold:
+      ++b.cold;
+      break;
+    case Pattern::Miss:
+      ++b.miss;
+      break;
+  }
+}
+
+// A rank's episodes of a batch of n: every size-th one from its rank on, so that each rank gets
+// its share of the cheap (hit) and the dear (cold) episodes.
+std::int64_t share_of(std::int64_t n, int rank, int size) {
+  return n > rank ? (n - rank + size - 1) / size : 0;
+}
+
+}  // namespace
+
+PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
+                         const std::atomic<bool>& stop) {
+  const std::string path = database_path(setup, options.db_path);
+  std::unique_ptr<Ranks> alone;
+  Ranks& ranks = options.ranks ? *options.ranks : *(alone = single_process());
+  const bool lead = ranks.lead();
+  const int rank = ranks.rank(), n_ranks = ranks.size();
+
+  SessionPool pool(setup, pretrain_vision(setup));
+  std::optional<DatabaseFile> file;  // rank 0's alone
+  Database db(setup.rig().grid);
+  RunPlan plan;
+  ranks.agree([&] {
+    // refused before open_database() would create the file: a refusal leaves nothing behind
+    if (lead && options.resume && !std::filesystem::exists(path))
+      throw ConfigError(path + ": --resume: no such database file");
+    // every plugin is made (this thread's session) on every rank before the file is created or
+    // written: a plugin that fails to load or construct leaves no database and no run record
+    pool.local();
+  });
+  ranks.agree([&] {
+    if (!lead) return;
+    file.emplace(open_database(setup, path));
+    db = load_database(setup, *file);
+    plan = plan_run(setup, options, *file);
+  });
+  const std::int64_t batch = setup.params("pretrain").integer("batch");
 
   PretrainSummary sum;
   sum.threads = resolve_threads(setup, options.threads);
+  sum.ranks = n_ranks;
   {
     // for Fig. 11, in the learner's units where it states them (a plugin learner may not)
     const Params learner = setup.params("learner");
@@ -221,105 +289,180 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
     if (learner.has("stop_J") && (!learner.has("stop_ball") || learner.number("stop_ball") == 0))
       sum.stop_J = learner.number("stop_J");
   }
-  sum.target = target;
   cv::setNumThreads(1);  // OpenCV's own pool would fight TBB's workers
   tbb::task_arena arena(sum.threads);
-  Progress progress("pretrain", target - done_before, options.quiet);
-  std::int64_t done = done_before;
-  std::vector<std::optional<EpisodeRun>> examples(3);  // hit, neighbour, cold
-
-  while (done < target && !stop.load() && sum.fault.empty()) {
-    // batches are aligned to the start of the run, whatever the interruptions
-    const std::int64_t end = std::min(target, run_start + ((done - run_start) / batch + 1) * batch);
-    std::vector<EpisodeRun> runs(static_cast<std::size_t>(end - done));
-    const std::int64_t first = done;
-    run_parallel(arena, 0, end - first, [&](std::int64_t k) {
-      const std::uint64_t index = static_cast<std::uint64_t>(first + k);
-      Rng rng(episode_seed(seed, index));
-      Session& s = pool.local();
-      runs[static_cast<std::size_t>(k)] = run_episode(setup, s, db, rng, drawn_target(setup, rng));
-    });
-    // merge in episode order
-    std::set<Key> touched;
-    BatchStats b;
-    double moves = 0;
-    std::int64_t merged_end = end;
-    for (std::size_t k = 0; k < runs.size(); ++k) {
-      EpisodeRun& r = runs[k];
-      const std::int64_t index = first + static_cast<std::int64_t>(k);
-      if (!r.robot_fault.empty()) {
-        // a faulted robot sends nothing more: keep what came before, record where it stopped
-        sum.fault = r.robot_fault;
-        merged_end = index;
-        runs.resize(k);
-        break;
-      }
-      for (const auto& sample : r.result.samples) {
-        db.add(sample, index);
-        touched.insert(sample.key);
-      }
-      moves += r.result.moves;
-      sum.db_moves += r.result.db_moves;
-      sum.db_moves_limited += r.result.db_moves_limited;
-      if (r.result.pattern != Pattern::Miss) {
-        auto& m = sum.pattern_moves[static_cast<std::size_t>(r.result.pattern)];
-        m.first += r.result.moves;
-        ++m.second;
-        if (r.result.success) ++sum.pattern_converged[static_cast<std::size_t>(r.result.pattern)];
-      }
-      if (r.failed) ++b.failed;
-      if (r.result.success) ++b.success;
-      switch (r.result.pattern) {
-        case Pattern::Hit:
-          ++b.hit;
-          break;
-        case Pattern::Neighbour:
-          ++b.neighbour;
-          break;
-        case Pattern::Cold:
-          ++b.cold;
-          break;
-        case Pattern::Miss:
-          ++b.miss;
-          break;
-      }
-      const int slot = static_cast<int>(r.result.pattern);
-      if (slot < 3 && r.result.success) examples[static_cast<std::size_t>(slot)] = std::move(r);
+  std::int64_t done = 0;
+  bool more = false;  // rank 0's verdict: another batch
+  auto decide = [&] { more = done < plan.target && !stop.load() && sum.fault.empty(); };
+  if (lead) done = plan.done_before, decide();
+  // the run and the database as rank 0 read them, to every rank
+  if (n_ranks > 1) {
+    wire::Writer w;
+    if (lead) {
+      w.pod(plan);
+      w.pod(more);
+      const auto cells = db.sorted();
+      w.pod(static_cast<std::uint64_t>(cells.size()));
+      for (const auto& [k, c] : cells) messages::put(w, k), messages::put(w, c);
     }
-    std::vector<std::pair<Key, Cell>> cells;
-    for (const Key& k : touched) cells.emplace_back(k, *db.find(k));
-    file.commit_cells(cells, {{"episodes_done", std::to_string(merged_end)}});
-    // the batch is on disk now; --log-level debug shows it (the crash-safety test reads it):
-    // K counts batches from the run's start, E = episodes_done as stored, C = cells stored
-    spdlog::debug("committed batch {} episodes {} cells {}", (first - run_start) / batch + 1,
-                  merged_end, db.size());
-    done = merged_end;
-    b.end = done;
-    b.mean_moves = runs.empty() ? 0 : moves / static_cast<double>(runs.size());
-    b.cells = static_cast<std::int64_t>(db.size());
-    sum.hit += b.hit;
-    sum.neighbour += b.neighbour;
-    sum.cold += b.cold;
-    sum.miss += b.miss;
-    sum.failed += b.failed;
-    sum.converged += b.success;
-    sum.curve.push_back(b);
-    const double n = static_cast<double>(std::max<std::int64_t>(1, done - done_before));
-    progress.update(done - done_before,
-                    "cells " + std::to_string(db.size()) + ", hit " +
-                        std::to_string(static_cast<int>(100 * sum.hit / n)) + "% nbr " +
-                        std::to_string(static_cast<int>(100 * sum.neighbour / n)) + "% cold " +
-                        std::to_string(static_cast<int>(100 * sum.cold / n)) + "%");
+    ranks.broadcast(w.bytes());
+    if (!lead) {
+      wire::Reader in(w.bytes());
+      plan = in.pod<RunPlan>();
+      more = in.pod<bool>();
+      for (auto n = in.pod<std::uint64_t>(); n > 0; --n) {
+        const Key k = messages::get_key(in);
+        db.put(k, messages::get_cell(in));
+      }
+      db.set_answer_options(make_answer_options(setup.params("database")));
+      done = plan.done_before;
+    }
+  }
+  sum.target = plan.target;
+  Progress progress("pretrain", plan.target - plan.done_before, options.quiet || !lead);
+  // this rank's last successful episode of each pattern (hit, neighbour, cold) among the merged
+  // ones, by episode index, for the report
+  std::array<std::pair<std::int64_t, std::optional<EpisodeRun>>, 3> examples;
+
+  while (more) {
+    // batches are aligned to the start of the run, whatever the interruptions
+    const std::int64_t first = done;
+    const std::int64_t end =
+        std::min(plan.target, plan.run_start + ((first - plan.run_start) / batch + 1) * batch);
+    const std::int64_t n = end - first;
+    auto index_of = [&](int r, std::int64_t j) { return first + r + j * n_ranks; };
+    std::vector<EpisodeRun> mine(static_cast<std::size_t>(share_of(n, rank, n_ranks)));
+    ranks.agree([&] {
+      run_parallel(arena, 0, static_cast<std::int64_t>(mine.size()), [&](std::int64_t j) {
+        const auto index = static_cast<std::uint64_t>(index_of(rank, j));
+        Rng rng(episode_seed(plan.seed, index));
+        Session& s = pool.local();
+        mine[static_cast<std::size_t>(j)] =
+            run_episode(setup, s, db, rng, drawn_target(setup, rng));
+      });
+    });
+    // every episode of the batch at rank 0, in episode order (the others' without traces)
+    std::vector<const EpisodeRun*> runs(lead ? static_cast<std::size_t>(n) : 0);
+    std::vector<EpisodeRun> received;
+    if (lead)
+      for (std::size_t j = 0; j < mine.size(); ++j)
+        runs[static_cast<std::size_t>(index_of(0, static_cast<std::int64_t>(j)) - first)] = &mine[j];
+    if (n_ranks > 1) {
+      wire::Writer w;
+      for (const EpisodeRun& r : mine) messages::put(w, r, false);
+      const auto all = ranks.gather(w.bytes());
+      received.reserve(static_cast<std::size_t>(n) - mine.size());
+      for (int r = 1; r < static_cast<int>(all.size()); ++r) {
+        wire::Reader in(all[static_cast<std::size_t>(r)]);
+        for (std::int64_t j = 0; j < share_of(n, r, n_ranks); ++j) {
+          received.push_back(messages::get_run(in));
+          runs[static_cast<std::size_t>(index_of(r, j) - first)] = &received.back();
+        }
+        sum.bytes_to_lead += static_cast<std::int64_t>(all[static_cast<std::size_t>(r)].size());
+      }
+    }
+    wire::Writer next;  // what the next batch reads, from rank 0
+    ranks.agree([&] {
+      if (!lead) return;
+      // merge in episode order
+      std::set<Key> touched;
+      BatchStats b;
+      double moves = 0;
+      std::int64_t merged_end = end;
+      for (std::size_t k = 0; k < runs.size(); ++k) {
+        const EpisodeRun& r = *runs[k];
+        const std::int64_t index = first + static_cast<std::int64_t>(k);
+        if (!r.robot_fault.empty()) {
+          // a faulted robot sends nothing more: keep what came before, record where it stopped
+          sum.fault = r.robot_fault;
+          merged_end = index;
+          break;
+        }
+        for (const auto& sample : r.result.samples) {
+          db.add(sample, index);
+          touched.insert(sample.key);
+        }
+        count_episode(r, sum, b, moves);
+      }
+      std::vector<std::pair<Key, Cell>> cells;
+      for (const Key& k : touched) cells.emplace_back(k, *db.find(k));
+      file->commit_cells(cells, {{"episodes_done", std::to_string(merged_end)}});
+      // the batch is on disk now; --log-level debug shows it (the crash-safety test reads it):
+      // K counts batches from the run's start, E = episodes_done as stored, C = cells stored
+      spdlog::debug("committed batch {} episodes {} cells {}",
+                    (first - plan.run_start) / batch + 1, merged_end, db.size());
+      const std::int64_t merged = merged_end - first;
+      done = merged_end;
+      b.end = done;
+      b.mean_moves = merged > 0 ? moves / static_cast<double>(merged) : 0;
+      b.cells = static_cast<std::int64_t>(db.size());
+      sum.hit += b.hit;
+      sum.neighbour += b.neighbour;
+      sum.cold += b.cold;
+      sum.miss += b.miss;
+      sum.failed += b.failed;
+      sum.converged += b.success;
+      sum.curve.push_back(b);
+      const double e = static_cast<double>(std::max<std::int64_t>(1, done - plan.done_before));
+      progress.update(done - plan.done_before,
+                      "cells " + std::to_string(db.size()) + ", hit " +
+                          std::to_string(static_cast<int>(100 * sum.hit / e)) + "% nbr " +
+                          std::to_string(static_cast<int>(100 * sum.neighbour / e)) + "% cold " +
+                          std::to_string(static_cast<int>(100 * sum.cold / e)) + "%");
+      decide();
+      if (n_ranks == 1) return;
+      next.pod(done);
+      next.pod(more);
+      next.pod(static_cast<std::uint64_t>(cells.size()));
+      for (const auto& [k, c] : cells) messages::put(next, k), messages::put(next, c);
+    });
+    if (n_ranks > 1) {
+      ranks.broadcast(next.bytes());
+      if (!lead) {
+        wire::Reader in(next.bytes());
+        done = in.pod<std::int64_t>();
+        more = in.pod<bool>();
+        for (auto c = in.pod<std::uint64_t>(); c > 0; --c) {
+          const Key k = messages::get_key(in);
+          db.put(k, messages::get_cell(in));
+        }
+      }
+    }
+    for (std::size_t j = 0; j < mine.size(); ++j) {
+      const std::int64_t index = index_of(rank, static_cast<std::int64_t>(j));
+      const auto slot = static_cast<std::size_t>(mine[j].result.pattern);
+      if (index < done && slot < 3 && mine[j].result.success)
+        examples[slot] = {index, std::move(mine[j])};
+    }
   }
   progress.finish();
-  sum.episodes = done - done_before;
+  // the examples at rank 0: the latest of each pattern over every rank
+  if (n_ranks > 1) {
+    wire::Writer w;
+    for (const auto& [index, run] : examples) {
+      w.pod(run ? index : std::int64_t{-1});
+      if (run) messages::put(w, *run, true);
+    }
+    const auto all = ranks.gather(w.bytes());
+    for (std::size_t r = 1; r < all.size(); ++r) {
+      wire::Reader in(all[r]);
+      for (auto& [index, run] : examples) {
+        const auto theirs = in.pod<std::int64_t>();
+        if (theirs < 0) continue;
+        EpisodeRun got = messages::get_run(in);
+        if (!run || theirs > index) index = theirs, run = std::move(got);
+      }
+    }
+  }
+  sum.bytes_from_lead = ranks.bytes_from_lead();
+  sum.episodes = done - plan.done_before;
   sum.done = done;
   sum.cells = static_cast<std::int64_t>(db.size());
   sum.wall_s = progress.elapsed_s();
-  sum.episodes_per_s = sum.wall_s > 0 ? sum.episodes / sum.wall_s : 0;
-  sum.interrupted = done < target;
-  for (auto& e : examples)
-    if (e) sum.examples.push_back(std::move(*e));
+  sum.episodes_per_s = sum.wall_s > 0 ? static_cast<double>(sum.episodes) / sum.wall_s : 0;
+  sum.interrupted = done < plan.target;
+  for (auto& [index, run] : examples)
+    if (run) sum.examples.push_back(std::move(*run));
   return sum;
 }
 

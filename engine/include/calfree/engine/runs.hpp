@@ -3,6 +3,7 @@
 #pragma once
 
 #include <calfree/engine/episode.hpp>
+#include <calfree/engine/ranks.hpp>
 #include <calfree/engine/setup.hpp>
 #include <calfree/learning/database_file.hpp>
 
@@ -25,6 +26,10 @@ struct PretrainOptions {
   std::string db_path;                   // default: database.path
   bool resume = false;                   // finish the interrupted run recorded in the database
   bool quiet = false;                    // no progress output
+  // The processes sharing the run (`--mpi`: engine/ranks.hpp); null: this process alone. Every
+  // rank calls pretrain() with the same setup and options; rank 0 alone opens the file, shows
+  // progress and returns the run's figures (the others' summaries count nothing).
+  Ranks* ranks = nullptr;
 };
 
 struct BatchStats {
@@ -43,7 +48,11 @@ struct PretrainSummary {
   std::int64_t hit = 0, neighbour = 0, cold = 0, miss = 0, failed = 0;
   bool interrupted = false;
   std::string fault;  // why the run stopped early: "robot fault: ..." or "device failure: ..."
-  int threads = 1;
+  int threads = 1;  // per rank
+  int ranks = 1;
+  // Payload bytes of the run between the ranks, at rank 0: the episodes the others sent it, and
+  // what it sent each of them (the database at the start, each batch's changed cells).
+  std::int64_t bytes_to_lead = 0, bytes_from_lead = 0;
   std::vector<BatchStats> curve;
   // moves and episodes per pattern (hit, neighbour, cold), for mean moves per pattern
   std::array<std::pair<std::int64_t, std::int64_t>, 3> pattern_moves{};

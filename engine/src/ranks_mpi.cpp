@@ -1,0 +1,117 @@
+// Ranks over MPI's world communicator (Open MPI from Debian; any MPI-3 library would do). Only
+// the thread that made the object calls MPI (MPI_THREAD_FUNNELED): TBB's workers never do.
+#include <calfree/engine/ranks.hpp>
+#include <calfree/types.hpp>
+
+#ifdef CALFREE_HAVE_MPI
+#define OMPI_SKIP_MPICXX 1   // the C API only; Open MPI's C++ bindings are deprecated
+#define MPICH_SKIP_MPICXX 1  // the same for MPICH
+#include <mpi.h>
+
+#include <climits>
+#include <string>
+#endif
+
+namespace calfree::engine {
+
+#ifdef CALFREE_HAVE_MPI
+
+bool mpi_built() { return true; }
+
+namespace {
+
+// MPI counts are int: a message over 2 GiB is refused rather than cut.
+int count_of(std::size_t n) {
+  if (n > static_cast<std::size_t>(INT_MAX))
+    throw std::runtime_error("a message between the ranks of " + std::to_string(n) +
+                             " bytes is over MPI's 2 GiB per call");
+  return static_cast<int>(n);
+}
+
+void check(int status, const char* call) {
+  if (status == MPI_SUCCESS) return;
+  char text[MPI_MAX_ERROR_STRING];
+  int len = 0;
+  MPI_Error_string(status, text, &len);
+  throw std::runtime_error(std::string(call) + ": " + std::string(text, static_cast<std::size_t>(len)));
+}
+
+class MpiWorld final : public Ranks {
+ public:
+  MpiWorld() {
+    int initialised = 0;
+    MPI_Initialized(&initialised);
+    if (initialised) throw ConfigError("--mpi: MPI is already initialised in this process");
+    int provided = 0;
+    check(MPI_Init_thread(nullptr, nullptr, MPI_THREAD_FUNNELED, &provided), "MPI_Init_thread");
+    // errors come back as codes (and exceptions here) instead of aborting the job unseen
+    MPI_Comm_set_errhandler(MPI_COMM_WORLD, MPI_ERRORS_RETURN);
+    MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
+    MPI_Comm_size(MPI_COMM_WORLD, &size_);
+  }
+  ~MpiWorld() override { MPI_Finalize(); }
+  MpiWorld(const MpiWorld&) = delete;
+  MpiWorld& operator=(const MpiWorld&) = delete;
+
+  int rank() const override { return rank_; }
+  int size() const override { return size_; }
+
+  void broadcast(std::vector<char>& bytes) override {
+    auto n = static_cast<std::uint64_t>(bytes.size());
+    check(MPI_Bcast(&n, 1, MPI_UINT64_T, 0, MPI_COMM_WORLD), "MPI_Bcast");
+    bytes.resize(n);
+    check(MPI_Bcast(bytes.data(), count_of(n), MPI_BYTE, 0, MPI_COMM_WORLD), "MPI_Bcast");
+    if (lead()) bytes_from_lead_ += static_cast<std::int64_t>(n);
+  }
+
+  std::vector<std::vector<char>> gather(const std::vector<char>& bytes) override {
+    const int mine = count_of(bytes.size());
+    std::vector<int> counts(lead() ? static_cast<std::size_t>(size_) : 0);
+    check(MPI_Gather(&mine, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD),
+          "MPI_Gather");
+    std::vector<int> offsets(counts.size());
+    std::size_t total = 0;
+    for (std::size_t r = 0; r < counts.size(); ++r) {
+      offsets[r] = count_of(total);
+      total += static_cast<std::size_t>(counts[r]);
+    }
+    std::vector<char> all(total);
+    check(MPI_Gatherv(bytes.data(), mine, MPI_BYTE, all.data(), counts.data(), offsets.data(),
+                      MPI_BYTE, 0, MPI_COMM_WORLD),
+          "MPI_Gatherv");
+    std::vector<std::vector<char>> out;
+    for (std::size_t r = 0; r < counts.size(); ++r) {
+      const auto* first = all.data() + offsets[r];
+      out.emplace_back(first, first + counts[r]);
+      if (r != 0) bytes_to_lead_ += counts[r];
+    }
+    return out;
+  }
+
+  int max_over_ranks(int value) override {
+    int out = 0;
+    check(MPI_Allreduce(&value, &out, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD), "MPI_Allreduce");
+    return out;
+  }
+
+ private:
+  int rank_ = 0, size_ = 1;
+};
+
+}  // namespace
+
+std::unique_ptr<Ranks> mpi_world() { return std::make_unique<MpiWorld>(); }
+
+#else
+
+bool mpi_built() { return false; }
+
+std::unique_ptr<Ranks> mpi_world() {
+  throw ConfigError(
+      "--mpi: this calfree was built without MPI; install Open MPI (scripts/install-deps.sh "
+      "installs libopenmpi-dev and openmpi-bin) and configure the build again");
+}
+
+#endif
+
+}  // namespace calfree::engine
