@@ -45,7 +45,8 @@ void add_pretrain_command(CLI::App& app, Runner& runner) {
   cmd->add_flag("--resume", o->run.resume,
                 "finish the interrupted run recorded in the database (same seed and episodes)");
   cmd->add_flag("--json", o->json,
-                "print {episodes, cells, wall_s, episodes_per_s, threads, ranks, hit, neighbour, cold, failed, ...}");
+                "print {episodes, cells, wall_s, episodes_per_s, threads, ranks, hit, neighbour, "
+                "cold, failed, ...}");
   add_report_options(*cmd, o->report, o->no_report);
   cmd->add_flag("--mpi", o->mpi,
                 "share the run between the processes of an MPI launch (mpirun -np N calfree "

@@ -1,7 +1,7 @@
 #include <calfree/engine/progress.hpp>
+#include <calfree/engine/ranks.hpp>
 #include <calfree/engine/runs.hpp>
 #include <calfree/engine/sections.hpp>
-#include <calfree/engine/ranks.hpp>
 
 #include "messages.hpp"
 
@@ -17,9 +17,11 @@
 #include <chrono>
 #include <exception>
 #include <filesystem>
+#include <functional>
 #include <mutex>
 #include <set>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 // built with -fsanitize=thread (GCC defines the first, Clang has the second)
@@ -243,10 +245,154 @@ void count_episode(const EpisodeRun& r, PretrainSummary& sum, BatchStats& b, dou
   }
 }
 
-// A rank's episodes of a batch of n: every size-th one from its rank on, so that each rank gets
-// its share of the cheap (hit) and the dear (cold) episodes.
-std::int64_t share_of(std::int64_t n, int rank, int size) {
-  return n > rank ? (n - rank + size - 1) / size : 0;
+// What a rank says to rank 0 while a batch runs (the first byte of its message).
+enum class Say : std::uint8_t {
+  Ask = 1,     // the next share, for a rank of `threads` workers
+  Results = 2  // the episodes of a share, with their indices
+};
+
+// Runs the batch's episodes [first, first + n) on every rank and brings them to rank 0.
+// Rank 0 hands them out as the ranks ask: a rank asks for its next share while it runs the
+// current one, and the shares shrink as the batch empties (guided scheduling), so a rank that
+// drew cheap episodes takes more and the batch ends with its dearest episode, not with the
+// dearest fixed share; rank 0's own workers take one episode at a time from the same counter.
+// Which rank runs an episode changes nothing in it (seed and database are the batch's).
+// Rank 0's workers first run `lead_first` (the previous batch's commit), while the others start.
+// At rank 0 `runs` holds every episode in order (the others' without traces) and `own` marks
+// its own; every rank gets `mine`, what it ran, with the indices. An error is raised only once
+// the hand-out is complete (the shares given after it come back empty), so no rank is left
+// waiting; the caller agrees on it (Ranks::agree).
+struct BatchRuns {
+  std::vector<EpisodeRun> runs;  // rank 0
+  std::vector<char> own;         // rank 0: 1 where it ran the episode itself
+  std::vector<std::pair<std::int64_t, EpisodeRun>> mine;  // the other ranks
+};
+
+void run_batch(Ranks& ranks, tbb::task_arena& arena, std::int64_t first, std::int64_t n,
+               const std::function<EpisodeRun(std::int64_t)>& episode,
+               const std::function<void()>& lead_first, BatchRuns& out) {
+  const int threads = arena.max_concurrency(), size = ranks.size();
+  if (ranks.lead()) {
+    out.runs.assign(static_cast<std::size_t>(n), {});
+    out.own.assign(static_cast<std::size_t>(n), 0);
+    std::atomic<std::int64_t> next{0};
+    std::exception_ptr local_error, serve_error;
+    auto compute = [&] {
+      try {
+        lead_first();
+        run_parallel(arena, 0, threads, [&](std::int64_t) {
+          for (std::int64_t k = next++; k < n; k = next++) {
+            out.runs[static_cast<std::size_t>(k)] = episode(first + k);
+            out.own[static_cast<std::size_t>(k)] = 1;
+          }
+        });
+      } catch (...) {
+        local_error = std::current_exception();
+        next = n;
+      }
+    };
+    if (size == 1) {
+      compute();
+    } else {
+      std::thread workers(compute);  // this thread talks to MPI (funneled)
+      try {
+        // until every other rank has been told "no more" and has sent back all it was given
+        std::vector<int> given(static_cast<std::size_t>(size), 0);
+        std::vector<char> closed(static_cast<std::size_t>(size), 0);
+        std::vector<std::int64_t> waiting(static_cast<std::size_t>(size), 0);  // held asks
+        int open = size - 1;
+        auto answer = [&](std::size_t to, std::int64_t their_threads) {
+          const std::int64_t left = std::max<std::int64_t>(0, n - next.load());
+          const std::int64_t share = std::max(their_threads, left / (2 * size));
+          const std::int64_t k = next.fetch_add(share);
+          const std::int64_t count = k < n ? std::min(share, n - k) : 0;
+          wire::Writer reply;
+          reply.pod(k);
+          reply.pod(count);
+          ranks.send(static_cast<int>(to), reply.bytes());
+          if (count > 0)
+            ++given[to];
+          else
+            closed[to] = 1;
+        };
+        while (open > 0) {
+          const bool held = std::any_of(waiting.begin(), waiting.end(), [](auto t) { return t; });
+          auto message = ranks.receive(held ? 50 : 5000);
+          if (!message) continue;
+          const auto from = static_cast<std::size_t>(message->first);
+          wire::Reader in(message->second);
+          if (in.pod<Say>() == Say::Ask) {
+            const auto their_threads = std::max<std::int64_t>(1, in.pod<int>());
+            const bool in_hand = in.pod<bool>();
+            // near the batch's end a rank that still has a share waits for the next one until
+            // it has sent that back: a share given early would keep it busy after the others
+            if (in_hand && n - next.load() < 4 * size * their_threads)
+              waiting[from] = their_threads;
+            else
+              answer(from, their_threads);
+          } else {
+            for (auto c = in.pod<std::uint32_t>(); c > 0; --c) {
+              const auto k = in.pod<std::int64_t>();
+              if (k < 0 || k >= n)
+                throw std::runtime_error("a rank sent an episode not of its batch");
+              out.runs[static_cast<std::size_t>(k)] = messages::get_run(in);
+            }
+            --given[from];
+            if (waiting[from]) answer(from, std::exchange(waiting[from], 0));
+          }
+          if (closed[from] == 1 && given[from] == 0) closed[from] = 2, --open;
+        }
+      } catch (...) {
+        serve_error = std::current_exception();
+        next = n;
+      }
+      workers.join();
+      if (serve_error) std::rethrow_exception(serve_error);
+    }
+    if (local_error) std::rethrow_exception(local_error);
+    return;
+  }
+  auto ask = [&](bool in_hand) {
+    wire::Writer w;
+    w.pod(Say::Ask);
+    w.pod(threads);
+    w.pod(in_hand);
+    ranks.send(0, w.bytes());
+  };
+  auto answer = [&] {
+    for (;;)
+      if (auto m = ranks.receive(1000)) {
+        wire::Reader in(m->second);
+        const auto k = in.pod<std::int64_t>();
+        return std::pair{k, in.pod<std::int64_t>()};
+      }
+  };
+  std::exception_ptr error;
+  ask(false);
+  for (auto [k, count] = answer(); count > 0; std::tie(k, count) = answer()) {
+    ask(true);  // the next share while this one runs
+    std::vector<EpisodeRun> part(static_cast<std::size_t>(count));
+    if (!error) {
+      try {
+        run_parallel(arena, 0, count, [&](std::int64_t j) {
+          part[static_cast<std::size_t>(j)] = episode(first + k + j);
+        });
+      } catch (...) {
+        error = std::current_exception();  // the rest of the batch comes back empty
+      }
+    }
+    wire::Writer w;
+    w.pod(Say::Results);
+    w.pod(static_cast<std::uint32_t>(count));
+    for (std::int64_t j = 0; j < count; ++j) {
+      w.pod(k + j);
+      messages::put(w, part[static_cast<std::size_t>(j)], false);
+    }
+    ranks.send(0, w.bytes());
+    for (std::int64_t j = 0; j < count; ++j)
+      out.mine.emplace_back(first + k + j, std::move(part[static_cast<std::size_t>(j)]));
+  }
+  if (error) std::rethrow_exception(error);
 }
 
 }  // namespace
@@ -257,7 +403,7 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
   std::unique_ptr<Ranks> alone;
   Ranks& ranks = options.ranks ? *options.ranks : *(alone = single_process());
   const bool lead = ranks.lead();
-  const int rank = ranks.rank(), n_ranks = ranks.size();
+  const int n_ranks = ranks.size();
 
   SessionPool pool(setup, pretrain_vision(setup));
   std::optional<DatabaseFile> file;  // rank 0's alone
@@ -324,43 +470,39 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
   // ones, by episode index, for the report
   std::array<std::pair<std::int64_t, std::optional<EpisodeRun>>, 3> examples;
 
+  // The batch merged last, committed by rank 0's workers while the next batch starts (the other
+  // ranks take more of its episodes meanwhile), and after the last batch.
+  struct Commit {
+    std::vector<std::pair<Key, Cell>> cells;
+    std::int64_t done = 0, number = 0;
+  };
+  std::optional<Commit> pending;
+  auto commit = [&] {
+    if (!pending) return;
+    file->commit_cells(pending->cells, {{"episodes_done", std::to_string(pending->done)}});
+    // the batch is on disk now; --log-level debug shows it (the crash-safety test reads it):
+    // K counts batches from the run's start, E = episodes_done as stored, C = cells stored
+    spdlog::debug("committed batch {} episodes {} cells {}", pending->number, pending->done,
+                  db.size());
+    pending.reset();
+  };
   while (more) {
     // batches are aligned to the start of the run, whatever the interruptions
     const std::int64_t first = done;
     const std::int64_t end =
         std::min(plan.target, plan.run_start + ((first - plan.run_start) / batch + 1) * batch);
     const std::int64_t n = end - first;
-    auto index_of = [&](int r, std::int64_t j) { return first + r + j * n_ranks; };
-    std::vector<EpisodeRun> mine(static_cast<std::size_t>(share_of(n, rank, n_ranks)));
+    BatchRuns batch_runs;
     ranks.agree([&] {
-      run_parallel(arena, 0, static_cast<std::int64_t>(mine.size()), [&](std::int64_t j) {
-        const auto index = static_cast<std::uint64_t>(index_of(rank, j));
-        Rng rng(episode_seed(plan.seed, index));
-        Session& s = pool.local();
-        mine[static_cast<std::size_t>(j)] =
-            run_episode(setup, s, db, rng, drawn_target(setup, rng));
-      });
+      run_batch(
+          ranks, arena, first, n,
+          [&](std::int64_t index) {
+            Rng rng(episode_seed(plan.seed, static_cast<std::uint64_t>(index)));
+            return run_episode(setup, pool.local(), db, rng, drawn_target(setup, rng));
+          },
+          commit, batch_runs);
     });
-    // every episode of the batch at rank 0, in episode order (the others' without traces)
-    std::vector<const EpisodeRun*> runs(lead ? static_cast<std::size_t>(n) : 0);
-    std::vector<EpisodeRun> received;
-    if (lead)
-      for (std::size_t j = 0; j < mine.size(); ++j)
-        runs[static_cast<std::size_t>(index_of(0, static_cast<std::int64_t>(j)) - first)] = &mine[j];
-    if (n_ranks > 1) {
-      wire::Writer w;
-      for (const EpisodeRun& r : mine) messages::put(w, r, false);
-      const auto all = ranks.gather(w.bytes());
-      received.reserve(static_cast<std::size_t>(n) - mine.size());
-      for (int r = 1; r < static_cast<int>(all.size()); ++r) {
-        wire::Reader in(all[static_cast<std::size_t>(r)]);
-        for (std::int64_t j = 0; j < share_of(n, r, n_ranks); ++j) {
-          received.push_back(messages::get_run(in));
-          runs[static_cast<std::size_t>(index_of(r, j) - first)] = &received.back();
-        }
-        sum.bytes_to_lead += static_cast<std::int64_t>(all[static_cast<std::size_t>(r)].size());
-      }
-    }
+    const std::vector<EpisodeRun>& runs = batch_runs.runs;
     wire::Writer next;  // what the next batch reads, from rank 0
     ranks.agree([&] {
       if (!lead) return;
@@ -370,7 +512,7 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
       double moves = 0;
       std::int64_t merged_end = end;
       for (std::size_t k = 0; k < runs.size(); ++k) {
-        const EpisodeRun& r = *runs[k];
+        const EpisodeRun& r = runs[k];
         const std::int64_t index = first + static_cast<std::int64_t>(k);
         if (!r.robot_fault.empty()) {
           // a faulted robot sends nothing more: keep what came before, record where it stopped
@@ -386,11 +528,6 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
       }
       std::vector<std::pair<Key, Cell>> cells;
       for (const Key& k : touched) cells.emplace_back(k, *db.find(k));
-      file->commit_cells(cells, {{"episodes_done", std::to_string(merged_end)}});
-      // the batch is on disk now; --log-level debug shows it (the crash-safety test reads it):
-      // K counts batches from the run's start, E = episodes_done as stored, C = cells stored
-      spdlog::debug("committed batch {} episodes {} cells {}",
-                    (first - plan.run_start) / batch + 1, merged_end, db.size());
       const std::int64_t merged = merged_end - first;
       done = merged_end;
       b.end = done;
@@ -410,11 +547,13 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
                           std::to_string(static_cast<int>(100 * sum.neighbour / e)) + "% cold " +
                           std::to_string(static_cast<int>(100 * sum.cold / e)) + "%");
       decide();
-      if (n_ranks == 1) return;
-      next.pod(done);
-      next.pod(more);
-      next.pod(static_cast<std::uint64_t>(cells.size()));
-      for (const auto& [k, c] : cells) messages::put(next, k), messages::put(next, c);
+      if (n_ranks > 1) {
+        next.pod(done);
+        next.pod(more);
+        next.pod(static_cast<std::uint64_t>(cells.size()));
+        for (const auto& [k, c] : cells) messages::put(next, k), messages::put(next, c);
+      }
+      pending = Commit{std::move(cells), merged_end, (first - plan.run_start) / batch + 1};
     });
     if (n_ranks > 1) {
       ranks.broadcast(next.bytes());
@@ -428,14 +567,21 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
         }
       }
     }
-    for (std::size_t j = 0; j < mine.size(); ++j) {
-      const std::int64_t index = index_of(rank, static_cast<std::int64_t>(j));
-      const auto slot = static_cast<std::size_t>(mine[j].result.pattern);
-      if (index < done && slot < 3 && mine[j].result.success)
-        examples[slot] = {index, std::move(mine[j])};
-    }
+    // this rank's successful episodes among the merged ones
+    auto keep = [&](std::int64_t index, EpisodeRun& run) {
+      const auto slot = static_cast<std::size_t>(run.result.pattern);
+      if (index < done && slot < 3 && run.result.success) examples[slot] = {index, std::move(run)};
+    };
+    for (std::size_t k = 0; k < batch_runs.own.size(); ++k)
+      if (batch_runs.own[k]) keep(first + static_cast<std::int64_t>(k), batch_runs.runs[k]);
+    for (auto& [index, run] : batch_runs.mine) keep(index, run);
   }
+  ranks.agree([&] {
+    if (lead) commit();
+  });
   progress.finish();
+  sum.bytes_to_lead = ranks.bytes_to_lead();
+  sum.bytes_from_lead = ranks.bytes_from_lead();
   // the examples at rank 0: the latest of each pattern over every rank
   if (n_ranks > 1) {
     wire::Writer w;
@@ -454,7 +600,6 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
       }
     }
   }
-  sum.bytes_from_lead = ranks.bytes_from_lead();
   sum.episodes = done - plan.done_before;
   sum.done = done;
   sum.cells = static_cast<std::int64_t>(db.size());

@@ -76,10 +76,12 @@ class SingleProcess final : public Ranks {
   int rank() const override { return 0; }
   int size() const override { return 1; }
   void broadcast(std::vector<char>&) override {}
-  std::vector<std::vector<char>> gather(const std::vector<char>& bytes) override {
-    return {bytes};
-  }
+  std::vector<std::vector<char>> gather(const std::vector<char>& bytes) override { return {bytes}; }
   int max_over_ranks(int value) override { return value; }
+  void send(int, const std::vector<char>&) override {
+    throw std::logic_error("a single process has no other rank to send to");
+  }
+  std::optional<std::pair<int, std::vector<char>>> receive(int) override { return std::nullopt; }
 };
 
 }  // namespace

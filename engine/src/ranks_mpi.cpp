@@ -8,8 +8,11 @@
 #define MPICH_SKIP_MPICXX 1  // the same for MPICH
 #include <mpi.h>
 
+#include <algorithm>
+#include <chrono>
 #include <climits>
 #include <string>
+#include <thread>
 #endif
 
 namespace calfree::engine {
@@ -33,10 +36,13 @@ void check(int status, const char* call) {
   char text[MPI_MAX_ERROR_STRING];
   int len = 0;
   MPI_Error_string(status, text, &len);
-  throw std::runtime_error(std::string(call) + ": " + std::string(text, static_cast<std::size_t>(len)));
+  throw std::runtime_error(std::string(call) + ": " +
+                           std::string(text, static_cast<std::size_t>(len)));
 }
 
 class MpiWorld final : public Ranks {
+  static constexpr int kTag = 7;  // the point-to-point messages; collectives have their own
+
  public:
   MpiWorld() {
     int initialised = 0;
@@ -86,6 +92,36 @@ class MpiWorld final : public Ranks {
       if (r != 0) bytes_to_lead_ += counts[r];
     }
     return out;
+  }
+
+  void send(int to, const std::vector<char>& bytes) override {
+    check(MPI_Send(bytes.data(), count_of(bytes.size()), MPI_BYTE, to, kTag, MPI_COMM_WORLD),
+          "MPI_Send");
+  }
+
+  std::optional<std::pair<int, std::vector<char>>> receive(int wait_us) override {
+    // MPI's blocking receive spins on its core; this one probes, then sleeps a little
+    const auto until = std::chrono::steady_clock::now() + std::chrono::microseconds(wait_us);
+    auto nap = std::chrono::microseconds(20);  // doubling to 1 ms while nothing comes
+    for (;;) {
+      int flag = 0;
+      MPI_Status status;
+      check(MPI_Iprobe(MPI_ANY_SOURCE, kTag, MPI_COMM_WORLD, &flag, &status), "MPI_Iprobe");
+      if (flag) {
+        int n = 0;
+        MPI_Get_count(&status, MPI_BYTE, &n);
+        std::vector<char> bytes(static_cast<std::size_t>(n));
+        check(MPI_Recv(bytes.data(), n, MPI_BYTE, status.MPI_SOURCE, kTag, MPI_COMM_WORLD,
+                       MPI_STATUS_IGNORE),
+              "MPI_Recv");
+        if (lead()) bytes_to_lead_ += n;
+        return std::pair{status.MPI_SOURCE, std::move(bytes)};
+      }
+      if (std::chrono::steady_clock::now() >= until) return std::nullopt;
+      std::this_thread::sleep_for(nap);
+      nap =
+          std::min({2 * nap, std::chrono::microseconds(1000), std::chrono::microseconds(wait_us)});
+    }
   }
 
   int max_over_ranks(int value) override {

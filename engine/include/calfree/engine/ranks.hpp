@@ -8,8 +8,10 @@
 #include <exception>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace calfree::engine {
@@ -57,6 +59,12 @@ class Ranks {
   virtual std::vector<std::vector<char>> gather(const std::vector<char>& bytes) = 0;
   // Collective: the largest of every rank's value, on every rank.
   virtual int max_over_ranks(int value) = 0;
+  // Point to point, for rank 0 handing out a batch's episodes as the ranks ask for them: `bytes`
+  // to rank `to` (returns once they are sent or buffered), and the next message from any rank,
+  // or nullopt when none came within `wait_us` (it polls, so a waiting rank leaves its core to
+  // its own workers).
+  virtual void send(int to, const std::vector<char>& bytes) = 0;
+  virtual std::optional<std::pair<int, std::vector<char>>> receive(int wait_us) = 0;
 
   // Collective: runs `step` here and agrees with the other ranks on how it went, so no rank
   // waits for one that has thrown. When every rank's step returned, so does this. Otherwise

@@ -48,7 +48,7 @@ struct PretrainSummary {
   std::int64_t hit = 0, neighbour = 0, cold = 0, miss = 0, failed = 0;
   bool interrupted = false;
   std::string fault;  // why the run stopped early: "robot fault: ..." or "device failure: ..."
-  int threads = 1;  // per rank
+  int threads = 1;    // per rank
   int ranks = 1;
   // Payload bytes of the run between the ranks, at rank 0: the episodes the others sent it, and
   // what it sent each of them (the database at the start, each batch's changed cells).
