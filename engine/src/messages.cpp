@@ -127,7 +127,7 @@ EpisodeRun get_run(wire::Reader& r) {
   e.first_move = r.pod<FirstMove>();
   e.db_moves = r.pod<int>();
   e.db_moves_limited = r.pod<int>();
-  e.samples.resize(r.pod<std::uint32_t>());
+  e.samples.resize(r.count(sizeof(std::int32_t) * 4));
   for (Sample& s : e.samples) s = get_sample(r);
   e.message = r.text();
   run.failed = r.pod<bool>();
@@ -137,7 +137,7 @@ EpisodeRun get_run(wire::Reader& r) {
     r.matrix(t);
     run.target = t;
   }
-  run.trace.resize(r.pod<std::uint32_t>());
+  run.trace.resize(r.count(sizeof(int)));
   for (TraceStep& t : run.trace) t = get_step(r);
   return run;
 }

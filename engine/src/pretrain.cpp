@@ -245,6 +245,20 @@ void count_episode(const EpisodeRun& r, PretrainSummary& sum, BatchStats& b, dou
   }
 }
 
+// Cells as rank 0 sends them (a count, then key and cell each), and as the others take them in.
+void write_cells(wire::Writer& w, const std::vector<std::pair<Key, Cell>>& cells) {
+  w.pod(static_cast<std::uint64_t>(cells.size()));
+  for (const auto& [k, c] : cells) messages::put(w, k), messages::put(w, c);
+}
+
+void read_cells(wire::Reader& in, Database& db) {
+  for (auto n = in.pod<std::uint64_t>(); n > 0; --n) {
+    const Key k = messages::get_key(in);
+    db.put(k, messages::get_cell(in));
+  }
+  in.expect_end();
+}
+
 // What a rank says to rank 0 while a batch runs (the first byte of its message).
 enum class Say : std::uint8_t {
   Ask = 1,     // the next share, for a rank of `threads` workers
@@ -331,19 +345,26 @@ void run_batch(Ranks& ranks, tbb::task_arena& arena, std::int64_t first, std::in
             else
               answer(from, their_threads);
           } else {
-            for (auto c = in.pod<std::uint32_t>(); c > 0; --c) {
-              const auto k = in.pod<std::int64_t>();
-              if (k < 0 || k >= n)
-                throw std::runtime_error("a rank sent an episode not of its batch");
-              out.runs[static_cast<std::size_t>(k)] = messages::get_run(in);
-            }
             --given[from];
+            try {
+              for (auto c = in.pod<std::uint32_t>(); c > 0; --c) {
+                const auto k = in.pod<std::int64_t>();
+                if (k < 0 || k >= n)
+                  throw std::runtime_error("a rank sent an episode not of its batch");
+                out.runs[static_cast<std::size_t>(k)] = messages::get_run(in);
+              }
+              in.expect_end();
+            } catch (...) {
+              // the hand-out goes on to its end (no more shares), so no rank is left waiting
+              if (!serve_error) serve_error = std::current_exception();
+              next = n;
+            }
             if (waiting[from]) answer(from, std::exchange(waiting[from], 0));
           }
           if (closed[from] == 1 && given[from] == 0) closed[from] = 2, --open;
         }
       } catch (...) {
-        serve_error = std::current_exception();
+        if (!serve_error) serve_error = std::current_exception();
         next = n;
       }
       workers.join();
@@ -447,22 +468,18 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
     if (lead) {
       w.pod(plan);
       w.pod(more);
-      const auto cells = db.sorted();
-      w.pod(static_cast<std::uint64_t>(cells.size()));
-      for (const auto& [k, c] : cells) messages::put(w, k), messages::put(w, c);
+      write_cells(w, db.sorted());
     }
     ranks.broadcast(w.bytes());
-    if (!lead) {
+    ranks.agree([&] {
+      if (lead) return;
       wire::Reader in(w.bytes());
       plan = in.pod<RunPlan>();
       more = in.pod<bool>();
-      for (auto n = in.pod<std::uint64_t>(); n > 0; --n) {
-        const Key k = messages::get_key(in);
-        db.put(k, messages::get_cell(in));
-      }
+      read_cells(in, db);
       db.set_answer_options(make_answer_options(setup.params("database")));
       done = plan.done_before;
-    }
+    });
   }
   sum.target = plan.target;
   Progress progress("pretrain", plan.target - plan.done_before, options.quiet || !lead);
@@ -550,22 +567,19 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
       if (n_ranks > 1) {
         next.pod(done);
         next.pod(more);
-        next.pod(static_cast<std::uint64_t>(cells.size()));
-        for (const auto& [k, c] : cells) messages::put(next, k), messages::put(next, c);
+        write_cells(next, cells);
       }
       pending = Commit{std::move(cells), merged_end, (first - plan.run_start) / batch + 1};
     });
     if (n_ranks > 1) {
       ranks.broadcast(next.bytes());
-      if (!lead) {
+      ranks.agree([&] {
+        if (lead) return;
         wire::Reader in(next.bytes());
         done = in.pod<std::int64_t>();
         more = in.pod<bool>();
-        for (auto c = in.pod<std::uint64_t>(); c > 0; --c) {
-          const Key k = messages::get_key(in);
-          db.put(k, messages::get_cell(in));
-        }
-      }
+        read_cells(in, db);
+      });
     }
     // this rank's successful episodes among the merged ones
     auto keep = [&](std::int64_t index, EpisodeRun& run) {

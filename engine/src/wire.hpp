@@ -57,7 +57,20 @@ class Reader {
     const char* p = take(n);
     return std::string(p, n);
   }
-  bool done() const { return at_ == bytes_.size(); }
+  // A count of items of at least `item_bytes` each that the rest of the message can hold.
+  std::size_t count(std::size_t item_bytes) {
+    const auto n = pod<std::uint32_t>();
+    if (n > (bytes_.size() - at_) / item_bytes)
+      throw std::runtime_error("a message between the ranks counts " + std::to_string(n) +
+                               " items it cannot hold");
+    return n;
+  }
+  // A message read to its end has no bytes left: more means the two sides disagree on its fields.
+  void expect_end() const {
+    if (at_ != bytes_.size())
+      throw std::runtime_error("a message between the ranks has " +
+                               std::to_string(bytes_.size() - at_) + " bytes more than its fields");
+  }
 
  private:
   const char* take(std::size_t n) {
