@@ -21,6 +21,7 @@ packages=(
   libcpp-httplib-dev       # MJPEG camera streams of the hardware twin
   libplplot-dev plplot-driver-cairo  # PNG figures
   libgtest-dev libgmock-dev libbenchmark-dev  # tests and benchmarks
+  libopenmpi-dev openmpi-bin  # pretraining across machines (pretrain --mpi, docs/scale-out.md)
 )
 fuzz_packages=(
   clang libclang-rt-14-dev  # libFuzzer and the sanitizer runtimes (docs/fuzzing.md)

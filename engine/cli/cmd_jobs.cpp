@@ -108,6 +108,8 @@ void add_pretrain_command(CLI::App& app, Runner& runner) {
                     {"ranks", s.ranks},
                     {"bytes_to_rank0", s.bytes_to_lead},
                     {"bytes_from_rank0", s.bytes_from_lead},
+                    {"remote_episodes", s.remote_episodes},
+                    {"batches", s.batches},
                     {"hit", s.hit},
                     {"neighbour", s.neighbour},
                     {"cold", s.cold},

@@ -528,9 +528,11 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
       BatchStats b;
       double moves = 0;
       std::int64_t merged_end = end;
+      ++sum.batches;
       for (std::size_t k = 0; k < runs.size(); ++k) {
         const EpisodeRun& r = runs[k];
         const std::int64_t index = first + static_cast<std::int64_t>(k);
+        if (!batch_runs.own[k]) ++sum.remote_episodes;
         if (!r.robot_fault.empty()) {
           // a faulted robot sends nothing more: keep what came before, record where it stopped
           sum.fault = r.robot_fault;

@@ -51,7 +51,7 @@ target_compile_definitions(bad_input_doc_test PRIVATE
   CALFREE_DOCS="${PROJECT_SOURCE_DIR}/docs"
   TEST_BIN_DIR="$<TARGET_FILE_DIR:engine_test>")
 # the programs whose tests the table names (they must exist when it runs)
-add_dependencies(bad_input_doc_test engine_test jobs_test crash_safety_test hardware_test
+add_dependencies(bad_input_doc_test engine_test jobs_test crash_safety_test hardware_test mpi_test
                  learning_cli_test learning_database_file_test bullet_pa10_chain_test
                  bullet_pa10_robot_test calfree_serial_protocol_test calfree_serial_driver_test
                  calfree_twin_test vision_captured_test)

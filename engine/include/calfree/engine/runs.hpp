@@ -53,6 +53,8 @@ struct PretrainSummary {
   // Payload bytes of the run between the ranks, at rank 0: the episodes the others sent it, and
   // what it sent each of them (the database at the start, each batch's changed cells).
   std::int64_t bytes_to_lead = 0, bytes_from_lead = 0;
+  std::int64_t remote_episodes = 0;  // episodes the other ranks ran (their bytes are above)
+  std::int64_t batches = 0;          // batches merged by this call
   std::vector<BatchStats> curve;
   // moves and episodes per pattern (hit, neighbour, cold), for mean moves per pattern
   std::array<std::pair<std::int64_t, std::int64_t>, 3> pattern_moves{};
