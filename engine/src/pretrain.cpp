@@ -294,11 +294,13 @@ void run_batch(Ranks& ranks, tbb::task_arena& arena, std::int64_t first, std::in
     auto compute = [&] {
       try {
         lead_first();
-        run_parallel(arena, 0, threads, [&](std::int64_t) {
-          for (std::int64_t k = next++; k < n; k = next++) {
-            out.runs[static_cast<std::size_t>(k)] = episode(first + k);
-            out.own[static_cast<std::size_t>(k)] = 1;
-          }
+        // one task per episode, each taking the next one left: as many tasks as the scheduler
+        // can spread over the workers (a task per worker could leave one doing them all)
+        run_parallel(arena, 0, n, [&](std::int64_t) {
+          const std::int64_t k = next++;
+          if (k >= n) return;  // taken by another rank
+          out.runs[static_cast<std::size_t>(k)] = episode(first + k);
+          out.own[static_cast<std::size_t>(k)] = 1;
         });
       } catch (...) {
         local_error = std::current_exception();
