@@ -26,8 +26,10 @@ vision:
   sources:
     - http://127.0.0.1:8090/camera/0.mjpg
     - http://127.0.0.1:8090/camera/1.mjpg
-  # network cameras buffer every frame sent while nobody looked (a long move: seconds of them);
-  # drain all of them, or the observation after the move shows the arm before it
+  # each stream is read on a thread of its own (reader: thread), and an observation takes the
+  # newest frame that came after it was asked for. With reader: inline, network cameras buffer
+  # every frame sent while nobody looked (a long move: seconds of them): drain all of them, or
+  # the observation after the move shows the arm before it
   drain_max_frames: 1000
 pretrain:
   # sim.yaml pretrains through `projected`, which needs a simulated scene; on the arm every

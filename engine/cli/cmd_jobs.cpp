@@ -245,7 +245,8 @@ void add_track_command(CLI::App& app, Runner& runner) {
   cmd->add_option("-d,--duration", o->duration, "seconds of robot time (default: track.duration_s)")
       ->check(CLI::Range(0.01, 1e6));
   cmd->add_flag("--json", o->json,
-                "print {mean_error_mm, p95_error_mm, mean_J, db_hit_rate, loop_hz, cycle_ms}");
+                "print {mean_error_mm, p95_error_mm, mean_J, db_hit_rate, loop_hz, cycle_ms, camera_fps, "
+                "frame_skew_ms, ...}");
   add_report_options(*cmd, o->report, o->no_report);
   cmd->add_option("--save-frames", o->run.save_frames_dir,
                   "write both camera streams as PNG sequences into DIR (a_%06d.png, b_...); "
@@ -283,6 +284,8 @@ void add_track_command(CLI::App& app, Runner& runner) {
                     {"clamped_goals", s.clamped_goals},
                     {"loop_hz", s.loop_hz},
                     {"cycle_ms", s.cycle_ms},
+                    {"camera_fps", finite(s.camera_fps)},
+                    {"frame_skew_ms", finite(s.frame_skew_ms)},
                     {"ball_speed_mm_s", s.speed_mm_s}});
       } else {
         std::printf(

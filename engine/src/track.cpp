@@ -10,6 +10,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include <array>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -193,13 +195,26 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
   const double t0 = robot.state().time_s;
   const auto cycles = static_cast<std::int64_t>(std::ceil(duration / period));
   Progress progress("track", cycles, options.quiet);
-  std::vector<double> compute_ms, errors, Js;
+  std::vector<double> compute_ms, errors, Js, skews_ms;
+  // per camera: the first and last frame time seen, and how many different frames
+  const double none = std::numeric_limits<double>::quiet_NaN();
+  std::array<double, 2> first_frame{none, none}, last_frame{none, none};
+  std::array<std::int64_t, 2> new_frames{0, 0};
   std::int64_t hits = 0, looked = 0, garbage_cycles = 0;
   for (std::int64_t k = 0; k < cycles; ++k) {
     const double t = static_cast<double>(k) * period;
     if (scene) scene->set_target(path.at(t, period));
     const auto c0 = std::chrono::steady_clock::now();
     const Observation obs = session.vision->observe();
+    for (std::size_t c = 0; c < 2; ++c) {
+      const double f = obs.frame_time_s[c];
+      if (!std::isfinite(f) || f == last_frame[c]) continue;
+      if (!std::isfinite(first_frame[c])) first_frame[c] = f;
+      last_frame[c] = f;
+      ++new_frames[c];
+    }
+    if (std::isfinite(obs.frame_time_s[0]) && std::isfinite(obs.frame_time_s[1]))
+      skews_ms.push_back(1e3 * std::abs(obs.frame_time_s[0] - obs.frame_time_s[1]));
     if (frames) frames->write(*session.vision);
     if (video) video->write(*session.vision);
     if (view && view->active() && !view->show(*session.vision, obs)) view.reset();  // closed
@@ -274,6 +289,14 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
   const double robot_time = robot.state().time_s - t0;
   s.loop_hz = robot_time > 0 ? static_cast<double>(cycles) / robot_time : 0;
   s.cycle_ms = percentile(compute_ms, 0.5);
+  s.frame_skew_ms = percentile(skews_ms, 0.5);
+  for (std::size_t c = 0; c < 2; ++c) {
+    const double span = last_frame[c] - first_frame[c];
+    if (new_frames[c] > 1 && span > 0) {
+      const double fps = static_cast<double>(new_frames[c] - 1) / span;
+      s.camera_fps = std::isfinite(s.camera_fps) ? std::min(s.camera_fps, fps) : fps;
+    }
+  }
   double sum = 0;
   for (double e : errors) sum += e;
   s.mean_error_mm = errors.empty() ? std::nan("") : sum / static_cast<double>(errors.size());

@@ -66,8 +66,11 @@ class Twin {
  public:
   Twin(const fs::path& dir, const std::vector<std::string>& flags) : link_((dir / "arm").string()) {
     std::vector<std::string> argv = {
-        kBin,          "twin",  "--config", twin_config(dir), "--serial-link", link_, "--http",
-        "127.0.0.1:0", "--fps", "100",      "--json"};
+        kBin,  "twin",   "--config",    twin_config(dir), "--serial-link",
+        link_, "--http", "127.0.0.1:0", "--json"};
+    // 100 frames per second unless the test says
+    if (std::find(flags.begin(), flags.end(), "--fps") == flags.end())
+      argv.insert(argv.end(), {"--fps", "100"});
     argv.insert(argv.end(), flags.begin(), flags.end());
     child_ = std::make_unique<Child>(argv, dir, dir / "twin.out", dir / "twin.err");
     // ready once it has printed its JSON (the link and the cameras are up by then)
@@ -176,7 +179,7 @@ TEST(Hardware, ReachesTheTargetOverSerialAndMjpeg) {
 TEST(Hardware, TracksFromTheDatabase) {
   const auto dir = test_dir();
   const std::string db = seeded_db(dir);
-  Twin twin(dir, {});  // the ball where the twin's config puts it
+  Twin twin(dir, {"--fps", "25"});  // a real camera's rate; the ball where the config puts it
   ASSERT_TRUE(twin.ready()) << twin.why_not();
   const auto report = (dir / "report").string();
   // a warm-up shorter than the run (sim.yaml's 3 s would leave no sample for the means)
@@ -190,6 +193,16 @@ TEST(Hardware, TracksFromTheDatabase) {
   EXPECT_GT(j["db_hit_rate"].get<double>(), 0);
   EXPECT_GT(j["loop_hz"].get<double>(), 0);
   EXPECT_TRUE(std::isfinite(j["mean_J"].get<double>()));
+  // the cameras are read at their rate (the twin's 25 fps) and the loop keeps up with them,
+  // where reading camera A and then B halved it (12.5 Hz): a bound between the two, loose for a
+  // loaded machine; the two frames of a pair are from one moment (the twin renders both at once)
+  ASSERT_TRUE(j["camera_fps"].is_number()) << r.out;
+  ASSERT_TRUE(j["frame_skew_ms"].is_number()) << r.out;
+  EXPECT_LT(j["frame_skew_ms"].get<double>(), 20.0) << r.out;
+  if (kScale == 1) {
+    EXPECT_GT(j["camera_fps"].get<double>(), 18.0) << r.out;
+    EXPECT_GT(j["loop_hz"].get<double>(), 18.0) << r.out;
+  }
   EXPECT_TRUE(fs::exists(report + "/tracking.png"));
   // the database drove the arm: the tip left home (450, 0, 600) toward the ball
   std::ifstream csv(report + "/track.csv");

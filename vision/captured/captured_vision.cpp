@@ -3,9 +3,13 @@
 #include <opencv2/videoio.hpp>
 
 #include <algorithm>
+#include <atomic>
 #include <cctype>
+#include <condition_variable>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
+#include <mutex>
 #include <thread>
 
 namespace calfree {
@@ -27,6 +31,10 @@ bool valid_pattern(const std::string& p) {
   }
   return conversions == 1;
 }
+std::string lost_source_text(long frames, int attempts) {
+  return "stopped delivering frames after " + std::to_string(frames) + "; reopened " +
+         std::to_string(attempts) + " times without success";
+}
 double seconds_since(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
 }
@@ -41,7 +49,19 @@ struct CapturedVision::Source {
   bool drain = false;
   cv::VideoCapture cap;
   cv::Mat frame;
+  double frame_time_s = std::numeric_limits<double>::quiet_NaN();
   long frames = 0;  // frames delivered so far
+
+  // reader: thread (live sources): the reader's newest frame, guarded by m
+  std::thread reader;
+  std::mutex m;
+  std::condition_variable arrived;
+  cv::Mat latest;
+  double latest_time_s = 0;
+  long read = 0;      // frames the reader has read
+  long used = 0;      // of those, the one the last observation took
+  std::string error;  // why the reader gave up ("" while it runs)
+  std::atomic<bool> stop{false};
 
   bool live() const { return kind == Kind::Device || kind == Kind::Url; }
   const char* kind_name() const {
@@ -69,9 +89,14 @@ Schema CapturedVision::schema() {
       param::number("reopen_delay_s", 0.5, "s", "wait before each reopening", 0, 60),
       param::number("timeout_s", 5, "s", "longest wait to open a URL or for one frame (FFmpeg)",
                     0.01, 600),
+      param::text("reader", "thread",
+                  "thread: each live source (device, URL) is read on its own thread and an "
+                  "observation takes the newest frame of each; inline: read when observing "
+                  "(files and image sequences always are)",
+                  {"thread", "inline"}),
       param::text("drain", "auto",
-                  "drop frames the driver buffered before each observation (auto: devices and "
-                  "URLs, not files or image sequences)",
+                  "reading inline: drop frames the driver buffered before each observation "
+                  "(auto: devices and URLs, not files or image sequences)",
                   {"auto", "always", "never"}),
       param::number("drain_wait_s", 0.004, "s", "a grab slower than this delivered a new frame", 0,
                     10),
@@ -89,7 +114,8 @@ CapturedVision::CapturedVision(const Params& params, const VisionContext& contex
       timeout_s_(params.number("timeout_s")),
       drain_wait_s_(params.number("drain_wait_s")),
       drain_max_frames_(static_cast<int>(params.integer("drain_max_frames"))),
-      drain_(params.text("drain")) {
+      drain_(params.text("drain")),
+      threaded_(params.text("reader") == "thread") {
   const auto& specs = params.texts("sources");
   if (specs.size() != 2)
     params.fail("sources", "needs exactly 2 sources (camera A, camera B), got " +
@@ -123,9 +149,19 @@ CapturedVision::CapturedVision(const Params& params, const VisionContext& contex
   }
   start_ = Clock::now();
   for (auto& s : sources_) open(*s);
+  for (auto& s : sources_)
+    if (threaded_ && s->live())
+      s->reader = std::thread([this, p = s.get()] { read_continuously(*p); });
 }
 
-CapturedVision::~CapturedVision() = default;
+// A reader blocked in a read returns within a frame, or timeout_s when the source stalls.
+CapturedVision::~CapturedVision() {
+  for (auto& s : sources_) s->stop = true;
+  for (auto& s : sources_)
+    if (s->reader.joinable()) s->reader.join();
+}
+
+double CapturedVision::now_s() const { return seconds_since(start_); }
 
 void CapturedVision::fail(const Source& s, const std::string& what) const {
   throw BackendError(std::string("vision 'captured': camera ") + "AB"[s.camera] + " source '" +
@@ -179,36 +215,99 @@ bool CapturedVision::grab(Source& s) {
   }
 }
 
+bool CapturedVision::read_reopening(Source& s, cv::Mat& frame) {
+  bool ok = grab(s) && s.cap.retrieve(frame) && !frame.empty();
+  for (int attempt = 1; !ok && s.live() && attempt <= reopen_attempts_ && !s.stop; ++attempt) {
+    std::this_thread::sleep_for(std::chrono::duration<double>(reopen_delay_s_));
+    try {
+      open(s);
+    } catch (const BackendError&) {
+      continue;
+    }
+    ok = grab(s) && s.cap.retrieve(frame) && !frame.empty();
+  }
+  return ok;
+}
+
+std::string CapturedVision::bad_frame(const Source& s, const cv::Mat& frame) const {
+  const CameraModel& cam = rig_.cameras[s.camera];
+  if (frame.type() != CV_8UC3) return "delivers frames that are not 8-bit colour";
+  if (frame.cols != cam.width || frame.rows != cam.height)
+    return "delivers " + std::to_string(frame.cols) + "x" + std::to_string(frame.rows) +
+           " frames but camera " + "AB"[s.camera] + " is " + std::to_string(cam.width) + "x" +
+           std::to_string(cam.height) + " in the cameras section";
+  return "";
+}
+
+void CapturedVision::read_continuously(Source& s) {
+  std::string error;
+  try {
+    while (!s.stop && error.empty()) {
+      cv::Mat frame;  // a new buffer each time: the observation may still hold the last one
+      const auto t = Clock::now();
+      if (!read_reopening(s, frame)) {
+        if (!s.stop) error = lost_source_text(s.read, reopen_attempts_);
+        break;
+      }
+      // a frame that came back at once was buffered (sent before we asked): an observation
+      // after a move must not take it, it may show the arm before the move
+      const bool fresh = seconds_since(t) >= drain_wait_s_;
+      error = bad_frame(s, frame);
+      if (!error.empty()) break;
+      const std::lock_guard lock(s.m);
+      ++s.read;
+      if (!fresh) continue;
+      s.latest = frame;
+      s.latest_time_s = now_s();
+      s.arrived.notify_all();
+    }
+  } catch (const std::exception& e) {
+    error = e.what();  // OpenCV's own failures
+  }
+  const std::lock_guard lock(s.m);
+  s.error = error.empty() && !s.stop ? "reader stopped" : error;
+  s.arrived.notify_all();
+}
+
 Observation CapturedVision::observe() {
+  // threaded sources: from each, a fresh frame that arrived after this call began (the scene as
+  // it is now, after whatever move came before), then the newest of each
+  const double asked = now_s();
   for (auto& sp : sources_) {
     Source& s = *sp;
-    bool ok = grab(s) && s.cap.retrieve(s.frame) && !s.frame.empty();
-    if (!ok && !s.live())
-      fail(s, "no more frames after " + std::to_string(s.frames) + " (end of the recording)");
-    for (int attempt = 1; !ok && attempt <= reopen_attempts_; ++attempt) {
-      std::this_thread::sleep_for(std::chrono::duration<double>(reopen_delay_s_));
-      try {
-        open(s);
-      } catch (const BackendError&) {
-        continue;
-      }
-      ok = grab(s) && s.cap.retrieve(s.frame) && !s.frame.empty();
+    if (!s.reader.joinable()) continue;
+    std::unique_lock lock(s.m);
+    const auto deadline = Clock::now() + std::chrono::duration<double>(timeout_s_);
+    if (!s.arrived.wait_until(lock, deadline,
+                              [&] { return s.latest_time_s >= asked || !s.error.empty(); }))
+      fail(s, "no new frame within timeout_s (" + std::to_string(timeout_s_) + " s) after " +
+                  std::to_string(s.read));
+    if (!s.error.empty()) fail(s, s.error);
+  }
+  for (auto& sp : sources_) {
+    Source& s = *sp;
+    if (s.reader.joinable()) {
+      const std::lock_guard lock(s.m);
+      s.frame = s.latest;
+      s.frame_time_s = s.latest_time_s;
+      s.frames = s.read;
+      continue;
     }
-    if (!ok)
-      fail(s, "stopped delivering frames after " + std::to_string(s.frames) + "; reopened " +
-                  std::to_string(reopen_attempts_) + " times without success");
-    const CameraModel& cam = rig_.cameras[s.camera];
-    if (s.frame.type() != CV_8UC3) fail(s, "delivers frames that are not 8-bit colour");
-    if (s.frame.cols != cam.width || s.frame.rows != cam.height)
-      fail(s, "delivers " + std::to_string(s.frame.cols) + "x" + std::to_string(s.frame.rows) +
-                  " frames but camera " + "AB"[s.camera] + " is " + std::to_string(cam.width) +
-                  "x" + std::to_string(cam.height) + " in the cameras section");
+    // inline
+    if (!read_reopening(s, s.frame)) {
+      if (!s.live())
+        fail(s, "no more frames after " + std::to_string(s.frames) + " (end of the recording)");
+      fail(s, lost_source_text(s.frames, reopen_attempts_));
+    }
+    if (const std::string bad = bad_frame(s, s.frame); !bad.empty()) fail(s, bad);
+    s.frame_time_s = now_s();
     ++s.frames;
   }
   Observation obs;
-  obs.time_s = seconds_since(start_);
+  obs.time_s = now_s();
   for (int c = 0; c < 2; ++c) {
     obs.cameras[c] = detector_.detect(sources_[c]->frame, &rig_.cameras[c]);
+    obs.frame_time_s[c] = sources_[c]->frame_time_s;
     images_[c] = vision::to_image(sources_[c]->frame);
   }
   have_images_ = true;

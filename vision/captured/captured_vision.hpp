@@ -8,10 +8,18 @@
 //   - a video file, "run.avi".
 // Relative paths resolve against the folder of the config file.
 //
-// Fresh frames: live sources (devices, URLs) buffer frames; before each observation the
-// backend drains them (grabs until a grab had to wait at least drain_wait_s for the camera, at
-// most drain_max_frames) so the frame is the newest. Files and image sequences advance one
-// frame per observation, so a recording replays frame by frame.
+// Fresh frames: with `reader: thread` (the default) each live source (device, URL) is read on a
+// thread of its own as fast as the camera delivers, keeping the newest fresh frame (one whose
+// read had to wait at least drain_wait_s: not one the driver or the network had buffered) and
+// when it came. An observation waits until both cameras have a fresh frame that came after the
+// observation was asked for (at most timeout_s), so it never shows the scene before a move that
+// ended before it; then it takes the newest of each. Both cameras are waited for at once: the
+// loop runs at the cameras' frame rate, and Observation::frame_time_s says when each frame came
+// (their difference is the pair's skew).
+// With `reader: inline` an observation reads the sources itself, one after the other, first
+// draining what the driver buffered (grabs until a grab had to wait at least drain_wait_s for
+// the camera, at most drain_max_frames). Files and image sequences are read inline, one frame
+// per observation, so a recording replays frame by frame.
 //
 // Failures: a source that cannot be opened, or that delivers frames of another size than its
 // camera in the rig, gives a BackendError naming the source. A live source that stops
@@ -25,8 +33,11 @@
 //   reopen_delay_s (number, 0.5 s): wait before each reopening
 //   timeout_s (number, 5 s): longest wait to open a URL or for one frame (FFmpeg sources;
 //     V4L2 devices use the driver's own wait)
-//   drain (auto | always | never, auto): drop buffered frames; auto = devices and URLs only
-//   drain_wait_s (number, 0.004 s): a grab slower than this delivered a new frame
+//   reader (thread | inline, thread): how live sources are read, as above
+//   drain (auto | always | never, auto): drop buffered frames when reading inline; auto =
+//     devices and URLs only
+//   drain_wait_s (number, 0.004 s): a grab (or a reader's read) slower than this delivered a new
+//     frame
 //   drain_max_frames (integer, 30): most frames dropped per observation
 //   detector.* : marker thresholds and cleanup (vision/detector.hpp)
 #pragma once
@@ -34,6 +45,8 @@
 #include <calfree/params.hpp>
 #include <calfree/vision.hpp>
 #include <calfree/vision/detector.hpp>
+
+#include <opencv2/core.hpp>
 
 #include <array>
 #include <chrono>
@@ -57,7 +70,13 @@ class CapturedVision final : public Vision {
   struct Source;
   void open(Source& s);
   bool grab(Source& s);
+  // A frame of `s`, reopening a dropped live source (reopen_attempts); false when it gave up.
+  bool read_reopening(Source& s, cv::Mat& frame);
+  // What is wrong with a frame of `s` (not 8-bit colour, another size than its camera), or "".
+  std::string bad_frame(const Source& s, const cv::Mat& frame) const;
+  void read_continuously(Source& s);  // a live source's reader thread
   void fail(const Source& s, const std::string& what) const;
+  double now_s() const;
 
   CameraRig rig_;
   vision::MarkerDetector detector_;
@@ -66,6 +85,7 @@ class CapturedVision final : public Vision {
   double reopen_delay_s_, timeout_s_, drain_wait_s_;
   int drain_max_frames_;
   std::string drain_;
+  bool threaded_;
   std::chrono::steady_clock::time_point start_;
   std::array<Image, 2> images_;
   bool have_images_ = false;

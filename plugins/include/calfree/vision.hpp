@@ -12,6 +12,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 namespace calfree {
@@ -35,6 +36,10 @@ struct CameraView {
 struct Observation {
   std::array<CameraView, 2> cameras;  // A, B
   double time_s = 0;                  // robot time of the observation
+  // When camera A's and camera B's images were taken, s on the clock of time_s; NaN where the
+  // backend does not say (the simulated cameras take both at time_s).
+  std::array<double, 2> frame_time_s{std::numeric_limits<double>::quiet_NaN(),
+                                     std::numeric_limits<double>::quiet_NaN()};
   // Both markers seen in both cameras: only then are a key and J defined.
   bool complete() const {
     return cameras[0].tip.visible && cameras[0].target.visible && cameras[1].tip.visible &&

@@ -18,6 +18,7 @@
 #include "support.hpp"
 
 #include <atomic>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <optional>
@@ -193,11 +194,16 @@ TEST(Captured, RecordingsReplay) {
 
 // A minimal MJPEG-over-HTTP server, as IP cameras serve: multipart/x-mixed-replace JPEG parts.
 // On each connection it sends a burst of `burst` frames at once, then one frame every `gap_ms`,
-// and drops the connection after `drop_after` frames (0: never).
+// and drops the connection after `drop_after` frames (0: never). With `hold_ms` the burst waits
+// that long after the headers: frames that were "sent" long ago and arrive at once, late.
 class MjpegServer {
  public:
-  MjpegServer(int burst, int gap_ms, int drop_after, bool accept_again)
-      : burst_(burst), gap_ms_(gap_ms), drop_after_(drop_after), accept_again_(accept_again) {
+  MjpegServer(int burst, int gap_ms, int drop_after, bool accept_again, int hold_ms = 0)
+      : burst_(burst),
+        gap_ms_(gap_ms),
+        drop_after_(drop_after),
+        hold_ms_(hold_ms),
+        accept_again_(accept_again) {
     fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
     int one = 1;
     ::setsockopt(fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
@@ -244,20 +250,27 @@ class MjpegServer {
     const std::string head =
         "HTTP/1.0 200 OK\r\nContent-Type: multipart/x-mixed-replace; boundary=calfree\r\n\r\n";
     if (!send_all(c, head)) return;
-    for (int k = 0; !stop_; ++k) {
+    if (hold_ms_ > 0) {  // the burst, encoded now, sent at once after the hold
+      std::string burst;
+      for (int k = 0; k < burst_; ++k) burst += part(k);
+      std::this_thread::sleep_for(std::chrono::milliseconds(hold_ms_));
+      if (!send_all(c, burst)) return;
+      latest_ = burst_ - 1;
+    }
+    for (int k = hold_ms_ > 0 ? burst_ : 0; !stop_; ++k) {
       if (drop_after_ && k >= drop_after_) return;
       if (k >= burst_) std::this_thread::sleep_for(std::chrono::milliseconds(gap_ms_));
-      std::vector<uchar> jpg;
-      cv::imencode(".jpg", numbered_frame(k), jpg, {cv::IMWRITE_JPEG_QUALITY, 95});
-      const std::string part =
-          "--calfree\r\nContent-Type: image/jpeg\r\nContent-Length: " + std::to_string(jpg.size()) +
-          "\r\n\r\n";
-      if (!send_all(c, part) ||
-          !send_all(c, std::string(reinterpret_cast<char*>(jpg.data()), jpg.size())) ||
-          !send_all(c, "\r\n"))
-        return;
+      if (!send_all(c, part(k))) return;
       latest_ = k;
     }
+  }
+  // frame k as one part of the multipart stream
+  static std::string part(int k) {
+    std::vector<uchar> jpg;
+    cv::imencode(".jpg", numbered_frame(k), jpg, {cv::IMWRITE_JPEG_QUALITY, 95});
+    return "--calfree\r\nContent-Type: image/jpeg\r\nContent-Length: " +
+           std::to_string(jpg.size()) + "\r\n\r\n" +
+           std::string(reinterpret_cast<char*>(jpg.data()), jpg.size()) + "\r\n";
   }
   static bool send_all(int c, const std::string& s) {
     std::size_t off = 0;
@@ -268,7 +281,7 @@ class MjpegServer {
     }
     return true;
   }
-  int burst_, gap_ms_, drop_after_;
+  int burst_, gap_ms_, drop_after_, hold_ms_;
   bool accept_again_;
   std::atomic<int> fd_{-1};
   int port_ = 0;
@@ -277,12 +290,14 @@ class MjpegServer {
   std::thread thread_;
 };
 
-TEST(Captured, HttpStreamIsDrainedToItsNewestFrame) {
+TEST(Captured, HttpStreamReadInlineIsDrainedToItsNewestFrame) {
   test::NoSceneRobot robot;
   const CameraRig rig = test::standard_rig();
   MjpegServer a(10, 150, 0, false), b(10, 150, 0, false);
   // drain_wait_s well above a buffered grab, well below the 150 ms between new frames
-  CapturedVision dut(params({a.url(), b.url()}, {{"drain_wait_s", 0.05}}), {rig, robot});
+  CapturedVision dut(
+      params({a.url(), b.url()}, {{"reader", std::string("inline")}, {"drain_wait_s", 0.05}}),
+      {rig, robot});
   for (int i = 0; i < 2; ++i) {
     const Observation obs = dut.observe();
     ASSERT_TRUE(obs.complete());
@@ -292,8 +307,45 @@ TEST(Captured, HttpStreamIsDrainedToItsNewestFrame) {
   }
   // without draining the first buffered frame comes first
   MjpegServer c(10, 150, 0, false), d(10, 150, 0, false);
-  CapturedVision stale(params({c.url(), d.url()}, {{"drain", std::string("never")}}), {rig, robot});
+  CapturedVision stale(params({c.url(), d.url()},
+                              {{"reader", std::string("inline")}, {"drain", std::string("never")}}),
+                       {rig, robot});
   EXPECT_EQ(frame_index(stale.observe()), 0);
+}
+
+// The default reader: each stream is read on its own thread. An observation takes a frame that
+// came after it was asked for (never a buffered one, never one twice), from each camera, and
+// says when each came.
+TEST(Captured, HttpStreamsReadOnThreadsGiveTheNewestFrameOfEachWithItsTime) {
+  test::NoSceneRobot robot;
+  const CameraRig rig = test::standard_rig();
+  // the burst of 10 arrives at once 400 ms after connecting, after the first observation was
+  // asked for: old frames arriving late, which must not be taken
+  MjpegServer a(10, 150, 0, false, 400), b(10, 150, 0, false, 400);
+  // as for reading inline: drain_wait_s well above a buffered read (even on a loaded machine),
+  // well below the 150 ms between new frames
+  CapturedVision dut(params({a.url(), b.url()}, {{"drain_wait_s", 0.05}}), {rig, robot});
+  int last = -1;
+  double last_time = -1;
+  for (int i = 0; i < 4; ++i) {
+    const Observation obs = dut.observe();
+    ASSERT_TRUE(obs.complete());
+    const int got = frame_index(obs);
+    if (i == 0) {
+      EXPECT_GE(got, 10) << "not one of the burst, buffered before the observation";
+    }
+    EXPECT_GT(got, last) << "a frame is taken once";
+    EXPECT_GE(got, a.latest() - 1) << "the newest frame, or the one before it";
+    for (int c = 0; c < 2; ++c) {
+      ASSERT_TRUE(std::isfinite(obs.frame_time_s[c]));
+      EXPECT_LE(obs.frame_time_s[c], obs.time_s);
+      EXPECT_GT(obs.frame_time_s[c], last_time);
+    }
+    // each camera sends every 150 ms: the pair is at most one period apart
+    EXPECT_LT(std::abs(obs.frame_time_s[0] - obs.frame_time_s[1]), 0.16);
+    last = got;
+    last_time = std::min(obs.frame_time_s[0], obs.frame_time_s[1]);
+  }
 }
 
 TEST(Captured, DroppedStreamIsReopened) {

@@ -183,6 +183,11 @@ struct TrackSummary {
   std::int64_t clamped_goals = 0;  // database goals beyond robot.max_move_mm of the tip
   double loop_hz = 0;              // control cycles per second of robot time
   double cycle_ms = 0;  // wall-clock compute per cycle (observe, look up, command), median
+  // New camera frames the loop got per second (the slower camera), and the median time between
+  // the A and B frames of an observation, ms; NaN where the vision does not timestamp its frames
+  // (Observation::frame_time_s: the simulated cameras).
+  double camera_fps = std::numeric_limits<double>::quiet_NaN();
+  double frame_skew_ms = std::numeric_limits<double>::quiet_NaN();
   double speed_mm_s = 0;
   std::string fault;  // "robot fault: ...": the robot faulted, the loop stopped there
   std::vector<TrackSample> samples;
