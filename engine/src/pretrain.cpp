@@ -629,22 +629,40 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
   return sum;
 }
 
+namespace {
+
+// The held-out targets of eval and compare: target i is drawn from episode_seed(seed ^ kHeldOut,
+// i), a stream of its own, so the same seed number never draws pretraining's targets. Runs the
+// n episodes in chunks (so the progress line moves, `done(k)` after the first k) and returns
+// them in target order.
+std::vector<EpisodeRun> run_held_out(const Setup& setup, tbb::task_arena& arena, SessionPool& pool,
+                                     const Database& db, std::int64_t n, std::uint64_t seed,
+                                     const std::function<void(std::int64_t)>& done) {
+  constexpr std::uint64_t kHeldOut = 0x68656c646f7574ULL;  // "heldout"
+  std::vector<EpisodeRun> runs(static_cast<std::size_t>(n));
+  const std::int64_t chunk = 20;
+  for (std::int64_t first = 0; first < n; first += chunk) {
+    run_parallel(arena, first, std::min(n, first + chunk), [&](std::int64_t i) {
+      Rng rng(episode_seed(seed ^ kHeldOut, static_cast<std::uint64_t>(i)));
+      runs[static_cast<std::size_t>(i)] =
+          run_episode(setup, pool.local(), db, rng, drawn_target(setup, rng));
+    });
+    done(std::min(n, first + chunk));
+  }
+  return runs;
+}
+
+}  // namespace
+
 EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& options) {
   const Params& p = setup.params("eval");
   const std::int64_t n = options.targets ? *options.targets : p.integer("targets");
-  // a stream of its own: the same seed number never draws pretraining's targets
   const std::uint64_t seed =
-      (options.seed ? *options.seed : static_cast<std::uint64_t>(p.integer("seed"))) ^
-      0x68656c646f7574ULL;
+      options.seed ? *options.seed : static_cast<std::uint64_t>(p.integer("seed"));
   const PluginInfo* db_only = setup.plugins().find("database_only");
   if (!db_only || db_only->kind != PluginKind::Learner)
     throw ConfigError("evaluation needs the learner plugin 'database_only', which was not found");
 
-  struct Outcome {
-    Vec3 target;
-    EpisodeRun run;
-  };
-  std::vector<Outcome> out(static_cast<std::size_t>(n));
   cv::setNumThreads(1);
   tbb::task_arena arena(resolve_threads(setup, options.threads));
   // the learner's search window and end condition; eval.max_moves database moves per target
@@ -653,18 +671,8 @@ EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& 
               Params::Entry{ParamValue{p.integer("max_moves") - 1}, "eval.max_moves", ""});
   SessionPool pool(setup, {}, {db_only, learner});
   Progress progress("eval", n, options.quiet);
-  // in chunks, so the progress line moves; each target is seeded by its index alone
-  const std::int64_t chunk = 20;
-  for (std::int64_t first = 0; first < n; first += chunk) {
-    run_parallel(arena, first, std::min(n, first + chunk), [&](std::int64_t i) {
-      Session& s = pool.local();
-      Rng rng(episode_seed(seed, static_cast<std::uint64_t>(i)));
-      EpisodeRun run = run_episode(setup, s, db, rng, drawn_target(setup, rng));
-      const Vec3 target = run.target.value_or(Vec3::Zero());
-      out[static_cast<std::size_t>(i)] = Outcome{target, std::move(run)};
-    });
-    progress.update(std::min(n, first + chunk));
-  }
+  const std::vector<EpisodeRun> runs =
+      run_held_out(setup, arena, pool, db, n, seed, [&](std::int64_t k) { progress.update(k); });
   progress.finish();
 
   EvalSummary s;
@@ -677,8 +685,9 @@ EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& 
   std::vector<double> first_Js, first_errors, final_Js, final_errors;
   double sum_moves = 0;
   std::int64_t first_ok = 0, final_ok = 0, limited = 0, hits = 0, hits_ok = 0;
-  for (const auto& o : out) {
-    const EpisodeResult& r = o.run.result;
+  for (const EpisodeRun& run : runs) {
+    const EpisodeResult& r = run.result;
+    const Vec3 target = run.target.value_or(Vec3::Zero());
     const FirstMove& f = r.first_move;
     if (f.success) ++first_ok;
     if (r.pattern == Pattern::Hit) ++hits, hits_ok += f.success ? 1 : 0;
@@ -688,13 +697,13 @@ EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& 
     if (r.success) ++final_ok;
     if (std::isfinite(r.final_J)) final_Js.push_back(r.final_J);
     if (std::isfinite(r.tip_error_mm)) final_errors.push_back(r.tip_error_mm);
-    const std::string name = std::string(o.target.x() < mid.x() ? "near" : "far") + "-" +
-                             (o.target.y() < mid.y() ? "right" : "left") + "-" +
-                             (o.target.z() < mid.z() ? "low" : "high");
+    const std::string name = std::string(target.x() < mid.x() ? "near" : "far") + "-" +
+                             (target.y() < mid.y() ? "right" : "left") + "-" +
+                             (target.z() < mid.z() ? "low" : "high");
     EvalRegion& g = regions[name];
     g.name = name;
     ++g.n;
-    if (o.run.failed) ++s.failed;
+    if (run.failed) ++s.failed;
     if (r.pattern == Pattern::Hit)
       ++s.hit_rate, ++g.hit_rate;
     else if (r.pattern == Pattern::Neighbour)
@@ -784,19 +793,11 @@ std::vector<CompareMethod> compare(const Setup& setup, const Database& db,
     const Database& use = name == "database_mean" ? mean_db : db;
 
     SessionPool pool(setup, {}, {&plugin, learner});
-    std::vector<EpisodeRun> runs(static_cast<std::size_t>(n));
     const auto t0 = std::chrono::steady_clock::now();
-    const std::int64_t chunk = 20;
-    for (std::int64_t first = 0; first < n; first += chunk) {
-      run_parallel(arena, first, std::min(n, first + chunk), [&](std::int64_t i) {
-        Session& s = pool.local();
-        // eval's held-out stream: target i is the same for every method
-        Rng rng(episode_seed(seed, static_cast<std::uint64_t>(i)));
-        runs[static_cast<std::size_t>(i)] =
-            run_episode(setup, s, use, rng, drawn_target(setup, rng));
-      });
-      progress.update(static_cast<std::int64_t>(out.size()) * n + std::min(n, first + chunk));
-    }
+    // eval's held-out targets: target i is the same for every method
+    const std::int64_t before = static_cast<std::int64_t>(out.size()) * n;
+    const std::vector<EpisodeRun> runs = run_held_out(
+        setup, arena, pool, use, n, seed, [&](std::int64_t k) { progress.update(before + k); });
     CompareMethod m;
     m.name = name;
     m.n = n;

@@ -150,6 +150,27 @@ TEST(Eval, ReportsRatesOnHeldOutTargets) {
 // calfree compare (issue 17): every method on the same held-out targets, the database unchanged;
 // the JSON the issue names, the figure, and the peers' standing (the paper's gains reach
 // nothing in px and mm; Broyden and the calibrated oracle reach; the database in one move).
+// compare's "database" method is eval's run (database_only, eval.max_moves): on eval's held-out
+// targets it scores exactly what eval scores. A sparse database, so that other targets would
+// score otherwise; eval.seed equal to pretrain.seed, which must still not replay pretraining's
+// own targets (it did in compare, which took eval.seed without eval's held-out stream).
+TEST(Compare, DatabaseMethodScoresEvalsHeldOutTargets) {
+  const auto cfg = config("compare_eval.yaml", "mock");
+  const auto p = db("compare_eval.db");
+  ASSERT_EQ(run(kBin + " pretrain -c " + cfg + " -n 60 --seed 5 --no-report --db " + p).status, 0);
+  const auto e = run(kBin + " eval -c " + cfg + " --json -n 40 --seed 5 --db " + p);
+  ASSERT_EQ(e.status, 0) << e.err;
+  const auto c = run(kBin + " compare -c " + cfg +
+                     " --json -n 40 --seed 5 --methods database --db " + p + " --no-report");
+  ASSERT_EQ(c.status, 0) << c.err;
+  const double eval_success = nlohmann::json::parse(e.out)["final"]["success_rate"].get<double>();
+  const double compare_success =
+      nlohmann::json::parse(c.out)["methods"][0]["success_rate"].get<double>();
+  EXPECT_GT(eval_success, 0.05);
+  EXPECT_LT(eval_success, 0.95) << "the database is not sparse enough to tell targets apart";
+  EXPECT_DOUBLE_EQ(compare_success, eval_success);
+}
+
 TEST(Compare, EveryMethodOnTheSameTargetsWithTheDatabaseUnchanged) {
   const auto cfg = config("compare.yaml", "mock");
   const auto p = db("compare.db");
