@@ -3,6 +3,7 @@
 #include <GL/osmesa.h>
 #include <opencv2/imgproc.hpp>
 
+#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -173,6 +174,12 @@ int slices_for(double radius_px, double tolerance_px, int max_slices) {
 // up anew: 40 % of a 320 x 240 frame), so it happens only when a thread goes from one
 // renderer's buffer to another's; and a context that lives and dies with its thread is never
 // current anywhere else, so no thread can be left with a destroyed context current.
+// Set by exit(): from then on a thread that ends leaves its context to the process's end. TBB's
+// workers end during exit, after main() returned, and may run their thread-local destructors
+// while (or after) Mesa tears itself down; OSMesaMakeCurrent then crashed (a segfault at the
+// exit of one pretrain_bench run in five).
+std::atomic<bool> g_exiting{false};
+
 struct ThreadGl {
   OSMesaContext ctx = nullptr;
   const std::uint8_t* buffer = nullptr;  // what ctx is bound to
@@ -182,13 +189,16 @@ struct ThreadGl {
   // display lists of spheres and cylinders by slices, compiled on first use
   std::map<int, unsigned> spheres, cylinders;
   ~ThreadGl() {
-    if (!ctx) return;
+    if (!ctx || g_exiting.load()) return;
     OSMesaMakeCurrent(nullptr, nullptr, 0, 0, 0);
     OSMesaDestroyContext(ctx);
   }
 };
 
 ThreadGl& thread_gl() {
+  // registered after Mesa was loaded, so exit() runs it before Mesa's own teardown
+  static const bool at_exit = [] { return std::atexit([] { g_exiting = true; }) == 0; }();
+  (void)at_exit;
   thread_local ThreadGl t;
   if (!t.ctx) {
     t.ctx = OSMesaCreateContextExt(OSMESA_BGRA, 24, 0, 0, nullptr);
