@@ -20,6 +20,8 @@ add_library(calfree_engine STATIC
   src/ranks.cpp
   src/ranks_mpi.cpp
   src/track.cpp
+  src/trajectory.cpp
+  src/truth.cpp
   src/report.cpp
   "${embedded}")
 add_library(calfree::engine ALIAS calfree_engine)
@@ -27,7 +29,8 @@ target_include_directories(calfree_engine PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(calfree_engine PUBLIC calfree::sdk calfree::database_file yaml-cpp
                       TBB::tbb spdlog::spdlog fmt::fmt ${OpenCV_LIBS} ${CMAKE_DL_LIBS}
-                      PRIVATE calfree::plot calfree::vision calfree::learning)
+                      PRIVATE calfree::plot calfree::vision calfree::learning
+                              PkgConfig::CPPHTTPLIB nlohmann_json::nlohmann_json)
 calfree_warnings(calfree_engine)
 # MPI for `calfree pretrain --mpi` where it is found (CALFREE_MPI; docs/scale-out.md)
 if(CALFREE_HAVE_MPI)

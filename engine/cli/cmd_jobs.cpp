@@ -157,6 +157,7 @@ void add_eval_command(CLI::App& app, Runner& runner) {
   auto* cmd = app.add_subcommand(
       "eval", "Rate a database on held-out targets: database_only from the home pose");
   add_config_options(*cmd, o->config);
+  add_truth_option(*cmd, o->config);
   add_db_option(*cmd, o->run.db_path);
   cmd->add_option("-n,--targets", o->targets, "held-out targets (default: eval.targets)")
       ->check(CLI::Range(std::int64_t{1}, std::int64_t{1'000'000'000}));
@@ -181,30 +182,33 @@ void add_eval_command(CLI::App& app, Runner& runner) {
                              {"neighbour_rate", r.neighbour_rate},
                              {"miss_rate", r.miss_rate},
                              {"mean_tip_error_mm", finite(r.mean_tip_error_mm)}});
-        print_json({{"targets", s.n},
-                    {"hit_rate", s.hit_rate},
-                    {"neighbour_rate", s.neighbour_rate},
-                    {"miss_rate", s.miss_rate},
-                    {"mean_final_J", finite(s.mean_final_J)},
-                    {"mean_tip_error_mm", finite(s.mean_tip_error_mm)},
-                    {"p95_tip_error_mm", finite(s.p95_tip_error_mm)},
-                    {"mean_moves", s.mean_moves},
-                    {"failed", s.failed},
-                    {"first_move",
-                     {{"success_rate", s.first_move.success_rate},
-                      {"mean_J", finite(s.first_move.mean_J)},
-                      {"mean_tip_error_mm", finite(s.first_move.mean_tip_error_mm)},
-                      {"p95_tip_error_mm", finite(s.first_move.p95_tip_error_mm)},
-                      {"clamped_rate", s.first_move.clamped_rate},
-                      {"hit_success_rate", finite(s.first_move.hit_success_rate)}}},
-                    {"final",
-                     {{"success_rate", s.final.success_rate},
-                      {"mean_moves", s.final.mean_moves},
-                      {"mean_J", finite(s.final.mean_J)},
-                      {"mean_tip_error_mm", finite(s.final.mean_tip_error_mm)},
-                      {"p95_tip_error_mm", finite(s.final.p95_tip_error_mm)}}},
-                    {"regions", regions}});
+        nlohmann::json j = {{"targets", s.n},
+                            {"hit_rate", s.hit_rate},
+                            {"neighbour_rate", s.neighbour_rate},
+                            {"miss_rate", s.miss_rate},
+                            {"mean_final_J", finite(s.mean_final_J)},
+                            {"mean_tip_error_mm", finite(s.mean_tip_error_mm)},
+                            {"p95_tip_error_mm", finite(s.p95_tip_error_mm)},
+                            {"mean_moves", s.mean_moves},
+                            {"failed", s.failed},
+                            {"first_move",
+                             {{"success_rate", s.first_move.success_rate},
+                              {"mean_J", finite(s.first_move.mean_J)},
+                              {"mean_tip_error_mm", finite(s.first_move.mean_tip_error_mm)},
+                              {"p95_tip_error_mm", finite(s.first_move.p95_tip_error_mm)},
+                              {"clamped_rate", s.first_move.clamped_rate},
+                              {"hit_success_rate", finite(s.first_move.hit_success_rate)}}},
+                            {"final",
+                             {{"success_rate", s.final.success_rate},
+                              {"mean_moves", s.final.mean_moves},
+                              {"mean_J", finite(s.final.mean_J)},
+                              {"mean_tip_error_mm", finite(s.final.mean_tip_error_mm)},
+                              {"p95_tip_error_mm", finite(s.final.p95_tip_error_mm)}}},
+                            {"regions", regions}};
+        j.update(truth_fields(s.truth));
+        print_json(j);
       } else {
+        if (!truth_note(s.truth).empty()) spdlog::info("eval: {}", truth_note(s.truth));
         std::printf(
             "eval: %lld held-out targets: hit %.1f%%, neighbour %.1f%%, miss %.1f%%\n"
             "  first move: success %.1f%%, J %.1f px, tip error mean %.1f mm, p95 %.1f mm, "
@@ -241,12 +245,14 @@ void add_track_command(CLI::App& app, Runner& runner) {
   auto* cmd = app.add_subcommand(
       "track", "The paper's real-time task: the tip pursues a moving red ball from the database");
   add_config_options(*cmd, o->config);
+  add_truth_option(*cmd, o->config);
   add_db_option(*cmd, o->run.db_path);
   cmd->add_option("-d,--duration", o->duration, "seconds of robot time (default: track.duration_s)")
       ->check(CLI::Range(0.01, 1e6));
-  cmd->add_flag("--json", o->json,
-                "print {mean_error_mm, p95_error_mm, mean_J, db_hit_rate, loop_hz, cycle_ms, camera_fps, "
-                "frame_skew_ms, ...}");
+  cmd->add_flag(
+      "--json", o->json,
+      "print {mean_error_mm, p95_error_mm, mean_J, db_hit_rate, loop_hz, cycle_ms, camera_fps, "
+      "frame_skew_ms, truth, ...}");
   add_report_options(*cmd, o->report, o->no_report);
   cmd->add_option("--save-frames", o->run.save_frames_dir,
                   "write both camera streams as PNG sequences into DIR (a_%06d.png, b_...); "
@@ -276,18 +282,21 @@ void add_track_command(CLI::App& app, Runner& runner) {
       if (!o->no_report)
         for (const auto& f : engine::write_track_report(report, s)) spdlog::info("wrote {}", f);
       if (o->json) {
-        print_json({{"cycles", s.cycles},
-                    {"mean_error_mm", finite(s.mean_error_mm)},
-                    {"p95_error_mm", finite(s.p95_error_mm)},
-                    {"mean_J", finite(s.mean_J)},
-                    {"db_hit_rate", s.db_hit_rate},
-                    {"clamped_goals", s.clamped_goals},
-                    {"loop_hz", s.loop_hz},
-                    {"cycle_ms", s.cycle_ms},
-                    {"camera_fps", finite(s.camera_fps)},
-                    {"frame_skew_ms", finite(s.frame_skew_ms)},
-                    {"ball_speed_mm_s", s.speed_mm_s}});
+        nlohmann::json j = {{"cycles", s.cycles},
+                            {"mean_error_mm", finite(s.mean_error_mm)},
+                            {"p95_error_mm", finite(s.p95_error_mm)},
+                            {"mean_J", finite(s.mean_J)},
+                            {"db_hit_rate", s.db_hit_rate},
+                            {"clamped_goals", s.clamped_goals},
+                            {"loop_hz", s.loop_hz},
+                            {"cycle_ms", s.cycle_ms},
+                            {"camera_fps", finite(s.camera_fps)},
+                            {"frame_skew_ms", finite(s.frame_skew_ms)},
+                            {"ball_speed_mm_s", s.speed_mm_s}};
+        j.update(truth_fields(s.truth));
+        print_json(j);
       } else {
+        if (!truth_note(s.truth).empty()) spdlog::info("track: {}", truth_note(s.truth));
         std::printf(
             "track: %lld cycles at %.0f Hz: tip-to-ball error mean %.1f mm, p95 %.1f mm; "
             "J %.1f px; database hits %.1f%%; %.3f ms compute per cycle\n",

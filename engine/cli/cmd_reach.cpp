@@ -18,6 +18,7 @@
 #include <calfree/learning/database_file.hpp>
 
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 
 #include <cmath>
 #include <cstdio>
@@ -62,6 +63,7 @@ void add_reach_command(CLI::App& app, Runner& runner) {
   auto* cmd = app.add_subcommand(
       "reach", "Reach the target once with the config's learner; the database learns from it");
   add_config_options(*cmd, o->config);
+  add_truth_option(*cmd, o->config);
   cmd->add_option("--target", o->target,
                   "place the ball at X,Y,Z mm, base frame (simulation); default: whatever target "
                   "the cameras see");
@@ -70,7 +72,7 @@ void add_reach_command(CLI::App& app, Runner& runner) {
   cmd->add_flag("--no-learn", o->no_learn, "leave the database as it is");
   cmd->add_flag("--json", o->json,
                 "print {pattern, moves, observations, final_J, success, deviation_mm, "
-                "tip_error_mm}");
+                "tip_error_mm, truth}");
   cmd->add_option("--trace", o->trace, "write the tip locus and J of every step as CSV");
   cmd->callback([&runner, o] {
     runner = [o] {
@@ -121,14 +123,17 @@ void add_reach_command(CLI::App& app, Runner& runner) {
         }
         if (!o->trace.empty()) write_trace(o->trace, run.trace);
 
+        const std::string truth = engine::truth_source(session);
         if (o->json) {
-          print_json({{"pattern", to_string(r.pattern)},
-                      {"moves", r.moves},
-                      {"observations", r.observations},
-                      {"final_J", number_or_null(r.final_J)},
-                      {"success", r.success},
-                      {"deviation_mm", to_json(r.deviation_mm)},
-                      {"tip_error_mm", number_or_null(r.tip_error_mm)}});
+          nlohmann::json j = {{"pattern", to_string(r.pattern)},
+                              {"moves", r.moves},
+                              {"observations", r.observations},
+                              {"final_J", number_or_null(r.final_J)},
+                              {"success", r.success},
+                              {"deviation_mm", to_json(r.deviation_mm)},
+                              {"tip_error_mm", number_or_null(r.tip_error_mm)}};
+          j.update(truth_fields(truth));
+          print_json(j);
         } else {
           auto count = [](int n, const char* what) {
             return fmt::format("{} {}{}", n, what, n == 1 ? "" : "s");
@@ -141,6 +146,8 @@ void add_reach_command(CLI::App& app, Runner& runner) {
               r.deviation_mm.x(), r.deviation_mm.y(), r.deviation_mm.z());
           if (std::isfinite(r.tip_error_mm))
             line += fmt::format("; tip {:.1f} mm from the target", r.tip_error_mm);
+          else if (!truth_note(truth).empty())
+            spdlog::info("reach: {}", truth_note(truth));
           std::printf("%s", line.c_str());
           if (file)
             std::printf("; %s stored in %s", count(static_cast<int>(stored), "sample").c_str(),

@@ -16,6 +16,7 @@
 #include "commands.hpp"
 
 #include <calfree/engine/episode.hpp>
+#include <calfree/engine/trajectory.hpp>
 #include <calfree/scene.hpp>
 #include <calfree/twin/hardware_twin.hpp>
 
@@ -60,6 +61,8 @@ void add_twin_command(CLI::App& app, Runner& runner) {
     bool no_http = false;
     bool no_camera_sync = false;
     double fps = 25;
+    double camera_latency_s = 0, camera_jitter_s = 0;
+    bool ball_path = false;
     std::string target;
     bool target_on_home = false;
     std::uint64_t target_seed = 1;
@@ -89,6 +92,20 @@ void add_twin_command(CLI::App& app, Runner& runner) {
   cmd->add_option("--fps", opts->fps, "camera frames per second")
       ->check(CLI::Range(0.1, 200.0))
       ->capture_default_str();
+  cmd->add_option("--camera-latency", opts->camera_latency_s,
+                  "seconds from taking a camera image to serving it (a network camera's exposure, "
+                  "encoding and transport)")
+      ->check(CLI::Range(0.0, 10.0))
+      ->capture_default_str();
+  cmd->add_option("--camera-jitter", opts->camera_jitter_s,
+                  "up to this many seconds more, uniformly drawn per frame (frames keep their "
+                  "order)")
+      ->check(CLI::Range(0.0, 10.0))
+      ->capture_default_str();
+  cmd->add_flag("--ball-path", opts->ball_path,
+                "move the ball along the config's track path (track.trajectory, speed_mm_s, "
+                "center_mm, ...) in the twin's robot time, as `calfree track` moves it in "
+                "simulation; GET /truth tells where it is");
   cmd->add_option("--target", opts->target,
                   "place the target ball at X,Y,Z mm (default: where the config puts it); "
                   "POST /target?x=&y=&z= moves it later");
@@ -105,7 +122,7 @@ void add_twin_command(CLI::App& app, Runner& runner) {
       ->check(CLI::NonNegativeNumber);
   cmd->add_flag(
       "--json", opts->json,
-      "print {serial_link, device, cameras, target_mm, target_on_home} as JSON once ready");
+      "print {serial_link, device, cameras, truth, target_mm, target_on_home} as JSON once ready");
   auto& f = opts->faults;
   cmd->add_option("--drop-every", f.drop_every, "fault: drop every Nth reply")
       ->check(CLI::NonNegativeNumber)
@@ -144,6 +161,9 @@ void add_twin_command(CLI::App& app, Runner& runner) {
                          "' has no simulated scene; give a simulation config (configs/sim.yaml)");
       if (target && opts->target_on_home)
         throw UsageError("twin: --target and --target-on-home exclude each other");
+      if (opts->ball_path && (target || opts->target_on_home))
+        throw UsageError(
+            "twin: --ball-path moves the ball itself; drop --target / --target-on-home");
       if (target) scene->set_target(*target);
       std::unique_ptr<Vision> vision;
       if (!opts->no_http) {
@@ -162,6 +182,13 @@ void add_twin_command(CLI::App& app, Runner& runner) {
       to.mjpeg.host = http.first;
       to.mjpeg.port = http.second;
       to.mjpeg.fps = opts->fps;
+      to.mjpeg.latency_s = opts->camera_latency_s;
+      to.mjpeg.jitter_s = opts->camera_jitter_s;
+      std::optional<engine::Trajectory> path;
+      if (opts->ball_path) {
+        path.emplace(setup->params("track"));
+        to.ball_path = [&path](double t, double dt) { return path->at(t, dt); };
+      }
       to.camera_sync = !opts->no_camera_sync;
       twin::DeviceOptions& dopt = to.device;
       dopt.name = "calfree twin (" + setup->plugin("robot").name + ")";
@@ -202,6 +229,7 @@ void add_twin_command(CLI::App& app, Runner& runner) {
         print_json({{"serial_link", link.link_path()},
                     {"device", link.slave_path()},
                     {"cameras", cams},
+                    {"truth", server ? nlohmann::json(server->truth_url()) : nlohmann::json()},
                     {"target_mm", to_json(first_target)},
                     {"target_on_home", opts->target_on_home}});
       } else {
@@ -209,6 +237,7 @@ void add_twin_command(CLI::App& app, Runner& runner) {
         if (server)
           for (int i = 0; i < 2; ++i)
             std::printf("camera %c: %s\n", 'A' + i, server->stream_url(i).c_str());
+        if (server) std::printf("truth: %s (loopback clients only)\n", server->truth_url().c_str());
         std::fflush(stdout);
       }
 

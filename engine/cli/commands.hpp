@@ -52,6 +52,14 @@ void add_threads_option(CLI::App& cmd, int& threads, const std::string& fallback
 void add_seed_option(CLI::App& cmd, std::int64_t& seed, const std::string& what);
 void add_report_options(CLI::App& cmd, std::string& dir, bool& none);
 
+// --truth URL: shorthand for --set truth.url=URL (reach, eval, track: their error figures off
+// simulation). truth_fields: {"truth": source or null} and, when null, {"truth_note": why the
+// error figures are null}, for the --json of those commands.
+void add_truth_option(CLI::App& cmd, ConfigOptions& config);
+nlohmann::json truth_fields(const std::string& source);
+// The same note, for the text output: "" when there is a source.
+std::string truth_note(const std::string& source);
+
 // Prints JSON on stdout, two-space indented, with a final newline.
 void print_json(const nlohmann::json& j);
 

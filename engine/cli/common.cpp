@@ -100,4 +100,23 @@ void add_report_options(CLI::App& cmd, std::string& dir, bool& none) {
   cmd.add_flag("--no-report", none, "write no figures");
 }
 
+void add_truth_option(CLI::App& cmd, ConfigOptions& config) {
+  cmd.add_option_function<std::string>(
+      "--truth", [&config](const std::string& url) { config.sets.push_back("truth.url=" + url); },
+      "ground truth of tip and ball for the error figures off simulation, e.g. "
+      "http://127.0.0.1:8090/truth of `calfree twin` (sets truth.url)");
+}
+
+std::string truth_note(const std::string& source) {
+  if (!source.empty()) return "";
+  return "no ground truth off simulation: the error figures are unknown; give --truth URL "
+         "(`calfree twin` serves http://HOST:PORT/truth) or truth.url";
+}
+
+nlohmann::json truth_fields(const std::string& source) {
+  nlohmann::json j = {{"truth", source.empty() ? nlohmann::json() : nlohmann::json(source)}};
+  if (source.empty()) j["truth_note"] = truth_note(source);
+  return j;
+}
+
 }  // namespace calfree::cli

@@ -87,7 +87,8 @@ EpisodeRun run_episode(const Setup& setup, Session& session, const Database& db,
   EpisodeRun run;
   Robot& robot = *session.robot;
   CheckedVision vision(*session.vision, setup.rig());
-  Environment env(robot, vision, setup.rig(), make_limits(setup.params("episode")));
+  Environment env(robot, vision, setup.rig(), make_limits(setup.params("episode")),
+                  session.truth.get());
   try {
     const MoveResult home = robot.home();
     if (home.status == MoveStatus::Fault)

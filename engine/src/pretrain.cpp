@@ -140,6 +140,12 @@ class SessionPool {
     }
     return *slot;
   }
+  // truth_source() of the sessions made so far ("" before any).
+  std::string truth() const {
+    for (const auto& slot : sessions_)
+      if (slot) return truth_source(*slot);
+    return "";
+  }
 
  private:
   const Setup& setup_;
@@ -677,6 +683,7 @@ EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& 
 
   EvalSummary s;
   s.n = n;
+  s.truth = pool.truth();
   const Vec3 lo = setup.params("targets").vec3("min_mm"),
              hi = setup.params("targets").vec3("max_mm");
   const Vec3 mid = 0.5 * (lo + hi);

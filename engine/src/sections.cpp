@@ -135,6 +135,15 @@ const std::map<std::string, Schema>& engine_sections() {
        {param::text("dir", "out",
                     "folder for figures (PNG), traces (CSV) and summaries (JSON), "
                     "relative to the working directory")}},
+      {"truth",
+       {param::text("url", "",
+                    "where the error figures of reach, eval and track come from off simulation "
+                    "(a simulated robot's scene is its own truth): the /truth URL of `calfree "
+                    "twin` (http://127.0.0.1:8090/truth, loopback), or any HTTP server answering "
+                    "its JSON (docs/serial-protocol.md); empty: none, and those figures are null "
+                    "on hardware. --truth URL sets it"),
+        param::number("timeout_s", 1.0, "s", "longest wait for one answer from truth.url", 0.01,
+                      60)}},
       {"episode",
        {param::integer("max_moves", 300, "", "moves one episode may make", 1, 1e6),
         param::integer("max_observations", 600, "", "observations one episode may make", 1, 1e6)}},

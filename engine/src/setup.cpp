@@ -1,5 +1,6 @@
 #include <calfree/engine/sections.hpp>
 #include <calfree/engine/setup.hpp>
+#include <calfree/engine/truth.hpp>
 #include <calfree/scene.hpp>
 
 #include <cstdio>
@@ -72,6 +73,8 @@ std::shared_ptr<const Setup> Setup::from_config(Config config) {
   for (const auto& [section, schema] : engine_sections())
     s->params_.emplace(section, c.section(section, schema));
   s->rig_ = make_rig(s->params_.at("cameras"));
+  if (const std::string& url = s->params_.at("truth").text("url"); !url.empty())
+    check_truth_url(url);
   return s;
 }
 
@@ -128,7 +131,15 @@ Session Setup::make_session() const {
   s.vision =
       plugins_.make_vision(plugin("vision"), params("vision"), VisionContext{rig_, *s.robot});
   s.learner = plugins_.make_learner(plugin("learner"), params("learner"));
+  const Params& truth = params("truth");
+  if (!truth.text("url").empty())
+    s.truth = make_http_truth(truth.text("url"), truth.number("timeout_s"));
   return s;
+}
+
+std::string truth_source(const Session& session) {
+  if (session.robot && session.robot->scene()) return "simulation";
+  return session.truth ? session.truth->source() : "";
 }
 
 std::string Setup::fingerprint() const {

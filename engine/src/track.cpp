@@ -2,6 +2,7 @@
 #include <calfree/engine/episode.hpp>
 #include <calfree/engine/progress.hpp>
 #include <calfree/engine/runs.hpp>
+#include <calfree/engine/trajectory.hpp>
 #include <calfree/learning/spsa.hpp>
 #include <calfree/learning/strategy.hpp>
 #include <calfree/scene.hpp>
@@ -19,68 +20,6 @@
 
 namespace calfree::engine {
 namespace {
-
-// The ball's path: position at robot time t.
-class Trajectory {
- public:
-  explicit Trajectory(const Params& p)
-      : kind_(p.text("trajectory")),
-        speed_(p.number("speed_mm_s")),
-        center_(p.vec3("center_mm")),
-        radius_(p.number("radius_mm")),
-        rng_(static_cast<std::uint64_t>(p.integer("seed"))) {
-    if (kind_ == "line") {
-      points_ = {p.vec3("from_mm"), p.vec3("to_mm")};
-    } else if (kind_ == "waypoints") {
-      const auto& w = p.numbers("waypoints_mm");
-      if (w.size() < 6 || w.size() % 3 != 0)
-        p.fail("waypoints_mm", "needs at least two points, three numbers (x, y, z) each");
-      for (std::size_t i = 0; i < w.size(); i += 3) points_.emplace_back(w[i], w[i + 1], w[i + 2]);
-    }
-    walk_ = center_;
-  }
-
-  Vec3 at(double t, double dt) {
-    const double s = speed_ * t;  // arc length travelled
-    if (kind_ == "circle") {
-      const double a = s / radius_;
-      return center_ + Vec3(0, radius_ * std::cos(a), radius_ * std::sin(a));
-    }
-    if (kind_ == "random_walk") {
-      // constant speed, heading drifting smoothly, kept within 2 radii of the centre
-      std::normal_distribution<double> n(0.0, 1.0);
-      heading_ += Vec3(0, n(rng_), n(rng_)) * std::sqrt(dt) * 2.0;
-      if ((walk_ - center_).norm() > 2 * radius_) heading_ = (center_ - walk_);
-      if (heading_.norm() < 1e-9) heading_ = Vec3(0, 1, 0);
-      heading_.normalize();
-      walk_ += heading_ * speed_ * dt;
-      return walk_;
-    }
-    // line (back and forth) and waypoints (a closed loop)
-    std::vector<Vec3> loop = points_;
-    if (kind_ == "line") loop = {points_[0], points_[1]};
-    double total = 0;
-    for (std::size_t i = 0; i < loop.size(); ++i)
-      total += (loop[(i + 1) % loop.size()] - loop[i]).norm();
-    if (total <= 0) return loop[0];
-    double d = std::fmod(s, total);
-    for (std::size_t i = 0;; i = (i + 1) % loop.size()) {
-      const Vec3 a = loop[i], b = loop[(i + 1) % loop.size()];
-      const double len = (b - a).norm();
-      if (d <= len || len <= 0) return len <= 0 ? a : Vec3(a + (b - a) * (d / len));
-      d -= len;
-    }
-  }
-
- private:
-  std::string kind_;
-  double speed_;
-  Vec3 center_;
-  double radius_;
-  std::vector<Vec3> points_;
-  Rng rng_;
-  Vec3 walk_, heading_{0, 1, 0};
-};
 
 // on_miss: spsa. The learner's one-sided SPSA iteration (learning/spsa.hpp), run without
 // blocking: from w with J(w), stream the goal w + c s; once the arm is there (or the settle time
@@ -150,7 +89,8 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
   const double duration = options.duration_s ? *options.duration_s : p.number("duration_s");
   const double period = 1.0 / p.number("rate_hz");
   const double warmup = p.number("warmup_s");
-  BallFilter ball(period, p.number("smoothing_s"));
+  BallFilter ball(p.number("smoothing_s"));
+  double last_reading_s = 0;  // robot time of the last database reading the filter took
   const std::string on_miss = p.text("on_miss");
   const bool neighbour = on_miss == "neighbour";
   std::optional<StreamingSpsa> spsa;
@@ -179,6 +119,7 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
   const bool go_home_when_lost = p.text("on_lost") == "home";
   TrackSummary s;
   s.speed_mm_s = p.number("speed_mm_s");
+  s.truth = truth_source(session);
   const double aim = p.number("aim");
   std::optional<Vec4> goal_px;
   if (aim > 0) {
@@ -193,6 +134,8 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
       r.has("workspace.min_mm") && r.has("workspace.max_mm"))
     workspace.emplace(r.vec3("workspace.min_mm"), r.vec3("workspace.max_mm"));
   const double t0 = robot.state().time_s;
+  // the loop runs for `duration` of robot time: in simulation `cycles` periods; over hardware a
+  // cycle lasts as long as the cameras take, so fewer
   const auto cycles = static_cast<std::int64_t>(std::ceil(duration / period));
   Progress progress("track", cycles, options.quiet);
   std::vector<double> compute_ms, errors, Js, skews_ms;
@@ -203,6 +146,12 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
   std::int64_t hits = 0, looked = 0, garbage_cycles = 0;
   for (std::int64_t k = 0; k < cycles; ++k) {
     const double t = static_cast<double>(k) * period;
+    if (const RobotState now = robot.state(); !now.fault.empty()) {
+      s.fault = "robot fault: " + now.fault;  // a faulted robot takes no more goals
+      break;
+    } else if (now.time_s - t0 >= duration - 0.5 * period) {
+      break;
+    }
     if (scene) scene->set_target(path.at(t, period));
     const auto c0 = std::chrono::steady_clock::now();
     const Observation obs = session.vision->observe();
@@ -251,7 +200,8 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
                           (goal.array() > workspace->second.array()).any()))
           ++s.clamped_goals;
         // stream the goal and go on: no waiting for the arm to settle
-        robot.set_goal(ball.update(goal));
+        robot.set_goal(ball.update(goal, sample.time_s - last_reading_s));
+        last_reading_s = sample.time_s;
       } else if (spsa) {
         sample.lookup = 's';
         robot.set_goal(spsa->start(state.tip_mm, sample.J, sample.time_s));
@@ -271,6 +221,10 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
     if (scene) {
       sample.ball_mm = scene->target();
       sample.error_mm = (scene->tip_marker() - scene->target()).norm();
+    } else if (session.truth) {
+      const TruthSample truth = session.truth->read();
+      sample.ball_mm = truth.target_mm;
+      sample.error_mm = truth.error_mm();
     } else {
       sample.ball_mm = Vec3::Constant(std::numeric_limits<double>::quiet_NaN());
       sample.error_mm = std::numeric_limits<double>::quiet_NaN();
@@ -280,14 +234,15 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
       if (std::isfinite(sample.J)) Js.push_back(sample.J);
     }
     s.samples.push_back(sample);
-    if (k % 50 == 0) progress.update(k);
+    if (k % 50 == 0)
+      progress.update(std::min(cycles, static_cast<std::int64_t>(sample.time_s / period)));
   }
   robot.stop();
   progress.update(cycles);
   progress.finish();
   s.cycles = static_cast<std::int64_t>(s.samples.size());
   const double robot_time = robot.state().time_s - t0;
-  s.loop_hz = robot_time > 0 ? static_cast<double>(cycles) / robot_time : 0;
+  s.loop_hz = robot_time > 0 ? static_cast<double>(s.cycles) / robot_time : 0;
   s.cycle_ms = percentile(compute_ms, 0.5);
   s.frame_skew_ms = percentile(skews_ms, 0.5);
   for (std::size_t c = 0; c < 2; ++c) {

@@ -3,8 +3,9 @@
 
 namespace calfree {
 
-Environment::Environment(Robot& robot, Vision& vision, const CameraRig& rig, EpisodeLimits limits)
-    : robot_(robot), vision_(vision), rig_(rig), grid_(rig), limits_(limits) {}
+Environment::Environment(Robot& robot, Vision& vision, const CameraRig& rig, EpisodeLimits limits,
+                         GroundTruth* truth)
+    : robot_(robot), vision_(vision), rig_(rig), grid_(rig), limits_(limits), truth_(truth) {}
 
 const View& Environment::observe(const std::string& action) {
   if (observations_ >= limits_.max_observations)
@@ -55,9 +56,9 @@ MoveResult Environment::move_by(const Vec3& delta_mm) {
 Vec3 Environment::tip_mm() { return robot_.state().tip_mm; }
 
 std::optional<double> Environment::true_error_mm() {
-  SimScene* scene = robot_.scene();
-  if (!scene) return std::nullopt;
-  return (scene->tip_marker() - scene->target()).norm();
+  if (SimScene* scene = robot_.scene()) return (scene->tip_marker() - scene->target()).norm();
+  if (truth_) return truth_->read().error_mm();
+  return std::nullopt;
 }
 
 }  // namespace calfree

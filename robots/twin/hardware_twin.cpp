@@ -1,5 +1,6 @@
 #include <calfree/twin/hardware_twin.hpp>
 
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include <stdexcept>
@@ -21,7 +22,13 @@ cv::Mat to_mat(const Image& img) {
 }  // namespace
 
 HardwareTwin::HardwareTwin(Robot& robot, Vision* vision, TwinOptions options)
-    : robot_(robot), scene_(scene_of(robot)), vision_(vision), link_(options.serial_link) {
+    : robot_(robot),
+      scene_(scene_of(robot)),
+      vision_(vision),
+      link_(options.serial_link),
+      ball_path_(std::move(options.ball_path)),
+      start_time_s_(robot.state().time_s) {
+  if (ball_path_) scene_.set_target(ball_path_(0.0, 0.0));
   if (options.http) {
     if (!vision_) throw std::invalid_argument("twin: cameras need a vision that renders images");
     vision_->observe();
@@ -29,7 +36,9 @@ HardwareTwin::HardwareTwin(Robot& robot, Vision* vision, TwinOptions options)
       throw std::invalid_argument("twin: the vision renders no images");
   }
   if (options.http && options.camera_sync) {
-    const double wait_s = 2.0 / options.mjpeg.fps + 1.0;  // a round, plus a loaded machine
+    // a round and its transport, plus a loaded machine
+    const double wait_s =
+        2.0 / options.mjpeg.fps + options.mjpeg.latency_s + options.mjpeg.jitter_s + 1.0;
     options.device.after_motion = [this, wait_s] {
       if (server_) server_->wait_fresh_frames(wait_s);
     };
@@ -40,17 +49,23 @@ HardwareTwin::HardwareTwin(Robot& robot, Vision* vision, TwinOptions options)
   auto source = [this](int index) -> cv::Mat {
     if (index == 0) {
       std::lock_guard lock(device_->robot_mutex());
+      follow_ball_path();
       vision_->observe();
       if (!vision_->last_images(pair_)) return {};
     }
     return to_mat(pair_[static_cast<std::size_t>(index)]);
   };
   auto move_target = [this](const Vec3& p) {
+    if (ball_path_) {
+      spdlog::warn("twin: POST /target refused: the ball follows its path (--ball-path)");
+      return false;
+    }
     set_target(p);
     spdlog::info("twin: target ball moved to ({}, {}, {}) mm", p.x(), p.y(), p.z());
     return true;
   };
-  server_ = std::make_unique<MjpegServer>(source, options.mjpeg, move_target);
+  server_ = std::make_unique<MjpegServer>(source, options.mjpeg, move_target,
+                                          [this] { return truth_json(); });
 }
 
 HardwareTwin::~HardwareTwin() { stop(); }
@@ -60,6 +75,23 @@ void HardwareTwin::start() { device_->start(); }
 void HardwareTwin::stop() {
   if (server_) server_->stop();
   device_->stop();
+}
+
+void HardwareTwin::follow_ball_path() {
+  if (!ball_path_) return;
+  const double t = robot_.state().time_s - start_time_s_;
+  if (t <= ball_time_s_) return;
+  scene_.set_target(ball_path_(t, t - ball_time_s_));
+  ball_time_s_ = t;
+}
+
+std::string HardwareTwin::truth_json() {
+  std::lock_guard lock(device_->robot_mutex());
+  follow_ball_path();
+  const Vec3 tip = scene_.tip_marker(), ball = scene_.target();
+  return fmt::format(
+      R"({{"time_s": {:.6f}, "tip_mm": [{:.4f}, {:.4f}, {:.4f}], "target_mm": [{:.4f}, {:.4f}, {:.4f}]}})",
+      robot_.state().time_s, tip.x(), tip.y(), tip.z(), ball.x(), ball.y(), ball.z());
 }
 
 void HardwareTwin::set_target(const Vec3& position_mm) {

@@ -7,6 +7,8 @@
 
 #include <chrono>
 #include <cmath>
+#include <deque>
+#include <random>
 
 namespace calfree::twin {
 namespace {
@@ -19,15 +21,20 @@ bool is_loopback(const std::string& host) {
 
 }  // namespace
 
-MjpegServer::MjpegServer(FrameSource source, MjpegOptions options, TargetHandler target)
+MjpegServer::MjpegServer(FrameSource source, MjpegOptions options, TargetHandler target,
+                         TruthSource truth)
     : source_(std::move(source)),
       opt_(std::move(options)),
       target_(std::move(target)),
+      truth_(std::move(truth)),
       server_(std::make_unique<httplib::Server>()),
       slots_(static_cast<std::size_t>(std::max(opt_.cameras, 0))) {
   if (opt_.cameras < 1) throw std::invalid_argument("mjpeg: cameras must be at least 1");
   if (!(opt_.fps > 0)) throw std::invalid_argument("mjpeg: fps must be positive");
+  if (!(opt_.latency_s >= 0) || !(opt_.jitter_s >= 0))
+    throw std::invalid_argument("mjpeg: latency_s and jitter_s must be 0 or more");
   auto& svr = *server_;
+  svr.set_tcp_nodelay(true);  // small answers (/truth) at once, not after a delayed ACK (40 ms)
 
   svr.Get(R"(/camera/(\d+)\.mjpg)", [this](const httplib::Request& req, httplib::Response& res) {
     const int index = std::stoi(req.matches[1]);
@@ -99,9 +106,26 @@ MjpegServer::MjpegServer(FrameSource source, MjpegOptions options, TargetHandler
     }
     res.set_content("ok\n", "text/plain");
   });
+  svr.Get("/truth", [this](const httplib::Request& req, httplib::Response& res) {
+    if (!truth_) {
+      res.status = 404;
+      res.set_content("no ground truth here\n", "text/plain");
+      return;
+    }
+    // the truth is the simulation's oracle: for tests and reports on this machine, never for a
+    // controller elsewhere on the network
+    if (!is_loopback(req.remote_addr)) {
+      res.status = 403;
+      res.set_content("the ground truth is served to loopback clients only\n", "text/plain");
+      return;
+    }
+    res.set_header("Cache-Control", "no-cache, no-store");
+    res.set_content(truth_(), "application/json");
+  });
   svr.Get("/", [this](const httplib::Request&, httplib::Response& res) {
     std::string s = "calfree twin cameras\n";
     for (int i = 0; i < opt_.cameras; ++i) s += stream_url(i) + "\n";
+    if (truth_) s += truth_url() + " (loopback clients only)\n";
     res.set_content(s, "text/plain");
   });
 
@@ -140,6 +164,10 @@ std::string MjpegServer::stream_url(int index) const {
          ".mjpg";
 }
 
+std::string MjpegServer::truth_url() const {
+  return "http://" + opt_.host + ":" + std::to_string(port_) + "/truth";
+}
+
 std::string MjpegServer::snapshot_url(int index) const {
   return "http://" + opt_.host + ":" + std::to_string(port_) + "/camera/" + std::to_string(index) +
          ".jpg";
@@ -147,42 +175,64 @@ std::string MjpegServer::snapshot_url(int index) const {
 
 void MjpegServer::produce(std::stop_token st) {
   using clock = std::chrono::steady_clock;
+  using Round = std::vector<std::shared_ptr<const std::vector<std::uint8_t>>>;
   const auto period =
       std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(1.0 / opt_.fps));
   auto next = clock::now();
   const std::vector<int> params{cv::IMWRITE_JPEG_QUALITY, std::clamp(opt_.jpeg_quality, 0, 100)};
+  std::mt19937_64 rng(opt_.seed);
+  std::uniform_real_distribution<double> jitter(0.0, opt_.jitter_s);
+  std::deque<std::pair<clock::time_point, Round>> in_flight;  // taken, not yet published
+  clock::time_point last_due{};
   while (!st.stop_requested() && !stopping_) {
-    {
-      std::lock_guard lock(mu_);
-      ++rounds_started_;
-    }
-    for (int i = 0; i < opt_.cameras; ++i) {
-      cv::Mat img;
-      try {
-        img = source_(i);
-      } catch (const std::exception& e) {
-        spdlog::error("twin: camera {} frame source failed: {}", i, e.what());
-      }
-      if (img.empty()) continue;
-      auto jpeg = std::make_shared<std::vector<std::uint8_t>>();
-      if (!cv::imencode(".jpg", img, *jpeg, params)) continue;
+    if (clock::now() >= next) {
       {
         std::lock_guard lock(mu_);
-        slots_[static_cast<std::size_t>(i)].jpeg = std::move(jpeg);
-        ++slots_[static_cast<std::size_t>(i)].serial;
+        ++rounds_started_;
       }
+      const auto taken = clock::now();
+      Round round(static_cast<std::size_t>(opt_.cameras));
+      for (int i = 0; i < opt_.cameras; ++i) {
+        cv::Mat img;
+        try {
+          img = source_(i);
+        } catch (const std::exception& e) {
+          spdlog::error("twin: camera {} frame source failed: {}", i, e.what());
+        }
+        if (img.empty()) continue;
+        auto jpeg = std::make_shared<std::vector<std::uint8_t>>();
+        if (cv::imencode(".jpg", img, *jpeg, params)) round[static_cast<std::size_t>(i)] = jpeg;
+      }
+      // in the order taken, even when the jitter would swap two
+      auto due = taken + std::chrono::duration_cast<clock::duration>(
+                             std::chrono::duration<double>(opt_.latency_s + jitter(rng)));
+      due = std::max(due, last_due);
+      last_due = due;
+      in_flight.emplace_back(due, std::move(round));
+      next += period;
+      if (next < clock::now()) next = clock::now();  // a slow source: do not try to catch up
+    }
+    while (!in_flight.empty() && in_flight.front().first <= clock::now()) {
+      publish(in_flight.front().second);
+      in_flight.pop_front();
+    }
+    const auto wake = in_flight.empty() ? next : std::min(next, in_flight.front().first);
+    std::this_thread::sleep_until(wake);
+  }
+}
+
+void MjpegServer::publish(std::vector<std::shared_ptr<const std::vector<std::uint8_t>>>& round) {
+  {
+    std::lock_guard lock(mu_);
+    for (std::size_t i = 0; i < round.size(); ++i) {
+      if (!round[i]) continue;
+      slots_[i].jpeg = std::move(round[i]);
+      ++slots_[i].serial;
       ++produced_;
     }
-    {
-      std::lock_guard lock(mu_);
-      ++rounds_done_;
-    }
-    cv_.notify_all();
-    next += period;
-    const auto now = clock::now();
-    if (next < now) next = now;  // a slow source: do not try to catch up
-    std::this_thread::sleep_until(next);
+    ++rounds_done_;
   }
+  cv_.notify_all();
 }
 
 bool MjpegServer::wait_fresh_frames(double timeout_s) {

@@ -18,19 +18,19 @@ Vec3 reading(double t) {
 }
 
 TEST(BallFilter, WithoutTimeConstantPassesReadingsThrough) {
-  BallFilter f(0.01, 0);
-  for (int k = 0; k < 50; ++k) EXPECT_EQ(f.update(reading(k * 0.01)), reading(k * 0.01));
+  BallFilter f(0);
+  for (int k = 0; k < 50; ++k) EXPECT_EQ(f.update(reading(k * 0.01), 0.01), reading(k * 0.01));
 }
 
 TEST(BallFilter, FollowsConstantVelocityWithoutLagAndSmoothsCellJumps) {
   const double dt = 0.01;
-  BallFilter f(dt, 0.1);
+  BallFilter f(0.1);
   double raw = 0, filtered = 0, bias_y = 0;
   int n = 0;
   for (int k = 0; k < 1000; ++k) {
     const double t = k * dt;
     const Vec3 truth(750, 100 * t, 600 + 40 * t);
-    const Vec3 estimate = f.update(reading(t));
+    const Vec3 estimate = f.update(reading(t), dt);
     if (t < 2) continue;  // settled after 20 time constants
     raw += (reading(t) - truth).norm();
     filtered += (estimate - truth).norm();
@@ -41,6 +41,31 @@ TEST(BallFilter, FollowsConstantVelocityWithoutLagAndSmoothsCellJumps) {
   EXPECT_LT(std::abs(bias_y / n), 1.0);
   // the cell jumps (a rounding error of up to 5 mm per axis) are smoothed
   EXPECT_LT(filtered / n, 0.6 * raw / n);
+}
+
+// Over the hardware path a reading comes per camera frame (25 fps), not per control period
+// (100 Hz): the filter must learn the ball's velocity in the same robot time either way. Tuned
+// per reading, it took four times as long at 25 Hz and trailed a 100 mm/s ball by tens of mm.
+TEST(BallFilter, SettlesInTheSameTimeWhateverTheReadingRate) {
+  auto lag_after = [](double dt, double t_end) {
+    BallFilter f(0.1);
+    Vec3 estimate = Vec3::Zero();
+    double t = 0;
+    for (; t <= t_end + 1e-9; t += dt) estimate = f.update(Vec3(750, 100 * t, 600), dt);
+    return 100 * (t - dt) - estimate.y();  // mm behind the ball, along its motion
+  };
+  for (double dt : {0.01, 0.04}) {
+    SCOPED_TRACE("reading every " + std::to_string(dt) + " s");
+    EXPECT_LT(std::abs(lag_after(dt, 1.0)), 2.0);  // 10 time constants: settled
+  }
+}
+
+// A repeated reading at the same time (no time passed) changes nothing.
+TEST(BallFilter, AReadingWithoutElapsedTimeLeavesTheEstimate) {
+  BallFilter f(0.1);
+  f.update(Vec3(750, 0, 600), 0.01);
+  const Vec3 e = f.update(Vec3(750, 10, 600), 0.01);
+  EXPECT_EQ(f.update(Vec3(750, 50, 600), 0.0), e);
 }
 
 }  // namespace

@@ -163,8 +163,10 @@ TEST(Hardware, ReachesTheTargetOverSerialAndMjpeg) {
   EXPECT_TRUE(j["success"].get<bool>());
   EXPECT_LT(j["final_J"].get<double>(), 50) << "stop_J of the learner";
   EXPECT_GT(j["moves"].get<int>(), 0);
-  // no ground truth on hardware: the tip error is unknown
+  // no ground truth on hardware: the tip error is unknown, and the output says why
   EXPECT_TRUE(j["tip_error_mm"].is_null());
+  EXPECT_TRUE(j["truth"].is_null());
+  EXPECT_THAT(j["truth_note"].get<std::string>(), HasSubstr("--truth URL"));
   // the arm moved toward the ball (300 mm ahead of the home tip): the deviation says so
   EXPECT_GT(j["deviation_mm"][0].get<double>(), 150);
   // and the database learnt from it
@@ -172,6 +174,18 @@ TEST(Hardware, ReachesTheTargetOverSerialAndMjpeg) {
   EXPECT_GT(s["cells"].get<int>(), 0);
   EXPECT_EQ(s["meta"]["reach_episodes"], "1");
   EXPECT_THAT(r.err, HasSubstr("connected to 'calfree twin (bullet_pa10)'"));
+  // with the twin's truth, the same reach (the database's one episode first) has its tip error
+  const std::string truth = twin.info()["truth"].get<std::string>();
+  const Result again =
+      run_for(twin.hardware("reach", db) +
+                  std::vector<std::string>{"--json", "--no-learn", "--truth", truth, "--set",
+                                           "learner.stop_J=50", "--set", "learner.stop_ball=0"},
+              dir, kReachTimeout);
+  ASSERT_LE(again.status, 1) << describe(again);
+  const json k = json::parse(again.out);
+  EXPECT_EQ(k["truth"], truth);
+  ASSERT_TRUE(k["tip_error_mm"].is_number()) << again.out;
+  EXPECT_LT(k["tip_error_mm"].get<double>(), 300) << "closer than home (300 mm away)";
   const std::string log = twin.stop();
   EXPECT_THAT(log, ::testing::ContainsRegex("served [0-9]+ frames, [1-9][0-9]* moves"));
 }
@@ -179,17 +193,29 @@ TEST(Hardware, ReachesTheTargetOverSerialAndMjpeg) {
 TEST(Hardware, TracksFromTheDatabase) {
   const auto dir = test_dir();
   const std::string db = seeded_db(dir);
-  Twin twin(dir, {"--fps", "25"});  // a real camera's rate; the ball where the config puts it
+  // a real camera's rate; the ball moves along the config's track path, as in simulation
+  Twin twin(dir, {"--fps", "25", "--ball-path"});
   ASSERT_TRUE(twin.ready()) << twin.why_not();
+  const std::string truth = twin.info()["truth"].get<std::string>();
   const auto report = (dir / "report").string();
   // a warm-up shorter than the run (sim.yaml's 3 s would leave no sample for the means)
-  const Result r = run_for(
-      twin.hardware("track", db) + std::vector<std::string>{"--duration", "3", "--json", "--report",
-                                                            report, "--set", "track.warmup_s=1"},
-      dir, kTrackTimeout);
+  const Result r =
+      run_for(twin.hardware("track", db) +
+                  std::vector<std::string>{"--duration", "3", "--json", "--report", report, "--set",
+                                           "track.warmup_s=1", "--truth", truth},
+              dir, kTrackTimeout);
   ASSERT_EQ(r.status, 0) << describe(r);
   const json j = json::parse(r.out);
-  EXPECT_EQ(j["cycles"], 300);  // 3 s at track.rate_hz = 100
+  // 3 s of robot time, however many cycles the cameras allow in it (it ran 300 cycles at the
+  // configured 100 Hz, 12 s at 25 fps, before)
+  ASSERT_GT(j["loop_hz"].get<double>(), 0);
+  EXPECT_NEAR(j["cycles"].get<double>() / j["loop_hz"].get<double>(), 3.0, 0.2) << r.out;
+  // the error figures come from the twin's truth, as in simulation from the scene
+  EXPECT_EQ(j["truth"], truth);
+  EXPECT_FALSE(j.contains("truth_note"));
+  ASSERT_TRUE(j["mean_error_mm"].is_number()) << r.out;
+  EXPECT_GT(j["mean_error_mm"].get<double>(), 0);
+  EXPECT_LT(j["mean_error_mm"].get<double>(), 150) << "the tip pursues the ball";
   EXPECT_GT(j["db_hit_rate"].get<double>(), 0);
   EXPECT_GT(j["loop_hz"].get<double>(), 0);
   EXPECT_TRUE(std::isfinite(j["mean_J"].get<double>()));
@@ -364,7 +390,11 @@ TEST_P(HardwareFault, EndsCleanly) {
       EXPECT_TRUE(j["success"].get<bool>()) << r.out;
     }
     if (command == "track") {
-      EXPECT_EQ(j["cycles"], 200);
+      // all of its 2 s of robot time, the last cycle longer by a reply timeout (0.5 s) at most
+      ASSERT_GT(j["loop_hz"].get<double>(), 0) << r.out;
+      const double ran_s = j["cycles"].get<double>() / j["loop_hz"].get<double>();
+      EXPECT_GE(ran_s, 1.9) << r.out;
+      EXPECT_LE(ran_s, 2.0 + 0.5 * 2 + 0.2) << r.out;
     }
     if (command == "pretrain") {
       EXPECT_EQ(j["episodes"], 2);

@@ -6,6 +6,7 @@
 
 #include <calfree/camera.hpp>
 #include <calfree/robot.hpp>
+#include <calfree/truth.hpp>
 #include <calfree/vision.hpp>
 
 #include <optional>
@@ -52,7 +53,10 @@ struct TraceStep {
 
 class Environment {
  public:
-  Environment(Robot& robot, Vision& vision, const CameraRig& rig, EpisodeLimits limits = {});
+  // `truth`, where the engine has one (hardware with `truth.url`), backs true_error_mm() on a
+  // robot without a simulated scene; it must outlive the Environment.
+  Environment(Robot& robot, Vision& vision, const CameraRig& rig, EpisodeLimits limits = {},
+              GroundTruth* truth = nullptr);
 
   // Observes and records a trace step labelled `action`. Throws EpisodeStopped when the
   // observation budget is spent.
@@ -71,8 +75,9 @@ class Environment {
   const std::vector<TraceStep>& trace() const { return trace_; }
   const Grid& grid() const { return grid_; }
   const EpisodeLimits& limits() const { return limits_; }
-  // Simulation only, for reports (learners must not use it): distance tip marker to target
-  // surface centre, mm. nullopt on hardware.
+  // For reports only (learners must not use it): distance tip marker to target centre, mm, from
+  // the simulated scene, else from the engine's ground truth (GroundTruth::read, which may
+  // throw BackendError); nullopt on hardware without one.
   std::optional<double> true_error_mm();
   // Simulation only, for the `calibrated` oracle of `calfree compare`, which stands for a system
   // with calibrated cameras (the learners of this framework must not use them): the true camera
@@ -87,6 +92,7 @@ class Environment {
   CameraRig rig_;
   Grid grid_;
   EpisodeLimits limits_;
+  GroundTruth* truth_;
   int moves_ = 0;
   int observations_ = 0;
   MoveStatus last_move_ = MoveStatus::Reached;

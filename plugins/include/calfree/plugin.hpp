@@ -29,7 +29,7 @@
 namespace calfree {
 
 // Bumped whenever an SDK type changes layout or a virtual method is added or reordered.
-inline constexpr std::uint32_t kAbiVersion = 4;  // 4: Observation::frame_time_s
+inline constexpr std::uint32_t kAbiVersion = 5;  // 5: Environment takes a GroundTruth
 
 enum class PluginKind : std::uint32_t { Robot = 1, Vision = 2, Learner = 3 };
 const char* to_string(PluginKind kind);

@@ -97,6 +97,73 @@ TEST(TwinMjpeg, SnapshotTargetAndErrors) {
   EXPECT_EQ(res->status, 400);
 }
 
+// GET /truth answers the source's JSON to loopback clients, 404 where there is none.
+TEST(TwinMjpeg, ServesTheTruthToLoopbackClients) {
+  std::atomic<int> frames{0};
+  MjpegServer server(source(frames), {}, {}, [] { return std::string(R"({"time_s": 1.5})"); });
+  EXPECT_EQ(server.truth_url(), "http://127.0.0.1:" + std::to_string(server.port()) + "/truth");
+  httplib::Client client("127.0.0.1", server.port());
+  auto res = client.Get("/truth");
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 200);
+  EXPECT_EQ(res->body, R"({"time_s": 1.5})");
+  EXPECT_EQ(res->get_header_value("Content-Type"), "application/json");
+
+  MjpegServer none(source(frames));
+  httplib::Client other("127.0.0.1", none.port());
+  res = other.Get("/truth");
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 404);
+}
+
+// The truth is the simulation's oracle: a client from the network gets 403, even where the
+// server is bound to every address (its cameras may be meant for another machine).
+TEST(TwinMjpeg, RefusesTheTruthToClientsOffLoopback) {
+  // an address of this machine that is not loopback, if it has one
+  std::string ip;
+  if (FILE* f = ::popen("hostname -I 2>/dev/null", "r")) {
+    char buf[256] = {};
+    if (std::fgets(buf, sizeof buf, f)) ip = std::string(buf).substr(0, std::string(buf).find(' '));
+    ::pclose(f);
+  }
+  if (ip.empty() || ip.find('.') == std::string::npos || ip.rfind("127.", 0) == 0)
+    GTEST_SKIP() << "no IPv4 address off loopback on this machine";
+  std::atomic<int> frames{0};
+  MjpegOptions o;
+  o.host = "0.0.0.0";
+  MjpegServer server(source(frames), o, {}, [] { return std::string("{}"); });
+  httplib::Client client(ip, server.port());
+  auto res = client.Get("/truth");
+  ASSERT_TRUE(res) << "GET http://" << ip << ":" << server.port() << "/truth";
+  EXPECT_EQ(res->status, 403);
+  EXPECT_NE(res->body.find("loopback"), std::string::npos) << res->body;
+  httplib::Client local("127.0.0.1", server.port());
+  res = local.Get("/truth");
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 200);
+}
+
+// A camera's latency: a frame is published latency_s after its image was taken, so a round
+// asked for now is served no sooner.
+TEST(TwinMjpeg, PublishesFramesAfterTheirLatency) {
+  std::atomic<int> frames{0};
+  MjpegOptions o;
+  o.fps = 50;
+  o.latency_s = 0.25;
+  o.jitter_s = 0.05;
+  MjpegServer server(source(frames), o);
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSERT_TRUE(server.wait_fresh_frames(5.0));
+  const double waited =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_GE(waited, 0.25);
+  EXPECT_LT(waited, 2.0);
+  // the frames keep coming at the camera's rate behind the latency
+  const auto produced = server.frames_produced();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_GT(server.frames_produced(), produced + 8);  // 15 rounds of 2 at 50 fps, loosely
+}
+
 TEST(TwinMjpeg, StopsWithAClientStillStreaming) {
   std::atomic<int> frames{0};
   auto server = std::make_unique<MjpegServer>(source(frames));

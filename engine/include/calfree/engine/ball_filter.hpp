@@ -11,29 +11,35 @@ namespace calfree::engine {
 // around the tip, so this estimate jumps by up to a cell as the ball drifts within one; an
 // alpha-beta filter (position and velocity, Benedict-Bordner gains) smooths the jumps without
 // lagging a ball that moves at constant speed. Time constant 0: no filter.
+//
+// The gains follow from the time between readings, which the caller passes: over the hardware
+// path a cycle lasts as long as the cameras take to deliver (40 ms at 25 fps), not 1 / rate_hz,
+// and a filter tuned per reading would then take four times as long to learn the ball's
+// velocity (measured over the twin: the tip trailed the ball by 40 mm and lost it).
 class BallFilter {
  public:
-  BallFilter(double period_s, double time_constant_s)
-      : period_(period_s),
-        alpha_(time_constant_s > 0 ? 1 - std::exp(-period_s / time_constant_s) : 1),
-        beta_(alpha_ * alpha_ / (2 - alpha_)) {}
+  explicit BallFilter(double time_constant_s) : time_constant_(time_constant_s) {}
 
-  // The next estimate from one database reading; the goal to stream.
-  Vec3 update(const Vec3& reading) {
-    if (!started_) {
+  // The next estimate from one database reading, `dt_s` after the previous one; the goal to
+  // stream. A reading no later than the last one (dt_s <= 0) leaves the estimate as it is.
+  Vec3 update(const Vec3& reading, double dt_s) {
+    if (!started_ || time_constant_ <= 0) {
       position_ = reading;
       started_ = true;
       return position_;
     }
-    const Vec3 predicted = position_ + velocity_ * period_;
+    if (!(dt_s > 0)) return position_;
+    const double alpha = 1 - std::exp(-dt_s / time_constant_);
+    const double beta = alpha * alpha / (2 - alpha);  // Benedict-Bordner
+    const Vec3 predicted = position_ + velocity_ * dt_s;
     const Vec3 residual = reading - predicted;
-    position_ = predicted + alpha_ * residual;
-    velocity_ += (beta_ / period_) * residual;
+    position_ = predicted + alpha * residual;
+    velocity_ += (beta / dt_s) * residual;
     return position_;
   }
 
  private:
-  double period_, alpha_, beta_;
+  double time_constant_;
   bool started_ = false;
   Vec3 position_ = Vec3::Zero(), velocity_ = Vec3::Zero();
 };

@@ -115,6 +115,7 @@ struct EvalSummary {
   EvalFinal final;
   std::int64_t failed = 0;
   std::vector<EvalRegion> regions;
+  std::string truth;  // where the tip errors come from (TrackSummary::truth)
 };
 
 // Held-out targets (a seed stream distinct from pretraining's), each reached by database_only
@@ -189,6 +190,9 @@ struct TrackSummary {
   double camera_fps = std::numeric_limits<double>::quiet_NaN();
   double frame_skew_ms = std::numeric_limits<double>::quiet_NaN();
   double speed_mm_s = 0;
+  // Where the error figures come from: "simulation" (the robot's scene), the truth.url, or
+  // empty: nowhere (hardware without truth.url), and they are NaN.
+  std::string truth;
   std::string fault;  // "robot fault: ...": the robot faulted, the loop stopped there
   std::vector<TrackSample> samples;
 };

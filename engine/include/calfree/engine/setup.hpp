@@ -5,6 +5,7 @@
 
 #include <calfree/engine/config.hpp>
 #include <calfree/engine/loader.hpp>
+#include <calfree/truth.hpp>
 
 #include <map>
 #include <memory>
@@ -17,7 +18,12 @@ struct Session {
   std::unique_ptr<Robot> robot;
   std::unique_ptr<Vision> vision;
   std::unique_ptr<Learner> learner;
+  // Off simulation, where the tip and the target really are (section `truth`); null without.
+  std::unique_ptr<GroundTruth> truth;
 };
+// Where a session's error figures come from: "simulation" (the robot's scene), the truth URL,
+// or "" (nowhere: hardware without `truth.url`).
+std::string truth_source(const Session& session);
 
 class Setup {
  public:

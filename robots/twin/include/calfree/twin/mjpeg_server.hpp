@@ -4,6 +4,8 @@
 //   GET /camera/N.mjpg   the stream of camera N (0-based)
 //   GET /camera/N.jpg    one JPEG, the newest frame
 //   POST /target?x=..&y=..&z=..   moves the target ball (mm), when a target handler is set
+//   GET /truth           the ground truth as JSON, when a truth source is set; answered to
+//                        loopback clients only (403 to others), whatever the bind address
 //   GET /                a short text index
 //
 // One producer thread calls the frame source for every camera at `fps` and encodes each image
@@ -37,6 +39,11 @@ struct MjpegOptions {
   int cameras = 2;
   double fps = 25;        // frames produced per second per camera
   int jpeg_quality = 85;  // 0..100
+  // A frame is published latency_s + U(0, jitter_s) after its image was taken (rendered), in
+  // the order taken, as a network camera's exposure, encoding and transport delay it: s.
+  double latency_s = 0;
+  double jitter_s = 0;
+  std::uint64_t seed = 1;  // of the jitter
 };
 
 class MjpegServer {
@@ -45,9 +52,13 @@ class MjpegServer {
   using FrameSource = std::function<cv::Mat(int index)>;
   // Moves the target ball; false if the position is refused.
   using TargetHandler = std::function<bool(const Vec3& position_mm)>;
+  // The body of GET /truth (JSON).
+  using TruthSource = std::function<std::string()>;
 
-  // Binds and starts serving. Throws BackendError if the address cannot be bound.
-  MjpegServer(FrameSource source, MjpegOptions options = {}, TargetHandler target = {});
+  // Binds and starts serving. Throws BackendError if the address cannot be bound,
+  // std::invalid_argument for options out of range.
+  MjpegServer(FrameSource source, MjpegOptions options = {}, TargetHandler target = {},
+              TruthSource truth = {});
   ~MjpegServer();  // stops and joins
   MjpegServer(const MjpegServer&) = delete;
   MjpegServer& operator=(const MjpegServer&) = delete;
@@ -58,6 +69,7 @@ class MjpegServer {
   // "http://127.0.0.1:PORT/camera/N.mjpg"
   std::string stream_url(int index) const;
   std::string snapshot_url(int index) const;
+  std::string truth_url() const;  // "http://127.0.0.1:PORT/truth"
   std::uint64_t frames_produced() const { return produced_.load(); }
   // Waits until every camera has published a frame whose production began after this call (the
   // next full round of the producer); false on timeout or when stopping.
@@ -70,12 +82,15 @@ class MjpegServer {
     std::uint64_t serial = 0;
   };
   void produce(std::stop_token st);
+  // Publishes a round of encoded frames (one per camera, null: skipped).
+  void publish(std::vector<std::shared_ptr<const std::vector<std::uint8_t>>>& round);
   // Waits for a frame of camera `index` newer than `after`; nullptr when stopping.
   std::shared_ptr<const std::vector<std::uint8_t>> wait_frame(int index, std::uint64_t& after);
 
   FrameSource source_;
   MjpegOptions opt_;
   TargetHandler target_;
+  TruthSource truth_;
   std::unique_ptr<httplib::Server> server_;
   int port_ = 0;
   std::mutex mu_;
