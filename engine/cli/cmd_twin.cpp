@@ -10,7 +10,8 @@
 // from home, every time the device executes a home command: on hardware, pretraining leaves the
 // target to the world, and this is the twin's world (one target per episode, as the paper's
 // Fig. 7 establishes the database). Fault injection flags (--drop-every, --corrupt-every, ...)
-// make the device misbehave for tests. A move's reply waits for a camera frame of the arm after
+// make the device misbehave for tests; --baud, --latency and --move-speed make it as slow as a
+// real arm on a real line. A move's reply waits for a camera frame of the arm after
 // the move (--no-camera-sync: at once), so an observation after the reply is never stale. Runs
 // until SIGINT/SIGTERM or --duration; removes the symlink on the way out.
 #include "commands.hpp"
@@ -66,6 +67,9 @@ void add_twin_command(CLI::App& app, Runner& runner) {
     double duration_s = 0;
     bool json = false;
     twin::DeviceFaults faults;
+    int baud = 0;
+    double latency_s = 0;
+    double move_speed_mm_s = 0;
   };
   auto opts = std::make_shared<Options>();
   auto* cmd =
@@ -106,6 +110,24 @@ void add_twin_command(CLI::App& app, Runner& runner) {
   cmd->add_flag(
       "--json", opts->json,
       "print {serial_link, device, cameras, target_mm, target_on_home} as JSON once ready");
+  // hardware timing: a faithful stand-in for a real arm on a real line, not a fault
+  cmd->add_option("--baud", opts->baud,
+                  "write replies no faster than BAUD / 10 bytes per second (0: unthrottled)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str()
+      ->group("Hardware timing");
+  cmd->add_option("--latency", opts->latency_s,
+                  "send each reply this many seconds after it is ready")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str()
+      ->group("Hardware timing");
+  cmd->add_option("--move-speed", opts->move_speed_mm_s,
+                  "mm/s: hold a move's done (in progress meanwhile) until the tip could have "
+                  "travelled it at this speed (0: as soon as the simulation has executed it)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str()
+      ->group("Hardware timing");
+
   auto& f = opts->faults;
   cmd->add_option("--drop-every", f.drop_every, "fault: drop every Nth reply")
       ->check(CLI::NonNegativeNumber)
@@ -166,6 +188,9 @@ void add_twin_command(CLI::App& app, Runner& runner) {
       twin::DeviceOptions& dopt = to.device;
       dopt.name = "calfree twin (" + setup->plugin("robot").name + ")";
       dopt.faults = opts->faults;
+      dopt.baud = opts->baud;
+      dopt.latency_s = opts->latency_s;
+      dopt.move_speed_mm_s = opts->move_speed_mm_s;
       std::uint64_t homes = 0;  // draws of --target-on-home so far
       auto place_random = [&] {
         // the robot is at home here (the mount pose the cameras see targets from)

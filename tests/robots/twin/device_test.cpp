@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
+
 namespace calfree::twin {
 namespace {
 
@@ -17,11 +19,12 @@ class RawHost {
  public:
   explicit RawHost(const std::string& path) : port_(path, 115200) {}
   void send(const Frame& f) { ASSERT_TRUE(port_.write(encode(f), 1.0)); }
-  // The next frame that is not a Busy ack; nullopt after `timeout_s` of silence.
-  std::optional<Frame> reply(double timeout_s = 1.0) {
+  // The next frame that is not a Busy ack (with `busy`: any frame); nullopt after `timeout_s`
+  // of silence.
+  std::optional<Frame> reply(double timeout_s = 1.0, bool busy = false) {
     for (;;) {
       while (auto e = parser_.next())
-        if (e->kind == FrameParser::Event::Kind::Frame && e->frame.type != MsgType::Busy)
+        if (e->kind == FrameParser::Event::Kind::Frame && (busy || e->frame.type != MsgType::Busy))
           return e->frame;
       rx_.clear();
       if (port_.read(rx_, timeout_s) != SerialPort::ReadResult::Data) return std::nullopt;
@@ -168,6 +171,108 @@ TEST(TwinDevice, StalledDeviceIgnoresEverything) {
   EXPECT_FALSE(host.reply(0.2));
   host.send(make_frame(MsgType::GetPosition, 4));
   EXPECT_FALSE(host.reply(0.2));
+}
+
+DeviceOptions timed(double move_speed_mm_s) {
+  DeviceOptions o;
+  o.move_speed_mm_s = move_speed_mm_s;
+  return o;
+}
+
+std::optional<StatusPayload> status_of(RawHost& host, std::uint16_t seq, std::uint16_t asked) {
+  return parse_status(host.call(make_frame(MsgType::GetStatus, seq, StatusQuery{asked})).payload);
+}
+
+TEST(TwinDevice, RunningMoveIsInProgressWhileTheDeviceKeepsAnswering) {
+  Twin twin(timed(100));  // 20 mm: 0.2 s
+  RawHost host(twin.link.path());
+  host.hello();
+  host.send(move_rel(5, Vec3(20, 0, 0)));
+  const auto busy = host.reply(1.0, true);
+  ASSERT_TRUE(busy);
+  EXPECT_EQ(busy->type, MsgType::Busy);
+  EXPECT_EQ(busy->seq, 5);
+  auto s = status_of(host, 6, 5);
+  ASSERT_TRUE(s);
+  EXPECT_EQ(s->state, CommandState::InProgress);
+  EXPECT_TRUE(s->moving);
+  const Frame pos = host.call(make_frame(MsgType::GetPosition, 7));
+  EXPECT_TRUE(parse_position(pos.payload)->moving);
+  // another move meanwhile is refused (and cached), a copy of the running one gets Busy again
+  const Frame other = host.call(move_rel(8, Vec3(0, 20, 0)));
+  ASSERT_EQ(other.type, MsgType::Error);
+  EXPECT_EQ(parse_error(other.payload)->code, ErrorCode::Busy);
+  EXPECT_EQ(host.call(move_rel(8, Vec3(0, 20, 0))), other);
+  host.send(move_rel(5, Vec3(20, 0, 0)));
+  const auto again = host.reply(1.0, true);
+  ASSERT_TRUE(again);
+  EXPECT_EQ(again->type, MsgType::Busy);
+  EXPECT_EQ(again->seq, 5);
+  // then the move's final reply, once the tip could have got there
+  const auto done = host.reply(1.0);
+  ASSERT_TRUE(done);
+  EXPECT_EQ(done->seq, 5);
+  ASSERT_EQ(done->type, MsgType::Done);
+  EXPECT_LT((parse_done(done->payload)->tip_mm - (kHome + Vec3(20, 0, 0))).norm(), 1e-9);
+  s = status_of(host, 9, 5);
+  EXPECT_EQ(s->state, CommandState::Finished);
+  EXPECT_FALSE(s->moving);
+  EXPECT_EQ(twin.device.counters().executed_moves, 1u);
+  EXPECT_LT((twin.tip() - (kHome + Vec3(20, 0, 0))).norm(), 1e-9);
+}
+
+TEST(TwinDevice, StopEndsTheRunningMoveAndItsFinalReplyComesFirst) {
+  Twin twin(timed(10));  // 20 mm: 2 s
+  RawHost host(twin.link.path());
+  host.hello();
+  host.send(move_rel(5, Vec3(20, 0, 0)));
+  ASSERT_EQ(host.reply(1.0, true)->type, MsgType::Busy);
+  host.send(make_frame(MsgType::Stop, 6));
+  const auto moved = host.reply(0.5);
+  ASSERT_TRUE(moved);
+  EXPECT_EQ(moved->seq, 5);
+  ASSERT_EQ(moved->type, MsgType::Done);
+  EXPECT_EQ(parse_done(moved->payload)->result, DoneResult::Clamped);
+  const auto stopped = host.reply(0.5);
+  ASSERT_TRUE(stopped);
+  EXPECT_EQ(stopped->seq, 6);
+  ASSERT_EQ(stopped->type, MsgType::Done);
+  EXPECT_EQ(parse_done(stopped->payload)->result, DoneResult::Reached);
+  EXPECT_EQ(parse_done(stopped->payload)->tip_mm, parse_done(moved->payload)->tip_mm);
+  EXPECT_EQ(*status_of(host, 7, 5)->reply, *moved);
+}
+
+TEST(TwinDevice, RefusedMovesGetNoBusy) {
+  DeviceOptions o;
+  o.faults.fault_after = 1;
+  Twin twin(o);
+  RawHost host(twin.link.path());
+  host.hello();
+  host.send(Frame{MsgType::MoveRel, 2, {1, 2, 3}});
+  auto r = host.reply(1.0, true);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->type, MsgType::Error);
+  host.send(move_rel(3, Vec3(1, 0, 0)));  // the 2nd motion command: faulted
+  r = host.reply(1.0, true);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->type, MsgType::Fault);
+  EXPECT_EQ(r->seq, 3);
+  EXPECT_EQ(twin.device.counters().executed_moves, 0u);
+}
+
+TEST(TwinDevice, LatencyAndBaudSlowTheRepliesDown) {
+  DeviceOptions o;
+  o.latency_s = 0.1;
+  o.baud = 9600;  // a position reply of 33 bytes: 34 ms
+  Twin twin(o);
+  RawHost host(twin.link.path());
+  host.hello();
+  const auto t0 = std::chrono::steady_clock::now();
+  const Frame pos = host.call(make_frame(MsgType::GetPosition, 2));
+  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_EQ(pos.type, MsgType::Position);
+  EXPECT_GE(took, 0.1 + 0.03);
+  EXPECT_LT(took, 0.5);
 }
 
 }  // namespace

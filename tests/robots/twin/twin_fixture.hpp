@@ -30,9 +30,12 @@ inline const Vec3 kHome{450, 0, 600};
 // A mock robot behind a SerialDevice on a pty; the driver opens link.path().
 struct Twin {
   explicit Twin(twin::DeviceFaults faults = {}, std::string link_path = {})
+      : Twin(options(faults), std::move(link_path), 0) {}
+  explicit Twin(twin::DeviceOptions opt) : Twin(std::move(opt), {}, 0) {}
+  Twin(twin::DeviceOptions opt, std::string link_path, int)
       : robot(make_mock()),
         link(std::move(link_path)),
-        device(*robot, link.release_master(), options(faults)) {
+        device(*robot, link.release_master(), std::move(opt)) {
     device.start();
   }
   static twin::DeviceOptions options(twin::DeviceFaults faults) {

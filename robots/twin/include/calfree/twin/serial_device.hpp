@@ -6,7 +6,15 @@
 // Exactly once: the final reply of every motion command (relative move, absolute move, home)
 // is cached by sequence number (the last 64 commands); a motion command whose sequence number
 // is cached is not executed again, its cached reply is sent instead. A status query returns
-// the cached reply of the command asked about, or "unknown" if it never arrived.
+// the cached reply of the command asked about, "in progress" while it runs, or "unknown" if it
+// never arrived.
+//
+// A waited move runs while the serving loop keeps answering: the robot executes it at once
+// (under robot_mutex()), but its final reply is held until after_motion has returned (on a
+// thread of its own) and, with move_speed_mm_s, until the tip could have travelled it. In the
+// meantime status says "in progress", position says "moving", a copy of the move gets Busy
+// again, another motion command gets Error busy, and stop ends the move (docs/serial-protocol.md,
+// "Device behaviour in detail").
 //
 // Fault injection (DeviceFaults) makes the device misbehave on purpose for tests. "Final
 // replies" are every reply except the handshake ack and the Busy acks of motion commands;
@@ -17,10 +25,13 @@
 #include <calfree/serial/protocol.hpp>
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <deque>
 #include <functional>
+#include <future>
 #include <mutex>
+#include <optional>
 #include <random>
 #include <string>
 #include <thread>
@@ -47,14 +58,20 @@ struct DeviceOptions {
   bool realtime = true;      // let robot time pass with the wall clock (advance()) between commands
   double max_step_s = 0.05;  // longest advance() per tick of the serving loop
   bool ack_motion = true;    // send Busy when a motion command is accepted
-  std::uint64_t seed = 1;    // of the noise bytes
+  // Hardware timing (not faults): makes the twin as slow as a real arm on a real line.
+  int baud = 0;                // write no faster than baud / 10 bytes per second (0: at once)
+  double latency_s = 0;        // send each reply this long after it is ready
+  double move_speed_mm_s = 0;  // > 0: hold a waited move's final reply (in progress meanwhile)
+                               // until the tip could have travelled the move at this speed
+  std::uint64_t seed = 1;      // of the noise bytes
   // Called after every home command the robot executed (not for retransmissions), with the
   // robot's result and robot_mutex() held, before the reply is sent: what the world does when
   // the arm is home (the twin's --target-on-home puts the target ball somewhere new).
   std::function<void(const MoveResult&)> after_home;
   // Called after every waited motion (relative, absolute, home; not streamed goals) the robot
-  // executed, without robot_mutex(), before the reply is sent: HardwareTwin waits here until its
-  // cameras have published a frame of the arm after the move.
+  // executed, on a thread of its own without robot_mutex(); the move's final reply waits for it
+  // while the device keeps serving: HardwareTwin waits here until its cameras have published a
+  // frame of the arm after the move.
   std::function<void()> after_motion;
 };
 
@@ -93,10 +110,19 @@ class SerialDevice {
  private:
   void handle(const serial::Frame& f);
   void handle_motion(const serial::Frame& f);
-  serial::Frame execute_motion(const serial::Frame& f);
+  // The final reply of a motion command refused or answered at once, or nullopt when it runs
+  // (running_) or the line was hung up.
+  std::optional<serial::Frame> start_motion(const serial::Frame& f, std::uint64_t n);
+  void finish_motion(std::uint16_t seq, const serial::Frame& reply);
+  void finish_running();
+  void tick_running();
+  serial::Frame error_reply(std::uint16_t seq, serial::ErrorCode code, const std::string& text);
   void send_raw(const serial::Frame& f);
   void send_final(const serial::Frame& f);
+  void queue_bytes(std::vector<std::uint8_t> b);
+  void flush_out(bool all);
   void write_bytes(std::span<const std::uint8_t> b);
+  void write_all(std::span<const std::uint8_t> b);
   const serial::Frame* cached(std::uint16_t seq) const;
   serial::Frame fault_reply(std::uint16_t seq, serial::FaultCode code, const std::string& text);
   void hang_up();
@@ -109,7 +135,20 @@ class SerialDevice {
   mutable std::mutex counters_mu_;
   Counters counters_;
   serial::FrameParser parser_;
+  std::chrono::steady_clock::time_point last_rx_;
   std::deque<std::pair<std::uint16_t, serial::Frame>> cache_;
+  struct Running {
+    std::uint16_t seq = 0;
+    serial::Frame reply;  // sent once `until` has passed and `settled` is ready
+    std::chrono::steady_clock::time_point until;
+    std::future<void> settled;  // after_motion, on a thread of its own
+  };
+  std::optional<Running> running_;
+  struct Outgoing {
+    std::chrono::steady_clock::time_point due;
+    std::vector<std::uint8_t> bytes;
+  };
+  std::deque<Outgoing> outbox_;
   bool session_ = false;
   bool stalled_ = false;
   std::atomic<bool> fault_latched_{false};
