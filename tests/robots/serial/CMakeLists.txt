@@ -11,3 +11,10 @@ target_link_libraries(calfree_serial_driver_test PRIVATE calfree_serial_impl cal
                       GTest::gtest_main)
 calfree_warnings(calfree_serial_driver_test)
 gtest_discover_tests(calfree_serial_driver_test DISCOVERY_TIMEOUT 60)
+
+# the driver against a device written from docs/serial-protocol.md alone
+add_executable(calfree_serial_conformance_test conformance_test.cpp minimal_device.cpp)
+target_link_libraries(calfree_serial_conformance_test PRIVATE calfree_serial_impl calfree_twin
+                      GTest::gtest_main)
+calfree_warnings(calfree_serial_conformance_test)
+gtest_discover_tests(calfree_serial_conformance_test DISCOVERY_TIMEOUT 60)
