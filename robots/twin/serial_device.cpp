@@ -353,6 +353,7 @@ void SerialDevice::handle_motion(const Frame& f) {
   }
   if (F.fault_after && n > static_cast<std::uint64_t>(F.fault_after) && !fault_latched_) {
     fault_latched_ = true;
+    fault_code_ = FaultCode::Drive;
     fault_text_ = "injected drive fault";
     std::lock_guard lock(robot_mu_);
     robot_.stop();
@@ -371,7 +372,7 @@ std::optional<Frame> SerialDevice::start_motion(const Frame& f, std::uint64_t n)
   } else if (!f.payload.empty()) {
     return error_reply(f.seq, ErrorCode::BadPayload, "");
   }
-  if (fault_latched_) return fault_reply(f.seq, FaultCode::Drive, fault_text_);
+  if (fault_latched_) return fault_reply(f.seq, fault_code_, fault_text_);
   if (running_)
     return error_reply(f.seq, ErrorCode::Busy, "move #" + std::to_string(running_->seq) + " runs");
   const DeviceFaults& F = opt_.faults;
@@ -437,10 +438,11 @@ std::optional<Frame> SerialDevice::start_motion(const Frame& f, std::uint64_t n)
       run.reply = error(ErrorCode::MoveTimeout);
       break;
     default:
+      // a fault ends the move at once: no hold, no camera sync
       fault_latched_ = true;
+      fault_code_ = FaultCode::Robot;
       fault_text_ = r.message.empty() ? std::string("robot fault") : r.message;
-      run.reply = fault_reply(f.seq, FaultCode::Robot, fault_text_);
-      break;
+      return fault_reply(f.seq, fault_code_, fault_text_);
   }
   const double travel_s =
       opt_.move_speed_mm_s > 0 ? (r.tip_mm - from).norm() / opt_.move_speed_mm_s : 0;

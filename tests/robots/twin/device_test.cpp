@@ -18,7 +18,8 @@ using test::Twin;
 class RawHost {
  public:
   explicit RawHost(const std::string& path) : port_(path, 115200) {}
-  void send(const Frame& f) { ASSERT_TRUE(port_.write(encode(f), 1.0)); }
+  void send(const Frame& f) { send_bytes(encode(f)); }
+  void send_bytes(std::span<const std::uint8_t> b) { ASSERT_TRUE(port_.write(b, 1.0)); }
   // The next frame that is not a Busy ack (with `busy`: any frame); nullopt after `timeout_s`
   // of silence.
   std::optional<Frame> reply(double timeout_s = 1.0, bool busy = false) {
@@ -257,6 +258,19 @@ TEST(TwinDevice, RefusedMovesGetNoBusy) {
   ASSERT_TRUE(r);
   EXPECT_EQ(r->type, MsgType::Fault);
   EXPECT_EQ(r->seq, 3);
+  EXPECT_EQ(twin.device.counters().executed_moves, 0u);
+}
+
+TEST(TwinDevice, HalfAFrameIsDroppedAfter50MsOfSilence) {
+  Twin twin;
+  RawHost host(twin.link.path());
+  host.hello();
+  const std::vector<std::uint8_t> move = encode(move_rel(2, Vec3(1, 0, 0)));
+  host.send_bytes(std::span(move).first(6));  // 6 of its 20 bytes
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  // the next frame is read as itself, not as the rest of the broken one
+  EXPECT_EQ(host.call(make_frame(MsgType::GetPosition, 3)).type, MsgType::Position);
+  EXPECT_EQ(twin.device.counters().bad_frames, 1u);
   EXPECT_EQ(twin.device.counters().executed_moves, 0u);
 }
 

@@ -152,6 +152,7 @@ class SerialDevice {
   bool session_ = false;
   bool stalled_ = false;
   std::atomic<bool> fault_latched_{false};
+  serial::FaultCode fault_code_ = serial::FaultCode::Drive;
   std::string fault_text_;
   std::mt19937_64 rng_;
   std::chrono::steady_clock::time_point last_tick_;
