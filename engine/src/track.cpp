@@ -90,7 +90,9 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
   const double period = 1.0 / p.number("rate_hz");
   const double warmup = p.number("warmup_s");
   BallFilter ball(p.number("smoothing_s"));
-  double last_reading_s = 0;  // robot time of the last database reading the filter took
+  // when the view of the last database reading the filter took was seen: the frames' own time
+  // where the vision stamps them (the gaps between camera frames, not the loop's), else robot time
+  double last_reading_s = 0;
   const std::string on_miss = p.text("on_miss");
   const bool neighbour = on_miss == "neighbour";
   std::optional<StreamingSpsa> spsa;
@@ -174,6 +176,9 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
     }
     TrackSample sample;
     sample.time_s = state.time_s - t0;
+    const double seen_now = std::isfinite(obs.frame_time_s[0] + obs.frame_time_s[1])
+                                ? 0.5 * (obs.frame_time_s[0] + obs.frame_time_s[1])
+                                : sample.time_s;
     sample.tip_mm = state.tip_mm;
     sample.J = std::numeric_limits<double>::quiet_NaN();
     // a plugin's garbage (a marker at a non-finite pixel or outside its image) counts as a lost
@@ -200,8 +205,8 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
                           (goal.array() > workspace->second.array()).any()))
           ++s.clamped_goals;
         // stream the goal and go on: no waiting for the arm to settle
-        robot.set_goal(ball.update(goal, sample.time_s - last_reading_s));
-        last_reading_s = sample.time_s;
+        robot.set_goal(ball.update(goal, seen_now - last_reading_s));
+        last_reading_s = seen_now;
       } else if (spsa) {
         sample.lookup = 's';
         robot.set_goal(spsa->start(state.tip_mm, sample.J, sample.time_s));
