@@ -1,5 +1,7 @@
 add_executable(calfree_serial_protocol_test protocol_test.cpp)
 target_link_libraries(calfree_serial_protocol_test PRIVATE calfree_serial_protocol GTest::gtest_main)
+target_compile_definitions(calfree_serial_protocol_test PRIVATE
+                           CALFREE_DOCS="${PROJECT_SOURCE_DIR}/docs")
 calfree_warnings(calfree_serial_protocol_test)
 gtest_discover_tests(calfree_serial_protocol_test DISCOVERY_TIMEOUT 60)
 

@@ -2,7 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cctype>
+#include <fstream>
 #include <random>
+#include <sstream>
 #include <string_view>
 
 namespace calfree::serial {
@@ -48,6 +51,61 @@ TEST(SerialFrame, WorkedExampleOfTheDocs) {
             "00 00 9e 3d");
   EXPECT_EQ(to_hex(encode(make_frame(MsgType::Hello, 1, HelloPayload{}))),
             "a5 02 01 00 01 01 00 00 2b");
+}
+
+// Every frame quoted in docs/serial-protocol.md (code-block lines from "host" or "device" with
+// their continuation lines, and `a5 ...` in backticks) is a valid frame: a firmware author may
+// test against any of them.
+TEST(SerialFrame, EveryFrameInTheDocsIsValid) {
+  std::ifstream in(CALFREE_DOCS "/serial-protocol.md");
+  ASSERT_TRUE(in) << "cannot read " CALFREE_DOCS "/serial-protocol.md";
+  auto hex_bytes = [](std::istringstream& words, Bytes& out) {
+    std::string w;
+    while (words >> w) {
+      if (w.size() != 2 || !std::isxdigit(static_cast<unsigned char>(w[0])) ||
+          !std::isxdigit(static_cast<unsigned char>(w[1])))
+        return false;  // the comment after the frame
+      out.push_back(static_cast<std::uint8_t>(std::stoi(w, nullptr, 16)));
+    }
+    return true;
+  };
+  std::vector<Bytes> frames;
+  std::string line;
+  bool in_code = false, open = false;  // a frame that may go on on the next line
+  while (std::getline(in, line)) {
+    if (line.rfind("```", 0) == 0) {
+      in_code = !in_code;
+      open = false;
+      continue;
+    }
+    if (in_code) {
+      std::istringstream words(line);
+      std::string first;
+      words >> first;
+      if (first == "host" || first == "device") {
+        frames.emplace_back();
+        open = hex_bytes(words, frames.back());
+      } else if (open && !line.empty() && line[0] == ' ') {
+        std::istringstream again(line);
+        open = hex_bytes(again, frames.back());
+      } else {
+        open = false;
+      }
+      continue;
+    }
+    for (std::size_t at = line.find("`a5 "); at != std::string::npos;
+         at = line.find("`a5 ", at + 1)) {
+      const auto end = line.find('`', at + 1);
+      std::istringstream words(line.substr(at + 1, end - at - 1));
+      Bytes b;
+      if (hex_bytes(words, b)) frames.push_back(b);
+    }
+  }
+  ASSERT_GE(frames.size(), 12u) << "the doc quotes its frames";
+  for (const Bytes& b : frames) {
+    Frame f;
+    EXPECT_EQ(decode(b, &f), DecodeError::Ok) << to_hex(b);
+  }
 }
 
 TEST(SerialFrame, EncodeDecodeRoundTrip) {
