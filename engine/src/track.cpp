@@ -148,12 +148,12 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
   std::int64_t hits = 0, looked = 0, garbage_cycles = 0;
   for (std::int64_t k = 0; k < cycles; ++k) {
     const double t = static_cast<double>(k) * period;
-    if (const RobotState now = robot.state(); !now.fault.empty()) {
+    const RobotState now = robot.state();
+    if (!now.fault.empty()) {
       s.fault = "robot fault: " + now.fault;  // a faulted robot takes no more goals
       break;
-    } else if (now.time_s - t0 >= duration - 0.5 * period) {
-      break;
     }
+    if (now.time_s - t0 >= duration - 0.5 * period) break;
     if (scene) scene->set_target(path.at(t, period));
     const auto c0 = std::chrono::steady_clock::now();
     const Observation obs = session.vision->observe();
@@ -222,7 +222,10 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
     }
     compute_ms.push_back(
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - c0).count());
-    robot.advance(period);
+    // the loop's pace: one period per cycle. In simulation the robot's time passes only here;
+    // on hardware it passed while the cameras delivered too, and waiting out a whole period
+    // more would make the loop miss frames (the next observation wants one newer than itself)
+    robot.advance(std::max(0.0, period - (state.time_s - now.time_s)));
     if (scene) {
       sample.ball_mm = scene->target();
       sample.error_mm = (scene->tip_marker() - scene->target()).norm();
