@@ -226,26 +226,17 @@ const Frame* SerialDevice::cached(std::uint16_t seq) const {
   return nullptr;
 }
 
+Vec3 SerialDevice::tip_now() {
+  std::lock_guard lock(robot_mu_);
+  return robot_.state().tip_mm;
+}
+
 Frame SerialDevice::fault_reply(std::uint16_t seq, FaultCode code, const std::string& text) {
-  FaultPayload p;
-  p.code = code;
-  {
-    std::lock_guard lock(robot_mu_);
-    p.tip_mm = robot_.state().tip_mm;
-  }
-  p.text = clip(text);
-  return make_frame(MsgType::Fault, seq, p);
+  return make_frame(MsgType::Fault, seq, FaultPayload{code, tip_now(), clip(text)});
 }
 
 Frame SerialDevice::error_reply(std::uint16_t seq, ErrorCode code, const std::string& text) {
-  ErrorPayload p;
-  p.code = code;
-  {
-    std::lock_guard lock(robot_mu_);
-    p.tip_mm = robot_.state().tip_mm;
-  }
-  p.text = clip(text);
-  return make_frame(MsgType::Error, seq, p);
+  return make_frame(MsgType::Error, seq, ErrorPayload{code, tip_now(), clip(text)});
 }
 
 void SerialDevice::handle(const Frame& f) {

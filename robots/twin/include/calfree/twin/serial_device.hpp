@@ -116,6 +116,7 @@ class SerialDevice {
   void finish_motion(std::uint16_t seq, const serial::Frame& reply);
   void finish_running();
   void tick_running();
+  Vec3 tip_now();  // takes robot_mutex()
   serial::Frame error_reply(std::uint16_t seq, serial::ErrorCode code, const std::string& text);
   void send_raw(const serial::Frame& f);
   void send_final(const serial::Frame& f);
