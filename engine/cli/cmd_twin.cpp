@@ -10,9 +10,11 @@
 // from home, every time the device executes a home command: on hardware, pretraining leaves the
 // target to the world, and this is the twin's world (one target per episode, as the paper's
 // Fig. 7 establishes the database). Fault injection flags (--drop-every, --corrupt-every, ...)
-// make the device misbehave for tests; --baud, --serial-latency and --move-speed (and --camera-latency, --camera-jitter) make it as slow as a
-// real arm on a real line. A move's reply waits for a camera frame of the arm after
-// the move (--no-camera-sync: at once), so an observation after the reply is never stale. Runs
+// make the device misbehave for tests; --baud, --serial-latency, --move-speed,
+// --camera-latency and --camera-jitter make it as slow as a real arm on a real line. A move's
+// reply waits for a camera frame of the arm after the move (--no-camera-sync: at once), so an
+// observation after the reply is never stale. --ball-path moves the ball along the config's
+// track path; GET /truth (loopback only) says where the tip and the ball really are. Runs
 // until SIGINT/SIGTERM or --duration; removes the symlink on the way out.
 #include "commands.hpp"
 
