@@ -1,5 +1,7 @@
 #include <calfree/engine/loader.hpp>
 
+#include <spdlog/spdlog.h>
+
 #include <dlfcn.h>
 #include <unistd.h>
 
@@ -83,10 +85,27 @@ void PluginRegistry::load_dir(const std::string& dir, bool required) {
     if (name.starts_with("calfree-") && name.ends_with(".so")) files.push_back(e.path().string());
   }
   std::sort(files.begin(), files.end());
-  for (const auto& f : files) load_file(f);
+  for (const auto& f : files) {
+    std::string name;
+    try {
+      load(f, name);
+    } catch (const PluginError& e) {
+      // one bad file on the path must not stop every command: a config that names it fails
+      if (name.empty()) {
+        name = fs::path(f).stem().string().substr(std::string("calfree-").size());
+      }
+      skipped_.push_back({f, name, e.what()});
+      spdlog::warn("skipped plugin file {}", e.what());
+    }
+  }
 }
 
 void PluginRegistry::load_file(const std::string& path) {
+  std::string name;
+  load(path, name);
+}
+
+void PluginRegistry::load(const std::string& path, std::string& name) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw PluginError(path + ": plugin file does not exist");
   const std::string file = fs::canonical(path, ec).string();
@@ -121,6 +140,7 @@ void PluginRegistry::load_file(const std::string& path) {
   if (!valid_name(m->name))
     throw PluginError(file + ": invalid plugin name '" + std::string(m->name ? m->name : "") +
                       "' (use lower-case letters, digits, '_' and '.')");
+  name = m->name;
   const bool has_factory = (m->kind == PluginKind::Robot && m->make_robot) ||
                            (m->kind == PluginKind::Vision && m->make_vision) ||
                            (m->kind == PluginKind::Learner && m->make_learner);
@@ -135,6 +155,13 @@ void PluginRegistry::load_file(const std::string& path) {
 }
 
 void PluginRegistry::load_default(const std::vector<std::string>& config_paths) {
+  // the built-in plugins first: a newcomer claiming one of their names is the one blamed
+  load_dir((fs::path(program_dir()) / ".." / "lib" / "calfree" / "plugins").string());
+  if (const char* env = std::getenv("CALFREE_PLUGIN_PATH")) {
+    std::stringstream ss(env);
+    for (std::string dir; std::getline(ss, dir, ':');)
+      if (!dir.empty()) load_dir(dir);
+  }
   for (const auto& p : config_paths) {
     std::error_code ec;
     if (fs::is_directory(p, ec))
@@ -142,12 +169,6 @@ void PluginRegistry::load_default(const std::vector<std::string>& config_paths) 
     else
       load_file(p);
   }
-  if (const char* env = std::getenv("CALFREE_PLUGIN_PATH")) {
-    std::stringstream ss(env);
-    for (std::string dir; std::getline(ss, dir, ':');)
-      if (!dir.empty()) load_dir(dir);
-  }
-  load_dir((fs::path(program_dir()) / ".." / "lib" / "calfree" / "plugins").string());
 }
 
 const PluginInfo* PluginRegistry::find(const std::string& name) const {
@@ -158,6 +179,9 @@ const PluginInfo* PluginRegistry::find(const std::string& name) const {
 
 const PluginInfo& PluginRegistry::require(PluginKind kind, const std::string& name,
                                           const std::string& where) const {
+  for (const auto& s : skipped_)
+    if (s.name == name)
+      throw PluginError(where + ": plugin '" + name + "' cannot be used: " + s.why);
   const PluginInfo* p = find(name);
   if (p && p->kind == kind) return *p;
   if (p)

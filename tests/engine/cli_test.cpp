@@ -34,10 +34,22 @@ TEST(Cli, PluginsJsonListsTheBuiltInPlugins) {
   EXPECT_TRUE(mock);
 }
 
-TEST(Cli, BadPluginOnThePathExitsWith2) {
-  const auto r = run("CALFREE_PLUGIN_PATH=" BAD_PLUGIN_ROOT "/abi_version " + kBin + " plugins");
+// One bad file on the plugin path does not stop every command: it is skipped with one warning
+// line naming it and why; a config that names it fails with that reason (exit 2).
+TEST(Cli, BadPluginOnThePathIsSkippedUnlessTheConfigNamesIt) {
+  const std::string env = "CALFREE_PLUGIN_PATH=" BAD_PLUGIN_ROOT "/abi_version ";
+  auto r = run(env + kBin + " plugins");
+  EXPECT_EQ(r.status, 0) << r.err;
+  EXPECT_THAT(r.err,
+              MatchesRegex(".*skipped plugin file .*calfree-badabi.so: ABI version 999[^\n]*\n"));
+  EXPECT_THAT(r.out, HasSubstr("mock"));
+  r = run(env + kBin + " check");  // the embedded config names only built-in plugins
+  EXPECT_EQ(r.status, 0) << r.err;
+  const auto f = write_file(kDir / "badabi.yaml", "robot:\n  plugin: badabi\n");
+  r = run(env + kBin + " check --config " + f);
   EXPECT_EQ(r.status, 2);
-  EXPECT_THAT(r.err, MatchesRegex(".*calfree-badabi.so: ABI version 999.*\n"));
+  EXPECT_THAT(r.err, MatchesRegex(".*badabi.yaml:2:11: plugin 'badabi' cannot be used: "
+                                  ".*calfree-badabi.so: ABI version 999.*"));
 }
 
 TEST(Cli, CheckPrintsTheResolvedConfig) {

@@ -52,22 +52,39 @@ TEST(Loader, MissingFile) {
               MatchesRegex(".*/none: plugin folder does not exist"));
 }
 
-TEST(Loader, NotASharedLibrary) {
+// A folder scan takes what it can: a file it cannot load is skipped with its reason (the
+// warning's text), and only a config that names it fails, with that reason. Loading the file
+// itself, by name, is an error at once.
+std::string skipped_why(const std::string& folder, const std::string& name) {
   PluginRegistry dut;
-  EXPECT_THAT(error_of([&] { dut.load_dir(bad("not_shared")); }),
+  dut.load_dir(bad(folder));
+  EXPECT_EQ(dut.skipped().size(), 1u) << folder;
+  if (dut.skipped().empty()) return "";
+  const auto& s = dut.skipped().front();
+  EXPECT_EQ(s.name, name);
+  EXPECT_EQ(dut.find(name), nullptr);
+  // named by a config: an error that says where and why
+  EXPECT_EQ(error_of([&] { dut.require(PluginKind::Robot, name, "cfg.yaml:2:11"); }),
+            "cfg.yaml:2:11: plugin '" + name + "' cannot be used: " + s.why);
+  EXPECT_THROW(dut.require(PluginKind::Robot, name, "cfg.yaml:2:11"), PluginError);
+  // by its path: an error at once
+  EXPECT_EQ(error_of([&] { PluginRegistry().load_file(s.file); }), s.why);
+  return s.why;
+}
+
+TEST(Loader, NotASharedLibrary) {
+  EXPECT_THAT(skipped_why("not_shared", "text"),
               MatchesRegex(".*/calfree-text.so: cannot load plugin: .*"));
 }
 
 TEST(Loader, NoEntryPoint) {
-  PluginRegistry dut;
-  EXPECT_THAT(error_of([&] { dut.load_dir(bad("no_entry")); }),
+  EXPECT_THAT(skipped_why("no_entry", "noentry"),
               MatchesRegex(".*/calfree-noentry.so: not a calfree plugin: no entry point "
                            "'calfree_plugin_manifest'.*"));
 }
 
 TEST(Loader, AbiVersionMismatch) {
-  PluginRegistry dut;
-  EXPECT_THAT(error_of([&] { dut.load_dir(bad("abi_version")); }),
+  EXPECT_THAT(skipped_why("abi_version", "badabi"),
               MatchesRegex(".*/calfree-badabi.so: ABI version 999, this calfree needs " +
                            std::to_string(calfree::kAbiVersion) +
                            ": rebuild "
@@ -75,16 +92,26 @@ TEST(Loader, AbiVersionMismatch) {
 }
 
 TEST(Loader, HandshakeMismatch) {
-  PluginRegistry dut;
-  EXPECT_THAT(error_of([&] { dut.load_dir(bad("handshake")); }),
+  EXPECT_THAT(skipped_why("handshake", "badshake"),
               MatchesRegex(".*/calfree-badshake.so: ABI handshake mismatch: sizeof.Robot. [0-9]+ "
                            ".expected [0-9]+.*"));
 }
 
+// The file found later is the one blamed; naming the plugin is then an error (which of the two
+// was meant?), and the first one is not used quietly.
 TEST(Loader, TwoFilesClaimingOneName) {
   PluginRegistry dut;
-  EXPECT_THAT(error_of([&] { dut.load_dir(bad("duplicate")); }),
+  dut.load_dir(bad("duplicate"));
+  ASSERT_NE(dut.find("twin_name"), nullptr);
+  EXPECT_THAT(dut.find("twin_name")->file, MatchesRegex(".*/calfree-dup_one.so"));
+  ASSERT_EQ(dut.skipped().size(), 1u);
+  EXPECT_EQ(dut.skipped()[0].name, "twin_name");
+  EXPECT_THAT(dut.skipped()[0].why,
               MatchesRegex(".*/calfree-dup_two.so: plugin name 'twin_name' is already taken by "
+                           ".*/calfree-dup_one.so"));
+  EXPECT_THAT(error_of([&] { dut.require(PluginKind::Robot, "twin_name", "cfg.yaml:2:11"); }),
+              MatchesRegex("cfg.yaml:2:11: plugin 'twin_name' cannot be used: "
+                           ".*/calfree-dup_two.so: plugin name 'twin_name' is already taken by "
                            ".*/calfree-dup_one.so"));
 }
 

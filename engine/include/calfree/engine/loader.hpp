@@ -34,16 +34,29 @@ struct PluginInfo {
 
 class PluginRegistry {
  public:
+  // A file a folder scan found but could not take: not a shared library, no entry point,
+  // another ABI, a name an earlier file has. It is skipped with one warning; only a config
+  // that names it (require()) fails, with `why`.
+  struct Skipped {
+    std::string file;
+    std::string name;  // the manifest's name where it was read, else NAME of calfree-NAME.so
+    std::string why;   // the PluginError's message, which starts with the file
+  };
+
   // Scans a folder for calfree-*.so; a folder that does not exist is skipped unless `required`.
+  // A file that cannot be loaded is skipped (skipped()), not an error.
   void load_dir(const std::string& dir, bool required = false);
-  // Loads one file; a missing file is an error.
+  // Loads one file; a missing or unloadable file is a PluginError.
   void load_file(const std::string& file);
-  // Loads from `config_paths` (already resolved), CALFREE_PLUGIN_PATH and the program folder.
+  // Loads the program folder's plugins, then CALFREE_PLUGIN_PATH's, then `config_paths`
+  // (already resolved): of two files claiming one name, the one found later is the one blamed.
   void load_default(const std::vector<std::string>& config_paths = {});
+  const std::vector<Skipped>& skipped() const { return skipped_; }
 
   const PluginInfo* find(const std::string& name) const;
   // The plugin of `kind` called `name`, or ConfigError at `where` (wrong kind; unknown name,
-  // listing the names of that kind).
+  // listing the names of that kind), or PluginError with its reason when a skipped file has
+  // that name.
   const PluginInfo& require(PluginKind kind, const std::string& name,
                             const std::string& where) const;
   // All plugins, ordered by kind then name.
@@ -55,7 +68,10 @@ class PluginRegistry {
   std::unique_ptr<Learner> make_learner(const PluginInfo& info, const Params& params) const;
 
  private:
+  // load_file's work; `name` gets the manifest's name once it is read
+  void load(const std::string& path, std::string& name);
   std::vector<PluginInfo> plugins_;
+  std::vector<Skipped> skipped_;
 };
 
 // The folder of the running program (from /proc/self/exe).
