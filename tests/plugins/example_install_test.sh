@@ -22,4 +22,18 @@ out=$("$prefix/bin/calfree" move --json -c "$work/example/example.yaml" --by 10,
 echo "$out"
 echo "$out" | grep -q '"status": "reached"'
 echo "$out" | tr -d ' \n' | grep -q '"tip_mm":\[460.0,-20.0,630.0\]'
-echo "example plugin built against the installed SDK, loaded and moved"
+# calfree_add_plugin links with -z defs: a symbol the plugin uses but nobody defines is a link
+# error that names it, not a load-time "undefined symbol" in every command
+cp -r "$prefix/share/calfree/example" "$work/missing"
+cat >> "$work/missing/point_robot.cpp" <<'CPP'
+void calfree_example_defined_nowhere();
+void calfree_example_calls_it() { calfree_example_defined_nowhere(); }
+CPP
+cmake -S "$work/missing" -B "$work/missing/build" -DCMAKE_PREFIX_PATH="$prefix" >/dev/null
+if cmake --build "$work/missing/build" > "$work/missing.log" 2>&1; then
+  echo "a plugin with an undefined symbol linked" >&2
+  exit 1
+fi
+grep -q "undefined reference to .calfree_example_defined_nowhere" "$work/missing.log" ||
+  { cat "$work/missing.log" >&2; exit 1; }
+echo "example plugin built against the installed SDK, loaded and moved; a missing symbol fails its link"
