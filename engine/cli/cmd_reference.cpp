@@ -5,6 +5,8 @@
 
 #include <calfree/engine/sections.hpp>
 
+#include <fmt/format.h>
+
 #include <cmath>
 #include <sstream>
 
@@ -20,15 +22,11 @@ std::string table(const Schema& schema) {
     if (!s.choices.empty()) {
       for (const auto& c : s.choices) range += (range.empty() ? "" : ", ") + c;
     } else if (std::isfinite(s.min) || std::isfinite(s.max)) {
-      std::ostringstream r;
-      r << (std::isfinite(s.min) ? std::to_string(s.min) : "-inf") << " .. "
-        << (std::isfinite(s.max) ? std::to_string(s.max) : "inf");
-      range = r.str();
-      // trim the zeros std::to_string leaves
-      for (const char* z : {".000000"}) {
-        for (auto pos = range.find(z); pos != std::string::npos; pos = range.find(z))
-          range.erase(pos, std::string(z).size());
-      }
+      // the shortest text that reads back as the number: 0.05, not 0.050000
+      auto text = [](double x, const char* none) {
+        return std::isfinite(x) ? fmt::format("{}", x) : std::string(none);
+      };
+      range = text(s.min, "-inf") + " .. " + text(s.max, "inf");
     }
     os << "| `" << s.key << "` | " << to_string(s.type) << " | "
        << (s.fallback ? "`" + to_yaml(*s.fallback) + "`" : "**required**") << " | " << s.unit
