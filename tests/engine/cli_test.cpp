@@ -29,6 +29,17 @@ TEST(Cli, PluginsJsonListsTheBuiltInPlugins) {
     if (p["name"] == "mock") {
       mock = true;
       EXPECT_EQ(p["kind"], "robot");
+      EXPECT_THAT(p["description"].get<std::string>(), HasSubstr("point robot"));
+      // its keys, as the reference documents them
+      bool home = false;
+      for (const auto& k : p["schema"])
+        if (k["key"] == "home_mm") {
+          home = true;
+          EXPECT_EQ(k["default"], nlohmann::json({450.0, 0.0, 600.0}));
+          EXPECT_EQ(k["unit"], "mm");
+          EXPECT_FALSE(k["required"].get<bool>());
+        }
+      EXPECT_TRUE(home) << p.dump();
     }
   }
   EXPECT_TRUE(mock);
@@ -50,6 +61,21 @@ TEST(Cli, BadPluginOnThePathIsSkippedUnlessTheConfigNamesIt) {
   EXPECT_EQ(r.status, 2);
   EXPECT_THAT(r.err, MatchesRegex(".*badabi.yaml:2:11: plugin 'badabi' cannot be used: "
                                   ".*calfree-badabi.so: ABI version 999.*"));
+}
+
+// --config: the plugins as that config finds them, its plugin_path included
+TEST(Cli, PluginsWithAConfigListTheConfigsPluginPath) {
+  const auto f = write_file(kDir / "with_path.yaml",
+                            "plugin_path: " BAD_PLUGIN_ROOT "/throws\nrobot:\n  plugin: mock\n");
+  auto r = run(kBin + " plugins --json --config " + f);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("\"name\": \"thrower\""));
+  r = run(kBin + " plugins --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_THAT(r.out, Not(HasSubstr("\"name\": \"thrower\"")));
+  r = run(kBin + " plugins --config " + f + " --plugin-path /tmp");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, HasSubstr("--config and --plugin-path exclude each other"));
 }
 
 TEST(Cli, CheckPrintsTheResolvedConfig) {
