@@ -42,8 +42,7 @@ std::vector<Sample> collect_samples(const Environment& env, std::size_t first, c
 }  // namespace
 
 LearnerOptions default_learner_options() {
-  LearnerOptions o;
-  o.stop_J_px = 50;
+  LearnerOptions o;  // stop_J: kDefaultStopJPx
   o.stop_ball = kDefaultStopBall;
   o.db_corrections = 3;
   o.search_window = 2;

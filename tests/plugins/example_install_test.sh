@@ -16,8 +16,11 @@ cmake -S "$work/example" -B "$work/example/build" -DCMAKE_PREFIX_PATH="$prefix" 
 cmake --build "$work/example/build" >/dev/null
 test -f "$work/example/build/calfree-example_point.so"
 export CALFREE_PLUGIN_PATH=$work/example/build
-"$prefix/bin/calfree" plugins --json | grep -q '"name": "example_point"'
-"$prefix/bin/calfree" plugins --json | grep -q '"name": "mock"'   # the installed plugins too
+# read it whole first: grep -q stops reading at its match, and under pipefail the writer's
+# SIGPIPE would fail the test whenever the list is longer than a pipe's buffer
+plugins=$("$prefix/bin/calfree" plugins --json)
+grep -q '"name": "example_point"' <<< "$plugins"
+grep -q '"name": "mock"' <<< "$plugins"   # the installed plugins too
 out=$("$prefix/bin/calfree" move --json -c "$work/example/example.yaml" --by 10,-20,30)
 echo "$out"
 echo "$out" | grep -q '"status": "reached"'

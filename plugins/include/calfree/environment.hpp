@@ -1,6 +1,8 @@
 // The Environment: the only way a learner observes and moves during an episode. It counts moves
 // and observations, records the tip locus and J at every step (the trace), enforces the
-// episode's budget, and stops the episode (EpisodeStopped) on a robot fault or a lost target.
+// episode's budget, and stops the episode (EpisodeStopped) on a robot fault or a spent budget.
+// A target out of view does not stop it: observe() returns a View with complete = false, and
+// the learner decides (move back, give up).
 // Every learner therefore works on every backend, simulated or real.
 #pragma once
 
@@ -16,8 +18,9 @@
 
 namespace calfree {
 
-// Thrown by Environment when the episode cannot go on: budget spent, robot fault, target lost for
-// good. The engine catches it and reports a failed episode; learners let it pass.
+// Thrown by Environment when the episode cannot go on: budget spent, robot fault. The engine
+// catches it and reports a failed episode; learners let it pass (or throw it themselves when
+// they give up on a target lost for good).
 class EpisodeStopped : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;

@@ -20,6 +20,7 @@
 
 #include <calfree/database.hpp>
 #include <calfree/environment.hpp>
+#include <calfree/learning/spsa.hpp>
 
 #include <optional>
 #include <string>
@@ -29,13 +30,13 @@ namespace calfree {
 using ImageJacobian = Eigen::Matrix<double, 4, 3>;  // d offsets (px) / d tip move (mm)
 
 struct BroydenOptions {
-  double stop_J_px = 50;     // converged when J < stop_J, px
-  double stop_ball = 0;      // > 0: converged when J < stop_ball (r_A + r_B) instead
-  int max_iterations = 100;  // moves (probes, steps, returns)
-  double probe_mm = 10;      // length of each exploratory move, mm
-  double trust_mm = 40;      // largest step, mm
-  double damping = 0.05;     // lambda over the mean diagonal of A^T A
-  int max_lost = 20;         // steps that lose the target before it gives up
+  double stop_J_px = kDefaultStopJPx;  // converged when J < stop_J, px
+  double stop_ball = 0;                // > 0: converged when J < stop_ball (r_A + r_B) instead
+  int max_iterations = 100;            // moves (probes, steps, returns)
+  double probe_mm = 10;                // length of each exploratory move, mm
+  double trust_mm = 40;                // largest step, mm
+  double damping = 0.05;               // lambda over the mean diagonal of A^T A
+  int max_lost = 20;                   // steps that lose the target before it gives up
 };
 
 struct BroydenResult {

@@ -35,12 +35,16 @@
 
 namespace calfree {
 
+// The fixed end condition every learner defaults to (learner.stop_J): J < 50 px. One
+// definition: SpsaOptions, BroydenOptions, LearnerOptions and the learners' schemas take it.
+inline constexpr double kDefaultStopJPx = 50;
+
 // Defaults here are the paper's gains; the learners' tuned defaults are in
 // default_learner_options() (strategy.hpp).
 struct SpsaOptions {
-  double c_mm = 30;          // perturbation c, mm
-  double alpha = 2.0;        // gain alpha, mm^2/px
-  double stop_J_px = 50;     // converged when J < stop_J, px
+  double c_mm = 30;                    // perturbation c, mm
+  double alpha = 2.0;                  // gain alpha, mm^2/px
+  double stop_J_px = kDefaultStopJPx;  // converged when J < stop_J, px
   double stop_ball = 0;      // > 0: converged when J < stop_ball (r_A + r_B) instead (see below)
   int max_iterations = 100;  // iterations (each: a perturbation move and an update move)
   bool decay = false;        // Spall's decaying gains

@@ -61,7 +61,7 @@ enum class Strategy { Spsa, NeighbourSpsa, DatabaseOnly, Broyden };
 inline constexpr double kDefaultStopBall = 1.0;
 
 struct LearnerOptions {
-  double stop_J_px = 6;    // the episode succeeded when J < stop_J, px
+  double stop_J_px = kDefaultStopJPx;  // the episode succeeded when J < stop_J, px
   double stop_ball = 0;    // > 0: ... when J < stop_ball (r_A + r_B) instead (stop_threshold())
   int db_corrections = 0;  // database moves after the first while J misses the end condition
   int search_window = 2;   // search area: key indices within this many cells; 0 = exact only
