@@ -155,7 +155,9 @@ void add_eval_command(CLI::App& app, Runner& runner) {
   };
   auto o = std::make_shared<Options>();
   auto* cmd = app.add_subcommand(
-      "eval", "Rate a database on held-out targets: database_only from the home pose");
+      "eval",
+      "Rate a database on held-out targets: database_only from the home pose, judged by the "
+      "learner section's end condition (stop_J, stop_ball; printed with where each was set)");
   add_config_options(*cmd, o->config);
   add_truth_option(*cmd, o->config);
   add_db_option(*cmd, o->run.db_path);
@@ -205,10 +207,19 @@ void add_eval_command(CLI::App& app, Runner& runner) {
                               {"mean_tip_error_mm", finite(s.final.mean_tip_error_mm)},
                               {"p95_tip_error_mm", finite(s.final.p95_tip_error_mm)}}},
                             {"regions", regions}};
+        j["end_condition"] = {{"stop_J", s.stop_J},
+                              {"stop_J_from", s.stop_J_from},
+                              {"stop_ball", s.stop_ball},
+                              {"stop_ball_from", s.stop_ball_from}};
         j.update(truth_fields(s.truth));
         print_json(j);
       } else {
         if (!truth_note(s.truth).empty()) spdlog::info("eval: {}", truth_note(s.truth));
+        std::printf(
+            "eval: success is J < %g x (r_A + r_B) where the ball's radii are known, else J < %g "
+            "px "
+            "(stop_ball from %s, stop_J from %s)\n",
+            s.stop_ball, s.stop_J, s.stop_ball_from.c_str(), s.stop_J_from.c_str());
         std::printf(
             "eval: %lld held-out targets: hit %.1f%%, neighbour %.1f%%, miss %.1f%%\n"
             "  first move: success %.1f%%, J %.1f px, tip error mean %.1f mm, p95 %.1f mm, "

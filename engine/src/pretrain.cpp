@@ -684,6 +684,10 @@ EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& 
   EvalSummary s;
   s.n = n;
   s.truth = pool.truth();
+  s.stop_J = learner.number("stop_J");
+  s.stop_ball = learner.number("stop_ball");
+  s.stop_J_from = learner.entries().at("stop_J").where;
+  s.stop_ball_from = learner.entries().at("stop_ball").where;
   const Vec3 lo = setup.params("targets").vec3("min_mm"),
              hi = setup.params("targets").vec3("max_mm");
   const Vec3 mid = 0.5 * (lo + hi);

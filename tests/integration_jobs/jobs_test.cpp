@@ -145,6 +145,15 @@ TEST(Eval, ReportsRatesOnHeldOutTargets) {
   EXPECT_NEAR(sum, 1.0, 1e-9);
   EXPECT_GT(j["hit_rate"].get<double>(), 0.5);
   EXPECT_EQ(j["regions"].size(), 8u);
+  // it says which end condition it judged by, and where each value came from
+  EXPECT_EQ(j["end_condition"]["stop_J"], 50.0);
+  EXPECT_EQ(j["end_condition"]["stop_J_from"], "default");
+  const auto k = run(kBin + " eval -c " + cfg + " --json -n 5 --set learner.stop_J=40 --db " + p);
+  ASSERT_EQ(k.status, 0) << k.err;
+  const auto e = nlohmann::json::parse(k.out)["end_condition"];
+  EXPECT_EQ(e["stop_J"], 40.0);
+  EXPECT_THAT(e["stop_J_from"].get<std::string>(), HasSubstr("--set"));
+  EXPECT_TRUE(e["stop_ball"].is_number());
 }
 
 // calfree compare (issue 17): every method on the same held-out targets, the database unchanged;

@@ -116,6 +116,11 @@ struct EvalSummary {
   std::int64_t failed = 0;
   std::vector<EvalRegion> regions;
   std::string truth;  // where the tip errors come from (TrackSummary::truth)
+  // The end condition the targets were judged by: the learner section's (database_only takes
+  // its stop_J and stop_ball), with where each value was set ("FILE:LINE:COL", "--set",
+  // "default").
+  double stop_J = 0, stop_ball = 0;
+  std::string stop_J_from, stop_ball_from;
 };
 
 // Held-out targets (a seed stream distinct from pretraining's), each reached by database_only
