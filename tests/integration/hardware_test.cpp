@@ -198,11 +198,12 @@ TEST(Hardware, TracksFromTheDatabase) {
   ASSERT_TRUE(twin.ready()) << twin.why_not();
   const std::string truth = twin.info()["truth"].get<std::string>();
   const auto report = (dir / "report").string();
-  // a warm-up shorter than the run (sim.yaml's 3 s would leave no sample for the means)
+  // no warm-up (sim.yaml's 3 s would leave no sample for the means): every cycle counts, so a
+  // run whose moving ball was out of view for its last seconds still has its J and errors
   const Result r =
       run_for(twin.hardware("track", db) +
                   std::vector<std::string>{"--duration", "3", "--json", "--report", report, "--set",
-                                           "track.warmup_s=1", "--truth", truth},
+                                           "track.warmup_s=0", "--truth", truth},
               dir, kTrackTimeout);
   ASSERT_EQ(r.status, 0) << describe(r);
   const json j = json::parse(r.out);
