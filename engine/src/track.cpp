@@ -226,13 +226,9 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
     // on hardware it passed while the cameras delivered too, and waiting out a whole period
     // more would make the loop miss frames (the next observation wants one newer than itself)
     robot.advance(std::max(0.0, period - (state.time_s - now.time_s)));
-    if (scene) {
-      sample.ball_mm = scene->target();
-      sample.error_mm = (scene->tip_marker() - scene->target()).norm();
-    } else if (session.truth) {
-      const TruthSample truth = session.truth->read();
-      sample.ball_mm = truth.target_mm;
-      sample.error_mm = truth.error_mm();
+    if (const auto truth = true_state(robot, session.truth.get())) {
+      sample.ball_mm = truth->target_mm;
+      sample.error_mm = truth->error_mm();
     } else {
       sample.ball_mm = Vec3::Constant(std::numeric_limits<double>::quiet_NaN());
       sample.error_mm = std::numeric_limits<double>::quiet_NaN();

@@ -1,6 +1,8 @@
 #include <calfree/environment.hpp>
 #include <calfree/scene.hpp>
 
+#include <limits>
+
 namespace calfree {
 
 Environment::Environment(Robot& robot, Vision& vision, const CameraRig& rig, EpisodeLimits limits,
@@ -55,9 +57,18 @@ MoveResult Environment::move_by(const Vec3& delta_mm) {
 
 Vec3 Environment::tip_mm() { return robot_.state().tip_mm; }
 
+std::optional<TruthSample> true_state(Robot& robot, GroundTruth* truth) {
+  // the robot is not asked for its clock: state() of a failed device throws, and a report
+  // after the failure still wants the scene's distance
+  if (SimScene* scene = robot.scene())
+    return TruthSample{std::numeric_limits<double>::quiet_NaN(), scene->tip_marker(),
+                       scene->target()};
+  if (truth) return truth->read();
+  return std::nullopt;
+}
+
 std::optional<double> Environment::true_error_mm() {
-  if (SimScene* scene = robot_.scene()) return (scene->tip_marker() - scene->target()).norm();
-  if (truth_) return truth_->read().error_mm();
+  if (const auto t = true_state(robot_, truth_)) return t->error_mm();
   return std::nullopt;
 }
 

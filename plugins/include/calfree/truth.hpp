@@ -5,8 +5,10 @@
 // one (section `truth`, docs/config.md); a simulated robot's scene is its own ground truth.
 #pragma once
 
+#include <calfree/robot.hpp>
 #include <calfree/types.hpp>
 
+#include <optional>
 #include <string>
 
 namespace calfree {
@@ -27,5 +29,10 @@ class GroundTruth {
   // Where the truth comes from, for reports ("http://127.0.0.1:8090/truth").
   virtual std::string source() const = 0;
 };
+
+// Where the tip and the target really are: from the robot's simulated scene where it has one
+// (time_s NaN: the robot is not asked), else from `truth` (which may throw BackendError), else
+// nullopt (hardware without a source of truth). The one place reports take the truth from.
+std::optional<TruthSample> true_state(Robot& robot, GroundTruth* truth);
 
 }  // namespace calfree
