@@ -214,11 +214,10 @@ void add_eval_command(CLI::App& app, Runner& runner) {
         j.update(truth_fields(s.truth));
         print_json(j);
       } else {
-        if (!truth_note(s.truth).empty()) spdlog::info("eval: {}", truth_note(s.truth));
+        log_missing_truth("eval", s.truth);
         std::printf(
-            "eval: success is J < %g x (r_A + r_B) where the ball's radii are known, else J < %g "
-            "px "
-            "(stop_ball from %s, stop_J from %s)\n",
+            "eval: success is J < %g x (r_A + r_B) where the ball's radii are known, "
+            "else J < %g px (stop_ball from %s, stop_J from %s)\n",
             s.stop_ball, s.stop_J, s.stop_ball_from.c_str(), s.stop_J_from.c_str());
         std::printf(
             "eval: %lld held-out targets: hit %.1f%%, neighbour %.1f%%, miss %.1f%%\n"
@@ -307,7 +306,7 @@ void add_track_command(CLI::App& app, Runner& runner) {
         j.update(truth_fields(s.truth));
         print_json(j);
       } else {
-        if (!truth_note(s.truth).empty()) spdlog::info("track: {}", truth_note(s.truth));
+        log_missing_truth("track", s.truth);
         std::printf(
             "track: %lld cycles at %.0f Hz: tip-to-ball error mean %.1f mm, p95 %.1f mm; "
             "J %.1f px; database hits %.1f%%; %.3f ms compute per cycle\n",

@@ -18,7 +18,6 @@
 #include <calfree/learning/database_file.hpp>
 
 #include <fmt/format.h>
-#include <spdlog/spdlog.h>
 
 #include <cmath>
 #include <cstdio>
@@ -146,8 +145,7 @@ void add_reach_command(CLI::App& app, Runner& runner) {
               r.deviation_mm.x(), r.deviation_mm.y(), r.deviation_mm.z());
           if (std::isfinite(r.tip_error_mm))
             line += fmt::format("; tip {:.1f} mm from the target", r.tip_error_mm);
-          else if (!truth_note(truth).empty())
-            spdlog::info("reach: {}", truth_note(truth));
+          log_missing_truth("reach", truth);
           std::printf("%s", line.c_str());
           if (file)
             std::printf("; %s stored in %s", count(static_cast<int>(stored), "sample").c_str(),

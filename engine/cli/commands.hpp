@@ -54,11 +54,11 @@ void add_report_options(CLI::App& cmd, std::string& dir, bool& none);
 
 // --truth URL: shorthand for --set truth.url=URL (reach, eval, track: their error figures off
 // simulation). truth_fields: {"truth": source or null} and, when null, {"truth_note": why the
-// error figures are null}, for the --json of those commands.
+// error figures are null}, for the --json of those commands; log_missing_truth logs the same
+// note for their text output (nothing when there is a source).
 void add_truth_option(CLI::App& cmd, ConfigOptions& config);
 nlohmann::json truth_fields(const std::string& source);
-// The same note, for the text output: "" when there is a source.
-std::string truth_note(const std::string& source);
+void log_missing_truth(const std::string& command, const std::string& source);
 
 // Prints JSON on stdout, two-space indented, with a final newline.
 void print_json(const nlohmann::json& j);

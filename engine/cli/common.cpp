@@ -1,5 +1,7 @@
 #include "commands.hpp"
 
+#include <spdlog/spdlog.h>
+
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -107,16 +109,19 @@ void add_truth_option(CLI::App& cmd, ConfigOptions& config) {
       "http://127.0.0.1:8090/truth of `calfree twin` (sets truth.url)");
 }
 
-std::string truth_note(const std::string& source) {
-  if (!source.empty()) return "";
-  return "no ground truth off simulation: the error figures are unknown; give --truth URL "
-         "(`calfree twin` serves http://HOST:PORT/truth) or truth.url";
-}
+namespace {
+constexpr const char* kNoTruth =
+    "no ground truth off simulation: the error figures are unknown; give --truth URL "
+    "(`calfree twin` serves http://HOST:PORT/truth) or truth.url";
+}  // namespace
 
 nlohmann::json truth_fields(const std::string& source) {
-  nlohmann::json j = {{"truth", source.empty() ? nlohmann::json() : nlohmann::json(source)}};
-  if (source.empty()) j["truth_note"] = truth_note(source);
-  return j;
+  if (source.empty()) return {{"truth", nullptr}, {"truth_note", kNoTruth}};
+  return {{"truth", source}};
+}
+
+void log_missing_truth(const std::string& command, const std::string& source) {
+  if (source.empty()) spdlog::info("{}: {}", command, kNoTruth);
 }
 
 }  // namespace calfree::cli
