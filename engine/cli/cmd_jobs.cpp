@@ -259,10 +259,10 @@ void add_track_command(CLI::App& app, Runner& runner) {
   add_db_option(*cmd, o->run.db_path);
   cmd->add_option("-d,--duration", o->duration, "seconds of robot time (default: track.duration_s)")
       ->check(CLI::Range(0.01, 1e6));
-  cmd->add_flag(
-      "--json", o->json,
-      "print {mean_error_mm, p95_error_mm, mean_J, db_hit_rate, loop_hz, cycle_ms, camera_fps, "
-      "frame_skew_ms, truth, ...}");
+  cmd->add_flag("--json", o->json,
+                "print {mean_error_mm, p95_error_mm, mean_J, db_hit_rate, lost_fraction, "
+                "recoveries, loop_hz, cycle_ms, camera_fps, "
+                "frame_skew_ms, truth, ...}");
   add_report_options(*cmd, o->report, o->no_report);
   cmd->add_option("--save-frames", o->run.save_frames_dir,
                   "write both camera streams as PNG sequences into DIR (a_%06d.png, b_...); "
@@ -298,6 +298,9 @@ void add_track_command(CLI::App& app, Runner& runner) {
                             {"mean_J", finite(s.mean_J)},
                             {"db_hit_rate", s.db_hit_rate},
                             {"clamped_goals", s.clamped_goals},
+                            {"lost_fraction", s.lost_fraction},
+                            {"losses", s.losses},
+                            {"recoveries", s.recoveries},
                             {"loop_hz", s.loop_hz},
                             {"cycle_ms", s.cycle_ms},
                             {"camera_fps", finite(s.camera_fps)},
@@ -309,9 +312,11 @@ void add_track_command(CLI::App& app, Runner& runner) {
         log_missing_truth("track", s.truth);
         std::printf(
             "track: %lld cycles at %.0f Hz: tip-to-ball error mean %.1f mm, p95 %.1f mm; "
-            "J %.1f px; database hits %.1f%%; %.3f ms compute per cycle\n",
+            "J %.1f px; database hits %.1f%%; ball out of a camera %.1f%% of the time "
+            "(%lld losses, %lld recovered); %.3f ms compute per cycle\n",
             static_cast<long long>(s.cycles), s.loop_hz, s.mean_error_mm, s.p95_error_mm, s.mean_J,
-            100 * s.db_hit_rate, s.cycle_ms);
+            100 * s.db_hit_rate, 100 * s.lost_fraction, static_cast<long long>(s.losses),
+            static_cast<long long>(s.recoveries), s.cycle_ms);
       }
       if (!s.fault.empty()) {
         std::fprintf(stderr, "calfree: %s; tracking stopped after %lld cycles\n", s.fault.c_str(),

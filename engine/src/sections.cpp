@@ -106,14 +106,15 @@ const std::map<std::string, Schema>& engine_sections() {
                       "time constant of the filter (alpha-beta) on the ball's position that "
                       "the database readings give (tip + the cell's move); 0: no filter",
                       0, 10),
-        param::number("aim", 0.2, "",
+        param::number("aim", 0.35, "",
                       "how far past the database's goal the loop aims: its moves end where J met "
                       "the end condition, a ball's radius or so from the target in the images; "
                       "the loop answers each view as if the ball were this share of those "
                       "residual offsets (Database::goal_offsets) farther, so the tip closes in "
                       "(0: the database's goal; 1: the marker over the ball's centre in both "
-                      "images, inside the ball; 0.2 aims at 0.8 of the goal's J, above the "
-                      "highest floor of J measured: docs/answers.md)",
+                      "images, inside the ball, where it is hidden; 0.35 closes in to under 20 mm "
+                      "on most rigs of tests/rigs, and on_lost: recover backs off when the tip "
+                      "hides the ball: docs/answers.md)",
                       0, 2),
         param::text("on_miss", "neighbour",
                     "what the loop does when the database has no datum for the key: hold the "
@@ -126,11 +127,23 @@ const std::map<std::string, Schema>& engine_sections() {
                       "on_miss: spsa: longest wait for the arm to reach a perturbation before "
                       "J is taken there",
                       0.001, 100),
-        param::text("on_lost", "hold",
-                    "what the loop does when a camera loses the ball: hold the last goal, or "
-                    "head back to the home pose (where the whole target box is in view) until "
-                    "both cameras see it again",
-                    {"hold", "home"})}},
+        param::text("on_lost", "recover",
+                    "what the loop does while a camera has lost the ball: recover (from the "
+                    "ball filter's last estimate, the last database answer, back off toward the "
+                    "home pose, where the whole target box is in view, until both cameras see "
+                    "the ball again; engine/recovery.hpp), hold the last goal, or head straight "
+                    "home",
+                    {"recover", "hold", "home"}),
+        param::number("recover.predict_s", 0, "s",
+                      "on_lost: recover: how long the loop first follows the filter's prediction "
+                      "of the ball past its last reading (0: it backs off at once; on the rigs "
+                      "of tests/rigs, 0.3 s lost the ball for longer: scripts/rigs.sh)",
+                      0, 100),
+        param::number("recover.backoff_mm_s", 150, "mm/s",
+                      "on_lost: recover: how fast the goal backs off from the ball's last "
+                      "estimate toward home (a ball hidden behind the tip or past the image's "
+                      "edge comes back into view as the distance grows); at home it stays",
+                      1, 1e4)}},
       {"report",
        {param::text("dir", "out",
                     "folder for figures (PNG), traces (CSV) and summaries (JSON), "

@@ -1,6 +1,7 @@
 #include <calfree/engine/ball_filter.hpp>
 #include <calfree/engine/episode.hpp>
 #include <calfree/engine/progress.hpp>
+#include <calfree/engine/recovery.hpp>
 #include <calfree/engine/runs.hpp>
 #include <calfree/engine/trajectory.hpp>
 #include <calfree/learning/spsa.hpp>
@@ -118,7 +119,8 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
 
   robot.home();
   const Vec3 home_tip = robot.state().tip_mm;
-  const bool go_home_when_lost = p.text("on_lost") == "home";
+  const std::string on_lost = p.text("on_lost");
+  Recovery recovery({p.number("recover.predict_s"), p.number("recover.backoff_mm_s")}, home_tip);
   TrackSummary s;
   s.speed_mm_s = p.number("speed_mm_s");
   s.truth = truth_source(session);
@@ -145,7 +147,7 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
   const double none = std::numeric_limits<double>::quiet_NaN();
   std::array<double, 2> first_frame{none, none}, last_frame{none, none};
   std::array<std::int64_t, 2> new_frames{0, 0};
-  std::int64_t hits = 0, looked = 0, garbage_cycles = 0;
+  std::int64_t hits = 0, looked = 0, garbage_cycles = 0, counted = 0, lost_cycles = 0;
   for (std::int64_t k = 0; k < cycles; ++k) {
     const double t = static_cast<double>(k) * period;
     const RobotState now = robot.state();
@@ -186,6 +188,7 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
     const std::string implausible = implausible_marker(obs, setup.rig());
     if (!implausible.empty() && garbage_cycles++ == 0) spdlog::warn("track: {}", implausible);
     if (obs.complete() && implausible.empty()) {
+      recovery.seen();
       sample.J = obs.J();
       ++looked;
       // aiming past the database's goal: the view as if the ball were `aim` of the goal's
@@ -213,12 +216,15 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
       }
     } else {
       sample.lookup = 'l';
-      if (spsa && spsa->busy()) {
+      // an SPSA iteration under way goes back to where it started, where both cameras saw the
+      // ball; otherwise recovery.hpp says why backing off; `hold` keeps the last goal
+      const bool spsa_busy = spsa && spsa->busy();
+      if (spsa_busy) {
         if (auto goal = spsa->step(state.tip_mm, sample.J, sample.time_s)) robot.set_goal(*goal);
       }
-      // hand-eye cameras close to the ball see little around it: backing off toward home
-      // widens the view until both see it again
-      if (go_home_when_lost) robot.set_goal(home_tip);
+      const Vec3 recover = recovery.lost(ball, seen_now - last_reading_s, state.tip_mm);
+      if (on_lost == "recover" && !spsa_busy) robot.set_goal(recover);
+      if (on_lost == "home") robot.set_goal(home_tip);
     }
     compute_ms.push_back(
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - c0).count());
@@ -236,6 +242,8 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
     if (sample.time_s >= warmup) {
       if (std::isfinite(sample.error_mm)) errors.push_back(sample.error_mm);
       if (std::isfinite(sample.J)) Js.push_back(sample.J);
+      ++counted;
+      if (sample.lookup == 'l') ++lost_cycles;
     }
     s.samples.push_back(sample);
     if (k % 50 == 0)
@@ -263,6 +271,9 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
   sum = 0;
   for (double j : Js) sum += j;
   s.mean_J = Js.empty() ? std::nan("") : sum / static_cast<double>(Js.size());
+  s.lost_fraction = counted ? static_cast<double>(lost_cycles) / static_cast<double>(counted) : 0;
+  s.losses = recovery.losses();
+  s.recoveries = recovery.recoveries();
   s.db_hit_rate = looked ? static_cast<double>(hits) / static_cast<double>(looked) : 0;
   return s;
 }

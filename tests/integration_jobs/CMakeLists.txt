@@ -6,7 +6,8 @@ target_link_libraries(jobs_test PRIVATE GTest::gtest_main nlohmann_json::nlohman
 target_compile_definitions(jobs_test PRIVATE
   CALFREE_BIN="$<TARGET_FILE:calfree>"
   TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp"
-  CALFREE_CONFIGS="${PROJECT_SOURCE_DIR}/configs")
+  CALFREE_CONFIGS="${PROJECT_SOURCE_DIR}/configs"
+  CALFREE_TESTS="${PROJECT_SOURCE_DIR}/tests")
 add_dependencies(jobs_test calfree)
 calfree_warnings(jobs_test)
 math(EXPR jobs_timeout "300 * ${CALFREE_TEST_TIME_SCALE}")

@@ -271,6 +271,49 @@ TEST(Track, FollowsTheBallOnTheRenderedCameras) {
   EXPECT_TRUE(std::filesystem::exists(frames + "/b_000399.png"));
 }
 
+// tests/rigs: the rigs scripts/rigs.sh runs (issue 15's set, none of them the default). Each is a
+// valid config whose cameras see the tip at home (the hand-eye condition `check --session` checks).
+TEST(Rigs, EveryTestRigIsAValidConfigWhoseCamerasSeeTheTip) {
+  int rigs = 0;
+  for (const auto& f : std::filesystem::directory_iterator(std::string(CALFREE_TESTS) + "/rigs")) {
+    if (f.path().extension() != ".yaml") continue;
+    ++rigs;
+    const auto r = run(kBin + " check --session --json -c " + f.path().string());
+    EXPECT_EQ(r.status, 0) << f.path() << ": " << r.err;
+    if (r.status == 0) {
+      EXPECT_TRUE(nlohmann::json::parse(r.out)["valid"].get<bool>());
+    }
+  }
+  EXPECT_GE(rigs, 8);
+}
+
+// A rig the defaults were not tuned for (tests/rigs/rolled.yaml: both images rolled 30 degrees):
+// the tip soon hides the ball from one camera or lets it slip past an image's edge. on_lost: hold
+// waits for the ball to come round again and loses it for most of the run; on_lost: recover (the
+// default) backs off toward home and has it back within a fraction of a second, every time.
+TEST(Track, RecoversTheBallOnARolledRig) {
+  const std::string rig = std::string(CALFREE_TESTS) + "/rigs/rolled.yaml";
+  const auto p = db("track_rolled.db");
+  ASSERT_EQ(run(kBin + " pretrain -c " + rig + " -n 5000 --no-report --db " + p).status, 0);
+  auto tracked = [&](const std::string& on_lost) {
+    const auto r = run(kBin + " track -c " + rig + " --set track.on_lost=" + on_lost +
+                       " -d 10 --json --no-report --db " + p);
+    EXPECT_EQ(r.status, 0) << r.err;
+    return nlohmann::json::parse(r.out);
+  };
+  const auto hold = tracked("hold"), recover = tracked("recover");
+  for (const auto* j : {&hold, &recover})
+    RecordProperty((j == &hold ? "hold" : "recover"),
+                   j->at("mean_error_mm").dump() + " mm, lost " + j->at("lost_fraction").dump());
+  EXPECT_GT(hold["lost_fraction"].get<double>(), 0.5);      // 0.89 here
+  EXPECT_GT(hold["mean_error_mm"].get<double>(), 50);       // 81 mm
+  EXPECT_LT(recover["lost_fraction"].get<double>(), 0.35);  // 0.20
+  EXPECT_LT(recover["mean_error_mm"].get<double>(), 30);    // 21 mm
+  EXPECT_GT(recover["losses"].get<int>(), 0);
+  // every loss but perhaps one at the very end came back
+  EXPECT_GE(recover["recoveries"].get<int>(), recover["losses"].get<int>() - 1);
+}
+
 // on_miss: spsa: with nothing in the database the loop still closes in on a ball at rest by
 // SPSA iterations streamed to the arm; on_miss: hold never moves it.
 TEST(Track, SpsaOnMissApproachesTheBallWithAnEmptyDatabase) {

@@ -38,6 +38,10 @@ class BallFilter {
     return position_;
   }
 
+  bool started() const { return started_; }
+  // Where the ball will be `dt_s` after the last reading, at the estimated velocity.
+  Vec3 predict(double dt_s) const { return position_ + velocity_ * dt_s; }
+
  private:
   double time_constant_;
   bool started_ = false;

@@ -187,7 +187,11 @@ struct TrackSummary {
   std::int64_t cycles = 0;
   double mean_error_mm = 0, p95_error_mm = 0, mean_J = 0, db_hit_rate = 0;
   std::int64_t clamped_goals = 0;  // database goals beyond robot.max_move_mm of the tip
-  double loop_hz = 0;              // control cycles per second of robot time
+  // Share of the cycles after the warm-up with the ball out of a camera; times the ball went out
+  // of view, and came back into both (losses - recoveries = 1: lost at the end)
+  double lost_fraction = 0;
+  std::int64_t losses = 0, recoveries = 0;
+  double loop_hz = 0;   // control cycles per second of robot time
   double cycle_ms = 0;  // wall-clock compute per cycle (observe, look up, command), median
   // New camera frames the loop got per second (the slower camera), and the median time between
   // the A and B frames of an observation, ms; NaN where the vision does not timestamp its frames
