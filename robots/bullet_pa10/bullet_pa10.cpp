@@ -591,12 +591,31 @@ void BulletPa10::do_set_goal(const Vec3& tip_mm) {
 
 void BulletPa10::stream_step() {
   if (!streaming_) return;
+  // As move_by, the tip follows the straight line to the goal, through IK waypoints: the
+  // joints head for a waypoint up to two path steps ahead of the commanded tip, and the next one
+  // is solved once they are within a step of it, so they never slow down on the way. A goal far
+  // away reached in joint space alone swung the tip up to 250 mm off the line
+  // (BulletPa10.FarStreamedGoalIsReachedAlongTheTipsStraightLine), and the cameras lost the ball.
+  const Vec3 tip_cmd = tip_m(q_cmd_);
+  const bool last = (stream_waypoint_m_ == stream_goal_m_);
+  if (!stream_ik_pending_ && !last && (stream_waypoint_m_ - tip_cmd).norm() < path_step_m_)
+    stream_ik_pending_ = true;
   if (stream_ik_pending_) {
+    const Vec3 to_goal = stream_goal_m_ - tip_cmd;
+    const double ahead = 2 * path_step_m_;
+    stream_waypoint_m_ =
+        to_goal.norm() > ahead ? Vec3(tip_cmd + to_goal.normalized() * ahead) : stream_goal_m_;
     Pose goal = Pose::Identity();
     goal.linear() = tip_home_.linear();
-    goal.translation() = stream_goal_m_;
-    // warm start from the last solution: consecutive goals are close
-    const IkResult ik = ik_->solve(stream_q_goal_, goal, q_home_);
+    goal.translation() = stream_waypoint_m_;
+    // warm start from the last solution: consecutive waypoints are close
+    IkResult ik = ik_->solve(stream_q_goal_, goal, q_home_);
+    if (!ik.ok && !(stream_waypoint_m_ == stream_goal_m_)) {
+      // the line leaves the arm's reach: as move_by, the goal itself in joint space
+      stream_waypoint_m_ = stream_goal_m_;
+      goal.translation() = stream_goal_m_;
+      ik = ik_->solve(stream_q_goal_, goal, q_home_);
+    }
     stream_q_goal_ = ik.q;
     stream_ik_pending_ = false;
     if (!ik.ok) {
@@ -610,12 +629,22 @@ void BulletPa10::stream_step() {
   const int n = static_cast<int>(q_cmd_.size());
   const Eigen::VectorXd q_prev = q_cmd_;
   bool arrived = true;
+  // every joint covers the same share of its way to the waypoint per step (the slowest joint's
+  // pace): the joints move along the straight line in joint space, which near a waypoint is the
+  // tip's line; each at its own fastest pace would bend the path away from it, and the next
+  // waypoint, solved from the bent path, would carry the bend on
+  double pace = std::numeric_limits<double>::infinity();  // share of the way per second
   for (int j = 0; j < n; ++j) {
-    const double e = stream_q_goal_[j] - q_cmd_[j];
+    const double e = std::abs(stream_q_goal_[j] - q_cmd_[j]);
+    if (e < 1e-12) continue;
     const double vmax = speed_fraction_ * vmax_[j];
     // fastest speed that can still stop at the goal, never past it within one step
-    const double v_stop = std::sqrt(2 * accel_ * std::abs(e));
-    const double v_des = std::copysign(std::min({vmax, v_stop, std::abs(e) / dt_}), e);
+    const double v_stop = std::sqrt(2 * accel_ * e);
+    pace = std::min(pace, std::min({vmax, v_stop, e / dt_}) / e);
+  }
+  for (int j = 0; j < n; ++j) {
+    const double e = stream_q_goal_[j] - q_cmd_[j];
+    const double v_des = std::isfinite(pace) ? pace * e : 0;
     const double v = std::clamp(v_des, v_cmd_[j] - accel_ * dt_, v_cmd_[j] + accel_ * dt_);
     v_cmd_[j] = v;
     q_cmd_[j] = std::clamp(q_cmd_[j] + v * dt_, ik_->lower()[j], ik_->upper()[j]);
@@ -636,6 +665,10 @@ void BulletPa10::stream_step() {
       }
       q_free_ = q_cmd_;
     }
+  }
+  if (arrived && !(stream_waypoint_m_ == stream_goal_m_)) {
+    stream_ik_pending_ = true;  // at a waypoint short of the goal (held back by a joint limit)
+    arrived = false;
   }
   if (arrived) {
     q_cmd_ = stream_q_goal_;

@@ -151,7 +151,7 @@ class BulletPa10 final : public Robot, public SimScene {
   // streaming
   bool streaming_ = false;
   bool stream_ik_pending_ = false;
-  Vec3 stream_goal_m_ = Vec3::Zero();
+  Vec3 stream_goal_m_ = Vec3::Zero(), stream_waypoint_m_ = Vec3::Zero();
   Eigen::VectorXd stream_q_goal_, q_cmd_, v_cmd_, q_free_;
   double stream_sweep_m_ = 0;
   std::vector<std::pair<int, int>> stream_before_;

@@ -357,6 +357,26 @@ TEST(BulletPa10, StreamedGoalIsFollowedWithinVelocityLimits) {
   }
 }
 
+// A streamed goal far away is reached along the tip's straight line, as move_by's are: the
+// tracking loop's first goal is 300 mm from home, and joint-space motion (each joint at its own
+// pace) swung the tip 250 mm off this line on the way, out of narrow cameras' view.
+TEST(BulletPa10, FarStreamedGoalIsReachedAlongTheTipsStraightLine) {
+  for (const std::string& mode : kModes) {
+    BulletPa10 r(make_params({{"dynamics", mode}}));
+    const Vec3 start = r.state().tip_mm, goal = start + Vec3(310, 60, 10);
+    r.set_goal(goal);
+    double off_line = 0;
+    for (int i = 0; i < 1000 && r.state().moving; ++i) {
+      r.advance(0.01);
+      const Vec3 d = r.state().tip_mm - start, u = (goal - start).normalized();
+      off_line = std::max(off_line, (d - d.dot(u) * u).norm());
+    }
+    EXPECT_LT((r.state().tip_mm - goal).norm(), 1.0) << mode;
+    EXPECT_LT(off_line, 10) << mode;
+    RecordProperty(mode + "_off_line_mm", std::to_string(off_line));
+  }
+}
+
 TEST(BulletPa10, NewestStreamedGoalWinsAndStopHolds) {
   BulletPa10 r(make_params({{"dynamics", std::string("kinematic")}}));
   const Vec3 start = r.state().tip_mm;
