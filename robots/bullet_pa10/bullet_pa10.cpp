@@ -95,7 +95,15 @@ Schema BulletPa10::schema() {
   return {
       text("model", "pa10_7c",
            "URDF file (relative to this config file) or bundled model: pa10_7c, pa10_6c"),
-      text("tip_link", "tip", "URDF link whose origin is the tip (centre of the white marker)"),
+      text("tip_link", "tip",
+           "URDF link that carries the tip (the centre of the white marker): its origin + "
+           "tip_offset_mm"),
+      vec3("tip_offset_mm", {0, 0, 0}, "mm",
+           "the tip in tip_link's frame (e.g. a tool's length along a bare flange's axis)"),
+      number("marker.radius_mm", 12, "mm",
+             "radius of the white marker sphere added at the tip when tip_link has no visual "
+             "(one that has is the marker itself)",
+             1, 500),
       text("mount_link", "camera_mount",
            "URDF link whose origin is the camera mount frame's origin"),
       numbers("home_deg", {}, "deg",
@@ -171,7 +179,9 @@ BulletPa10::BulletPa10(const Params& p)
     : chain_([&] {
         const std::string file = resolve_model(p);
         try {
-          return Chain::from_file(file, p.text("tip_link"), p.text("mount_link"));
+          return Chain::from_file(
+              file, p.text("tip_link"), p.text("mount_link"),
+              {p.vec3("tip_offset_mm") / 1000, p.number("marker.radius_mm") / 1000});
         } catch (const ChainError& e) {
           p.fail("model", e.what());
         }

@@ -26,7 +26,9 @@
 // strings are the reference, docs/config.md is generated from them):
 //   model [pa10_7c]            URDF path (relative to the config file) or bundled name
 //                              pa10_7c | pa10_6c (<prefix>/share/calfree/models)
-//   tip_link [tip]             URDF link whose origin is the tip (the marker centre)
+//   tip_link [tip]             URDF link that carries the tip (the marker centre)
+//   tip_offset_mm [0, 0, 0]    the tip in tip_link's frame, mm
+//   marker.radius_mm [12]      white sphere added at the tip when tip_link has no visual, mm
 //   mount_link [camera_mount]  URDF link whose origin is the camera mount frame origin
 //   home_deg [[]]              joint angles at home, deg; [] = the model's own home
 //                              (pa10_7c: tip (450, 0, 600) mm, tool along +x; zeros otherwise)

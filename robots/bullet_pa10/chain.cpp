@@ -6,6 +6,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -83,8 +84,13 @@ std::string fmt(double v) {
 
 class Builder {
  public:
-  Builder(std::string source, const urdf::ModelInterface& model, std::string tip, std::string mount)
-      : source_(std::move(source)), model_(model), tip_(std::move(tip)), mount_(std::move(mount)) {}
+  Builder(std::string source, const urdf::ModelInterface& model, std::string tip, std::string mount,
+          const TipMarker& marker)
+      : source_(std::move(source)),
+        model_(model),
+        tip_(std::move(tip)),
+        mount_(std::move(mount)),
+        marker_(marker) {}
 
   [[noreturn]] void fail(const std::string& why) const {
     throw ChainError("URDF '" + source_ + "': " + why);
@@ -280,27 +286,45 @@ class Builder {
       }
     for (auto& body : bodies)
       for (auto& c : body.collisions) c.role.clear();
+
+    tip.in_body = tip.in_body * Eigen::Translation3d(marker_.offset);
+    auto& tip_visuals = bodies[tip.body].visuals;
+    const bool own_marker = std::any_of(tip_visuals.begin(), tip_visuals.end(),
+                                        [](const Primitive& v) { return v.role == "tip_marker"; });
+    if (!own_marker) {
+      // The vision backends look for a white sphere at the tip. This one is drawn only, not a
+      // collision shape (the URDF's own shapes are what collides; a marker is small).
+      Primitive m;
+      m.kind = VisualShape::Kind::Sphere;
+      m.size = Vec3::Constant(marker_.radius);
+      m.origin = Pose(Eigen::Translation3d(tip.in_body.translation()));
+      m.rgb = Eigen::Vector3f(1, 1, 1);
+      m.role = "tip_marker";
+      tip_visuals.push_back(m);
+    }
   }
 
  private:
   std::string source_;
   const urdf::ModelInterface& model_;
   std::string tip_, mount_;
+  TipMarker marker_;
 };
 
 }  // namespace
 
 Chain Chain::from_file(const std::string& path, const std::string& tip_link,
-                       const std::string& mount_link) {
+                       const std::string& mount_link, const TipMarker& marker) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ChainError("cannot read URDF '" + path + "': " + std::strerror(errno));
   std::ostringstream text;
   text << in.rdbuf();
-  return from_string(text.str(), path, tip_link, mount_link);
+  return from_string(text.str(), path, tip_link, mount_link, marker);
 }
 
 Chain Chain::from_string(const std::string& xml, const std::string& source,
-                         const std::string& tip_link, const std::string& mount_link) {
+                         const std::string& tip_link, const std::string& mount_link,
+                         const TipMarker& marker) {
   {
     TiXmlDocument doc;
     doc.Parse(xml.c_str());
@@ -324,7 +348,7 @@ Chain Chain::from_string(const std::string& xml, const std::string& source,
                      (why.empty() ? std::string("rejected by urdfdom") : why));
 
   Chain c;
-  Builder(source, *model, tip_link, mount_link)
+  Builder(source, *model, tip_link, mount_link, marker)
       .build(c.name_, c.joints_, c.bodies_, c.tip_, c.mount_);
 
   const int n = c.dof();

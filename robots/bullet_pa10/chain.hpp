@@ -28,7 +28,8 @@ struct Primitive {
   Vec3 size = Vec3::Zero();  // m; box: full extents; cylinder: (r, r, length) along z; sphere r
   Pose origin = Pose::Identity();  // in the body frame, m
   Eigen::Vector3f rgb{0.6f, 0.6f, 0.6f};
-  std::string role;  // "link", "tool" (fixed after the last joint), "tip_marker" (tip link)
+  std::string role;  // "link", "tool" (fixed after the last joint), "tip_marker" (tip link, or
+                     // the sphere added at the tip)
 };
 
 struct Body {
@@ -49,6 +50,13 @@ struct Joint {
   double effort = 0;               // N m
 };
 
+// Where the tip lies on the tip link, and the marker drawn there for a tip link without a
+// visual of its own (an arm that ends in a bare tool flange).
+struct TipMarker {
+  Vec3 offset = Vec3::Zero();  // m, in the tip link's frame: the tip is its origin + this
+  double radius = 0.012;       // m, of the white sphere added when the tip link has no visual
+};
+
 // A URDF link placed on a body.
 struct Frame {
   int body = 0;
@@ -60,11 +68,14 @@ class Chain {
   // Reads and checks a URDF. `source` names it in messages (usually the path). Throws
   // ChainError for anything the backend cannot use: unreadable file, XML error, unsupported
   // joint type or geometry, a branching chain, a missing tip or mount link, a moving link
-  // without mass, bad limits.
+  // without mass, bad limits. The tip frame is the tip link's frame moved by `marker.offset`;
+  // a tip link without a visual gets the marker sphere there (a visual only: it does not
+  // collide).
   static Chain from_file(const std::string& path, const std::string& tip_link,
-                         const std::string& mount_link);
+                         const std::string& mount_link, const TipMarker& marker = {});
   static Chain from_string(const std::string& xml, const std::string& source,
-                           const std::string& tip_link, const std::string& mount_link);
+                           const std::string& tip_link, const std::string& mount_link,
+                           const TipMarker& marker = {});
 
   const std::string& name() const { return name_; }
   int dof() const { return static_cast<int>(joints_.size()); }
