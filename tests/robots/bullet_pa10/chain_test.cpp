@@ -82,6 +82,37 @@ TEST(Chain, Pa10_6cAndTestArmLoad) {
                   .isApprox(Vec3(0, 0, 0.3 + 0.4 + 0.35 + 0.1), 1e-12));
 }
 
+// A bare flange (the UR-like arm's tool0 has no visual): the tip is the flange frame moved by
+// the offset, and a white sphere there is the marker, drawn but not a collision shape.
+TEST(Chain, BareTipLinkGetsAMarkerSphereAtTheOffsetTip) {
+  const std::string urdf = test::data_dir() + "/ur_arm.urdf";
+  const Chain flange = Chain::from_file(urdf, "tool0", "tool0");
+  const Chain c = Chain::from_file(urdf, "tool0", "tool0", {Vec3(0.01, 0, 0.1), 0.015});
+  ASSERT_EQ(c.dof(), 6);
+  const Eigen::VectorXd q = Eigen::VectorXd::Constant(6, 0.3);
+  const Pose f = flange.tip_pose(q);
+  EXPECT_TRUE(c.tip_pose(q).translation().isApprox(f * Vec3(0.01, 0, 0.1), 1e-12));
+  EXPECT_TRUE(c.tip_pose(q).linear().isApprox(f.linear(), 1e-12));
+  EXPECT_TRUE(c.mount().in_body.isApprox(flange.mount().in_body));  // the mount stays
+  // zero pose: straight up, the flange axis along +y, 0.10915 + 0.0823 out from the base axis
+  EXPECT_TRUE(flange.tip_pose(Eigen::VectorXd::Zero(6))
+                  .translation()
+                  .isApprox(Vec3(0, 0.10915 + 0.0823, 0.089159 + 0.425 + 0.39225 + 0.09465), 1e-9));
+  const Body& last = c.bodies().back();
+  int markers = 0;
+  for (const auto& v : last.visuals)
+    if (v.role == "tip_marker") {
+      ++markers;
+      EXPECT_EQ(v.kind, VisualShape::Kind::Sphere);
+      EXPECT_NEAR(v.size.x(), 0.015, 1e-12);
+      EXPECT_EQ(v.rgb, Eigen::Vector3f(1, 1, 1));
+      EXPECT_TRUE(v.origin.translation().isApprox(c.tip().in_body.translation(), 1e-12));
+    }
+  EXPECT_EQ(markers, 1);
+  EXPECT_EQ(last.collisions.size(), flange.bodies().back().collisions.size());
+  EXPECT_EQ(last.visuals.size(), flange.bodies().back().visuals.size());  // both have one
+}
+
 TEST(Chain, InertiasComeFromThePrimitives) {
   const Chain c = pa10_7c();
   // link3, the upper arm: a solid cylinder of 3.51 kg, r = 0.055 m, 0.31 m long
