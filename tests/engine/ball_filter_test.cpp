@@ -68,4 +68,18 @@ TEST(BallFilter, AReadingWithoutElapsedTimeLeavesTheEstimate) {
   EXPECT_EQ(f.update(Vec3(750, 50, 600), 0.0), e);
 }
 
+// The first reading after the ball was out of view for a while (here 0.6 s) restarts the
+// filter there at rest: taken as a step of the old motion, the jump became a velocity of
+// hundreds of mm/s, and the goal ran off past a ball that had stopped.
+TEST(BallFilter, RestartsAtRestAfterTheBallWasOutOfView) {
+  BallFilter f(0.1);
+  for (int k = 0; k <= 100; ++k) f.update(Vec3(750, k, 600), 0.01);  // 100 mm/s along +y
+  const Vec3 found(700, 20, 650);
+  EXPECT_EQ(f.update(found, 0.6), found);
+  Vec3 estimate = found;
+  for (int k = 0; k < 50; ++k) estimate = f.update(found, 0.01);  // the ball stays there
+  EXPECT_LT((estimate - found).norm(), 1.0);
+  EXPECT_LT(f.predict(0.5).y() - found.y(), 1.0);  // no velocity left over
+}
+
 }  // namespace

@@ -22,9 +22,15 @@ class BallFilter {
 
   // The next estimate from one database reading, `dt_s` after the previous one; the goal to
   // stream. A reading no later than the last one (dt_s <= 0) leaves the estimate as it is.
+  // After a gap of more than kRestartAfter time constants (the ball was out of view) the
+  // filter starts afresh from the reading, at rest: the step from the old estimate to it says
+  // where the arm went while it looked for the ball, not how the ball moves, and taken as
+  // velocity it ran the goal away from the ball just found again.
+  static constexpr double kRestartAfter = 3;
   Vec3 update(const Vec3& reading, double dt_s) {
-    if (!started_ || time_constant_ <= 0) {
+    if (!started_ || time_constant_ <= 0 || dt_s > kRestartAfter * time_constant_) {
       position_ = reading;
+      velocity_ = Vec3::Zero();
       started_ = true;
       return position_;
     }
