@@ -5,7 +5,7 @@
 # and no other tuning; then one markdown row per rig.
 #
 #   bash scripts/rigs.sh [BUILD_DIR] [--episodes N] [--duration S] [--keep DIR [--reuse]]
-#                        [--set KEY=VALUE ...] [RIG.yaml ...]
+#                        [--set KEY=VALUE ...] [RIG.yaml ... | default ...]
 #
 # BUILD_DIR (default build) must hold bin/calfree. --episodes: pretraining episodes (default: each
 # config's pretrain.episodes, 20000); --duration: seconds of tracking (default: track.duration_s,
@@ -33,7 +33,7 @@ while (($#)); do
     --set) sets+=(--set "$2"); shift 2 ;;
     -h|--help) sed -n '2,17p' "$0"; exit 0 ;;
     -*) echo "rigs.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
-    *.yaml) rigs+=("$1"); shift ;;
+    *.yaml|default) rigs+=("$1"); shift ;;
     *) build="$1"; shift ;;
   esac
 done

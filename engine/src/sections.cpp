@@ -139,10 +139,12 @@ const std::map<std::string, Schema>& engine_sections() {
                       "of the ball past its last reading (0: it backs off at once; on the rigs "
                       "of tests/rigs, 0.3 s lost the ball for longer: scripts/rigs.sh)",
                       0, 100),
-        param::number("recover.backoff_mm_s", 150, "mm/s",
+        param::number("recover.backoff_mm_s", 300, "mm/s",
                       "on_lost: recover: how fast the goal backs off from the ball's last "
                       "estimate toward home (a ball hidden behind the tip or past the image's "
-                      "edge comes back into view as the distance grows); at home it stays",
+                      "edge comes back into view as the distance grows); at home it stays. On "
+                      "tests/rigs, 75 mm/s and 150 mm/s kept the ball out of view longer; 300 "
+                      "to 1000 mm/s did about as well as each other (scripts/rigs.sh)",
                       1, 1e4)}},
       {"report",
        {param::text("dir", "out",

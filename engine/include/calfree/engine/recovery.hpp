@@ -22,7 +22,7 @@ class Recovery {
  public:
   struct Options {
     double predict_s = 0.3;     // s: follow the prediction this long after the last reading
-    double backoff_mm_s = 150;  // mm/s: then back off toward home this fast
+    double backoff_mm_s = 300;  // mm/s: then back off toward home this fast
   };
 
   Recovery(const Options& options, const Vec3& home_mm) : options_(options), home_(home_mm) {}
