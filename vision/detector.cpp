@@ -176,7 +176,9 @@ Schema DetectorConfig::schema(const std::string& prefix) {
   s.push_back(param::number(prefix + "min_area_px", d.min_area_px, "px",
                             "smallest blob taken for a marker; smaller means not visible", 1));
   s.push_back(param::flag(prefix + "reject_border", d.reject_border,
-                          "a blob touching the image border is not visible (it is cut off)"));
+                          "a blob touching the image border is cut off: not visible, unless "
+                          "centre: sphere finds its centre, inside the image, from the rest "
+                          "of its outline"));
   s.push_back(param::text(prefix + "centre", "sphere",
                           "marker position: sphere (silhouette fit, robust to partial occlusion) "
                           "or centroid (mean of the blob's pixels)",
@@ -303,9 +305,13 @@ std::optional<MarkerSighting> MarkerDetector::find_in(cv::Mat& mask, const cv::P
         (box.br().y >= w.br().y && w.br().y < image.height))
       return std::nullopt;
   }
-  if (config_.reject_border &&
-      (box.x == 0 || box.y == 0 || box.br().x == image.width || box.br().y == image.height))
-    return s;
+  // a blob touching the border is cut off: its centroid is not the marker's. The sphere fit
+  // finds the centre from the rest of the outline (it leaves border points out), so with it a
+  // cut blob stays visible if its centre is in the image; without it, it is not visible
+  const bool cut =
+      box.x == 0 || box.y == 0 || box.br().x == image.width || box.br().y == image.height;
+  const bool sphere = config_.centre == DetectorConfig::Centre::Sphere && camera;
+  if (config_.reject_border && cut && !sphere) return s;
 
   // the blob's own pixels: its filled contour, minus its holes (AND with the mask); with no
   // other blob, the mask in its box is just that
@@ -327,15 +333,17 @@ std::optional<MarkerSighting> MarkerDetector::find_in(cv::Mat& mask, const cv::P
   s.radius_px = std::sqrt(m.m00 / M_PI);
   // mean pixel index; pixel i's centre is at i + 0.5 (camera.hpp)
   s.px = Vec2(m.m10 / m.m00 + box.x + 0.5, m.m01 / m.m00 + box.y + 0.5);
-  if (config_.centre == DetectorConfig::Centre::Sphere && camera) {
+  if (sphere) {
     Vec2 c;
     double radius = 0;
     // plausible: the visible part of a disc lies within one radius of its centre and spans
     // at least about one radius
     if (fit_sphere(contours_[best], image, *camera, c, radius) && (c - s.px).norm() <= radius &&
-        radius <= std::max(box.width, box.height) + 1.0) {
+        radius <= std::max(box.width, box.height) + 1.0 && (!cut || camera->in_image(c, 0.0))) {
       s.px = c;
       s.radius_px = radius;
+    } else if (config_.reject_border && cut) {
+      return MarkerSighting{};
     }
   }
   return s;

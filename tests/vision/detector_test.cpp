@@ -123,6 +123,42 @@ TEST(Detector, BlobTouchingTheBorderIsNotVisible) {
   EXPECT_TRUE(lenient.detect(m).target.visible);
 }
 
+// With the sphere fit, a rendered ball cut by the image border is still found where its
+// silhouette's centre is (the fit leaves the border out of the outline): narrow cameras lost the
+// ball a third of the time when it slipped part-way past an edge (tests/rigs/narrow_fov.yaml:
+// 40 -> 18 mm tracking error). Without a camera (the centroid) it is not visible; a ball whose
+// centre has left the image is not visible either.
+TEST(Detector, SphereFitKeepsABallCutByTheBorderWhoseCentreIsInTheImage) {
+  const CameraRig rig = test::standard_rig();
+  const CameraModel& cam = rig.cameras[0];
+  SceneRenderer renderer;
+  MarkerDetector dut;
+  Image img;
+  int cut = 0, gone = 0;
+  for (double y = -100; y <= 400; y += 5) {
+    for (double z : {300.0, 600.0, 900.0}) {
+      test::SceneRobot robot({450, 0, 600}, {700, y, z});
+      const auto want =
+          project_sphere(cam, robot.mount_pose(), robot.target(), robot.target_radius);
+      if (!want || want->inside(cam)) continue;  // only balls the border cuts
+      renderer.render(robot, cam, img);
+      const MarkerSighting s = dut.detect(img, &cam).target;
+      if (cam.in_image(want->centre, 2.0) && want->area_px > 100) {
+        SCOPED_TRACE("target at y " + std::to_string(y) + ", z " + std::to_string(z));
+        ASSERT_TRUE(s.visible);
+        EXPECT_LT((s.px - want->centre).norm(), 1.0);
+        EXPECT_FALSE(MarkerDetector().detect(img).target.visible);  // no camera: centroid
+        ++cut;
+      } else if (!cam.in_image(want->centre, -2.0)) {
+        EXPECT_FALSE(s.visible) << "centre " << want->centre.transpose();
+        ++gone;
+      }
+    }
+  }
+  EXPECT_GE(cut, 3);  // the sweep met balls cut by the border, and balls gone past it
+  EXPECT_GE(gone, 3);
+}
+
 TEST(Detector, HueBandWrapsAndCanBeMoved) {
   cv::Mat m = canvas();
   disc(m, {100, 100}, 10, cv::Scalar(60, 40, 220));  // red leaning to magenta: hue ~ 354 deg

@@ -26,7 +26,9 @@
 //
 // Not found means not visible, never a guessed position: no blob of at least min_area_px, or
 // (reject_border) the largest blob touches the image border, where part of the marker is cut
-// off and the centroid would be biased.
+// off and the centroid would be biased, and the sphere fit (centre: sphere, with a camera)
+// cannot find its centre inside the image from the rest of the outline. A ball that slips
+// part-way past the edge of a narrow view stays in sight that way.
 //
 // Config keys (under `detector.` in the sections of `rendered` and `captured`; defaults fit the
 // simulated scenes and a well-lit real red ball and white marker):
