@@ -4,6 +4,7 @@ add_library(calfree_sdk SHARED
   sdk/params.cpp
   sdk/robot.cpp
   sdk/camera.cpp
+  sdk/vision.cpp
   sdk/environment.cpp
   ${PROJECT_SOURCE_DIR}/learning/database.cpp)
 add_library(calfree::sdk ALIAS calfree_sdk)

@@ -4,6 +4,18 @@
 
 namespace calfree {
 
+std::string CameraModel::edges_crossed(const Vec2& min, const Vec2& max) const {
+  std::string out;
+  auto add = [&](bool past, const char* edge) {
+    if (past) out += (out.empty() ? "" : " and ") + std::string(edge);
+  };
+  add(min.x() < 0, "left");
+  add(max.x() > width, "right");
+  add(min.y() < 0, "top");
+  add(max.y() > height, "bottom");
+  return out;
+}
+
 double CameraModel::focal_px() const {
   return 0.5 * height / std::tan(0.5 * fov_y_deg * M_PI / 180.0);
 }

@@ -29,7 +29,9 @@
 namespace calfree {
 
 // Bumped whenever an SDK type changes layout or a virtual method is added or reordered.
-inline constexpr std::uint32_t kAbiVersion = 5;  // 5: Environment takes a GroundTruth
+// 5: Environment takes a GroundTruth; 6: MarkerSighting::why (a std::string) says why a marker is
+// not seen, so messages can name the camera, the marker and the reason
+inline constexpr std::uint32_t kAbiVersion = 6;
 
 enum class PluginKind : std::uint32_t { Robot = 1, Vision = 2, Learner = 3 };
 const char* to_string(PluginKind kind);

@@ -13,6 +13,7 @@
 #include <array>
 #include <cstdint>
 #include <limits>
+#include <string>
 #include <vector>
 
 namespace calfree {
@@ -26,7 +27,16 @@ struct MarkerSighting {
   // Apparent radius of the marker's silhouette, px (the sphere fit, else sqrt(area / pi)); 0 when
   // the backend cannot tell. Image data only: the end condition relative to the ball uses it.
   double radius_px = 0;
+  // Why the marker is not seen, empty when visible: "KIND" or "KIND (DETAIL)", e.g. "hidden behind
+  // the tool (22 % of it in view)", "out of the image, past the left edge (at (-35.2, 120.0)
+  // px)", "behind the camera", "too small (a blob of 8 px, min_area_px 12)", "not detected (no
+  // blob of its colour in the image)" (what a camera without a scene can say). KIND (why_kind) is
+  // stable, for counting; DETAIL (pixels, sizes) is for people.
+  std::string why = {};  // (initialised: aggregate initialisers may leave it out)
 };
+
+// The stable part of a MarkerSighting::why: the text before " (".
+inline std::string why_kind(const std::string& why) { return why.substr(0, why.find(" (")); }
 
 struct CameraView {
   MarkerSighting tip;
@@ -62,6 +72,13 @@ struct Observation {
     return a > 0 && b > 0 ? a + b : 0.0;
   }
 };
+
+// What `obs` does not see, one entry per marker per camera, camera A first: "target in camera A
+// hidden behind the tool", "tip marker in camera B out of the image, past the left edge (at
+// (-35.2, 120.0) px)"; `kinds_only` drops the details (why_kind), for counting. A sighting with
+// no why (a backend that does not say) is "not seen (the vision backend gives no reason)". Empty
+// when complete().
+std::vector<std::string> unseen_markers(const Observation& obs, bool kinds_only = false);
 
 // An 8-bit BGR image, row-major, top row first (OpenCV's CV_8UC3 layout).
 struct Image {
