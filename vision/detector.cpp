@@ -6,6 +6,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -19,6 +20,9 @@ struct ColourTable {
 };
 
 namespace {
+
+// why a marker is not found when no blob of its colour is there (MarkerSighting::why)
+constexpr const char* kNoBlob = "not detected (no blob of its colour in the image)";
 
 void range_schema(Schema& s, const std::string& p, const char* what, const ColourRange& d) {
   const std::string m = std::string(what) + " marker: ";
@@ -240,7 +244,10 @@ CameraView MarkerDetector::detect(const cv::Mat& bgr, const CameraModel* camera)
   const int grow = 4 * k;
   const cv::Rect image(0, 0, bgr.cols, bgr.rows);
   for (int m = 0; m < 2; ++m) {
-    if (hits[m].empty()) continue;  // no blob survives the opening: not visible
+    if (hits[m].empty()) {  // no blob survives the opening: not visible
+      out[m]->why = kNoBlob;
+      continue;
+    }
     const cv::Rect w = cv::Rect(hits[m].x - grow, hits[m].y - grow, hits[m].width + 2 * grow,
                                 hits[m].height + 2 * grow) &
                        image;
@@ -271,7 +278,10 @@ std::optional<MarkerSighting> MarkerDetector::find_in(cv::Mat& mask, const cv::P
   // outside that box it is all zero, so the result is that of the whole mask, for less
   MarkerSighting s;
   const cv::Rect any = cv::boundingRect(mask);
-  if (any.empty()) return s;
+  if (any.empty()) {
+    s.why = kNoBlob;
+    return s;
+  }
   const int margin = 2 * std::max(config_.morph_px, 1);
   const cv::Rect roi =
       cv::Rect(any.x - margin, any.y - margin, any.width + 2 * margin, any.height + 2 * margin) &
@@ -292,7 +302,10 @@ std::optional<MarkerSighting> MarkerDetector::find_in(cv::Mat& mask, const cv::P
     const double size = cv::contourArea(contours_[i]) + 0.5 * cv::arcLength(contours_[i], true);
     if (size > best_size) best_size = size, best = i;
   }
-  if (best < 0) return s;
+  if (best < 0) {
+    s.why = kNoBlob;
+    return s;
+  }
   const cv::Rect box = cv::boundingRect(contours_[best]);
   if (window) {
     // a blob reaching the window's edge (where that is not the image's) may go on beyond it:
@@ -304,8 +317,16 @@ std::optional<MarkerSighting> MarkerDetector::find_in(cv::Mat& mask, const cv::P
       return std::nullopt;
   }
   if (config_.reject_border &&
-      (box.x == 0 || box.y == 0 || box.br().x == image.width || box.br().y == image.height))
+      (box.x == 0 || box.y == 0 || box.br().x == image.width || box.br().y == image.height)) {
+    char text[96];
+    std::snprintf(text, sizeof text, "cut off by the image border (its blob touches the %s edge)",
+                  box.x == 0                  ? "left"
+                  : box.br().x == image.width ? "right"
+                  : box.y == 0                ? "top"
+                                              : "bottom");
+    s.why = text;
     return s;
+  }
 
   // the blob's own pixels: its filled contour, minus its holes (AND with the mask); with no
   // other blob, the mask in its box is just that
@@ -320,7 +341,13 @@ std::optional<MarkerSighting> MarkerDetector::find_in(cv::Mat& mask, const cv::P
     own = blob_;
   }
   const cv::Moments m = cv::moments(own, true);
-  if (m.m00 < config_.min_area_px) return s;
+  if (m.m00 < config_.min_area_px) {
+    char text[96];
+    std::snprintf(text, sizeof text, "too small (a blob of %.0f px, min_area_px %.0f)", m.m00,
+                  config_.min_area_px);
+    s.why = text;
+    return s;
+  }
 
   s.visible = true;
   s.area_px = m.m00;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <limits>
 #include <stdexcept>
@@ -168,7 +169,8 @@ double bounding_radius(const VisualShape& s) {
 
 double visible_fraction(const std::vector<VisualShape>& shapes,
                         const std::vector<std::size_t>& ignore, const Vec3& eye, const Vec3& centre,
-                        double radius, int rim_points, double rim) {
+                        double radius, int rim_points, double rim, std::size_t* blocker) {
+  if (blocker) *blocker = shapes.size();
   const Vec3 to_c = centre - eye;
   const double dist = to_c.norm();
   if (dist <= radius) return 0.0;  // the camera is inside the marker
@@ -200,6 +202,7 @@ double visible_fraction(const std::vector<VisualShape>& shapes,
       eye_local[k] = shapes[near[k]].pose.inverse() * eye;
   int clear = 0;
   const int n = rim_points + 1;
+  std::vector<int> hid(near.size(), 0);  // sample rays each candidate hides first
   for (int k = 0; k < n; ++k) {
     const double ph = 2 * M_PI * k / rim_points;
     const Vec3 p =
@@ -211,10 +214,64 @@ double visible_fraction(const std::vector<VisualShape>& shapes,
     for (std::size_t k = 0; k < near.size() && !blocked; ++k) {
       const auto t = ray_hit_from(shapes[near[k]], eye, eye_local[k], dir);
       blocked = t && *t < limit;
+      if (blocked) ++hid[k];
     }
     if (!blocked) ++clear;
   }
+  if (blocker && clear < n)
+    *blocker =
+        near[static_cast<std::size_t>(std::max_element(hid.begin(), hid.end()) - hid.begin())];
   return static_cast<double>(clear) / n;
+}
+
+std::string why_unseen(const CameraModel& camera, const Pose& mount_in_world,
+                       const std::vector<VisualShape>& shapes, std::size_t self, const Vec3& centre,
+                       double radius, double near_mm, double min_visible,
+                       std::optional<SphereImage>* image) {
+  char text[160];
+  const auto img = project_sphere(camera, mount_in_world, centre, radius, near_mm);
+  if (image) *image = img;
+  const Pose cam = mount_in_world * camera.mount;
+  if (!img) {
+    const double z = (cam.inverse() * centre).z();
+    if (z <= 0) return "behind the camera";
+    std::snprintf(text, sizeof text, "too near the camera (%.0f mm ahead)", z);
+    return text;
+  }
+  if (!img->inside(camera)) {
+    const std::string edges = camera.edges_crossed(img->min, img->max);
+    std::snprintf(text, sizeof text, "out of the image, past the %s edge%s (at (%.1f, %.1f) px)",
+                  edges.c_str(), edges.find(" and ") == std::string::npos ? "" : "s",
+                  img->centre.x(), img->centre.y());
+    return text;
+  }
+  if (min_visible <= 0) return {};
+  std::size_t blocker = shapes.size();
+  const double seen =
+      visible_fraction(shapes, {self}, cam.translation(), centre, radius, 8, 0.9, &blocker);
+  if (seen >= min_visible) return {};
+  // the hiding shape by its role: "the tool", "the tip marker", "the table"
+  std::string by = blocker < shapes.size() ? shapes[blocker].role : std::string();
+  std::replace(by.begin(), by.end(), '_', ' ');
+  by = by.empty() ? "another shape" : "the " + by;
+  std::snprintf(text, sizeof text, "hidden behind %s (%.0f %% of it in view)", by.c_str(),
+                100 * seen);
+  return text;
+}
+
+std::array<MarkerSphere, 2> scene_markers(const SimScene& scene,
+                                          const std::vector<VisualShape>& shapes) {
+  std::array<MarkerSphere, 2> m;
+  m[0].index = m[1].index = shapes.size();
+  for (std::size_t i = 0; i < shapes.size(); ++i) {
+    if (shapes[i].role == "tip_marker" && m[0].index == shapes.size()) m[0].index = i;
+    if (shapes[i].role == "target" && m[1].index == shapes.size()) m[1].index = i;
+  }
+  m[0].centre = scene.tip_marker();
+  m[0].radius = m[0].index < shapes.size() ? shapes[m[0].index].size.x() : 0.0;
+  m[1].centre = scene.target();
+  m[1].radius = scene.target_radius_mm();
+  return m;
 }
 
 const VisualShape* find_role(const std::vector<VisualShape>& shapes, const char* role) {

@@ -31,34 +31,24 @@ Observation ProjectedVision::observe() {
   shapes_ = scene_->shapes();
   const Pose mount = scene_->mount_pose();
   // marker spheres: from the shapes (for their radii); the scene's own centres win
-  std::size_t tip_i = shapes_.size(), target_i = shapes_.size();
-  for (std::size_t i = 0; i < shapes_.size(); ++i) {
-    if (shapes_[i].role == "tip_marker" && tip_i == shapes_.size()) tip_i = i;
-    if (shapes_[i].role == "target" && target_i == shapes_.size()) target_i = i;
-  }
-  const Vec3 tip = scene_->tip_marker(), target = scene_->target();
-  const double tip_r = tip_i < shapes_.size() ? shapes_[tip_i].size.x() : 0.0;
-  const double target_r = scene_->target_radius_mm();
-
+  const auto markers = vision::scene_markers(*scene_, shapes_);
   Observation obs;
   obs.time_s = robot_.state().time_s;
   for (int c = 0; c < 2; ++c) {
     const CameraModel& cam = rig_.cameras[c];
-    const Vec3 eye = (mount * cam.mount).translation();
-    auto sight = [&](const Vec3& centre, double radius, std::size_t self) {
+    auto sight = [&](const vision::MarkerSphere& m) {
       MarkerSighting s;
-      const auto img = vision::project_sphere(cam, mount, centre, radius, near_mm_);
-      if (!img || !img->inside(cam)) return s;
-      if (occlusion_ &&
-          vision::visible_fraction(shapes_, {self}, eye, centre, radius) < min_visible_)
-        return s;
+      std::optional<vision::SphereImage> img;
+      s.why = vision::why_unseen(cam, mount, shapes_, m.index, m.centre, m.radius, near_mm_,
+                                 occlusion_ ? min_visible_ : 0.0, &img);
+      if (!s.why.empty()) return s;
       s.visible = true;
       s.px = img->centre;
       s.radius_px = std::sqrt(img->area_px / M_PI);  // the silhouette's equivalent radius
       return s;
     };
-    obs.cameras[c].tip = sight(tip, tip_r, tip_i);
-    obs.cameras[c].target = sight(target, target_r, target_i);
+    obs.cameras[c].tip = sight(markers[0]);
+    obs.cameras[c].target = sight(markers[1]);
   }
   return obs;
 }

@@ -9,7 +9,9 @@
 //   - (occlusion: true) at least min_visible of it is not hidden by other shapes (sampled at its
 //     centre and 8 points round its outline; vision::visible_fraction). The tool rod in front
 //     of the tip marker hides a little of it; the detector's sphere fit still finds its centre.
-// area_px is 0 (vision.hpp). time_s is the robot's time.
+// area_px is 0 (vision.hpp). time_s is the robot's time. A marker not visible says why
+// (MarkerSighting::why, from vision::why_unseen, the test above): behind the camera, out of the
+// image past which edge, or hidden behind which shape.
 //
 // Config keys of `vision: {plugin: projected, ...}` (the cameras come from the `cameras`
 // section):

@@ -1,10 +1,17 @@
 #include "rendered_vision.hpp"
 
 #include <calfree/robot.hpp>
+#include <calfree/vision/geometry.hpp>
+
+#include <optional>
+#include <string>
 
 namespace calfree {
 
 namespace {
+// what explains a marker the detector did not find: `projected`'s defaults
+constexpr double kExplainNearMm = 5, kExplainMinVisible = 0.5;
+
 vision::RenderOptions render_options(const Params& p) {
   vision::RenderOptions o;
   o.ambient = static_cast<float>(p.number("render.ambient"));
@@ -54,9 +61,21 @@ Observation RenderedVision::observe() {
   const Pose mount = scene_->mount_pose();
   Observation obs;
   obs.time_s = robot_.state().time_s;
+  std::optional<std::array<vision::MarkerSphere, 2>> markers;  // only when one is not found
   for (int c = 0; c < 2; ++c) {
     renderer_.render(shapes, rig_.cameras[c], mount, images_[c]);
     obs.cameras[c] = detector_.detect(images_[c], &rig_.cameras[c]);
+    // a marker not found: the scene's geometry says why where it can (as `projected` would,
+    // with its default min_visible), else the detector's own reason stays
+    MarkerSighting* found[2] = {&obs.cameras[c].tip, &obs.cameras[c].target};
+    for (int m = 0; m < 2; ++m) {
+      if (found[m]->visible) continue;
+      if (!markers) markers = vision::scene_markers(*scene_, shapes);
+      const vision::MarkerSphere& s = (*markers)[m];
+      std::string why = vision::why_unseen(rig_.cameras[c], mount, shapes, s.index, s.centre,
+                                           s.radius, kExplainNearMm, kExplainMinVisible);
+      if (!why.empty()) found[m]->why = std::move(why);
+    }
   }
   have_images_ = true;
   return obs;

@@ -4,7 +4,10 @@
 // The images (BGR, top row first) behind the last observation are available through
 // last_images() for recording (--save-frames) and the live view. One GL context per object
 // (vision::SceneRenderer), so separate RenderedVision objects may run in separate threads.
-// time_s is the robot's time.
+// time_s is the robot's time. A marker the detector does not find says why: the scene's geometry
+// (vision::why_unseen, as `projected` with its defaults: behind the camera, out of the image,
+// hidden behind a shape) where it explains it, else the detector's reason (too small, not
+// detected).
 //
 // Config keys of `vision: {plugin: rendered, ...}` (the cameras come from the `cameras` section):
 //   detector.* : marker thresholds and cleanup (vision/detector.hpp; defaults fit the scene)

@@ -9,7 +9,9 @@
 #include <calfree/camera.hpp>
 #include <calfree/scene.hpp>
 
+#include <array>
 #include <optional>
+#include <string>
 #include <vector>
 
 namespace calfree::vision {
@@ -49,10 +51,39 @@ bool segment_blocked(const std::vector<VisualShape>& shapes, std::size_t skip, c
 // share of sample rays (to its centre and to `rim_points` points `rim` of the way out to its
 // silhouette) that reach the sphere before any shape not listed in `ignore` (list the marker's
 // own index there). Shapes whose bounding sphere lies outside the marker's view cone are skipped
-// without casting rays, so the test is cheap in a scene with many shapes.
+// without casting rays, so the test is cheap in a scene with many shapes. `blocker`, when given,
+// gets the index of the shape that hides the most sample rays (shapes.size() when none does).
 double visible_fraction(const std::vector<VisualShape>& shapes,
                         const std::vector<std::size_t>& ignore, const Vec3& eye, const Vec3& centre,
-                        double radius, int rim_points = 8, double rim = 0.9);
+                        double radius, int rim_points = 8, double rim = 0.9,
+                        std::size_t* blocker = nullptr);
+
+// Why camera `camera` (its mount frame at `mount_in_world`) does not see the sphere marker
+// shapes[self] (centre, radius; self may be shapes.size() for a marker not among them), from the
+// scene's geometry alone, as MarkerSighting::why; empty when it sees it. Checked in this order:
+//   "behind the camera" (its centre) / "too near the camera (N mm ahead)" (not wholly near_mm
+//     ahead),
+//   "out of the image, past the left edge (at (u, v) px)": its silhouette not wholly inside the
+//     image; the edges it crosses and where its silhouette's centre is,
+//   "hidden behind the tool (N % of it in view)": less than min_visible of it unhidden
+//     (visible_fraction); the shape hiding the most of it, by role. min_visible 0: not checked.
+// `image` gets the marker's image when it is wholly in front.
+std::string why_unseen(const CameraModel& camera, const Pose& mount_in_world,
+                       const std::vector<VisualShape>& shapes, std::size_t self, const Vec3& centre,
+                       double radius, double near_mm, double min_visible,
+                       std::optional<SphereImage>* image = nullptr);
+
+// A marker of a simulated scene as a sphere: its centre (the scene's own), radius, and index
+// among the shapes it was found in (their size when it is not among them).
+struct MarkerSphere {
+  Vec3 centre = Vec3::Zero();
+  double radius = 0;
+  std::size_t index = 0;
+};
+// The tip marker and the target of `scene`, in that order, indexed among `shapes` (the scene's
+// shapes(): the first of role "tip_marker" / "target"; the tip's radius from its shape).
+std::array<MarkerSphere, 2> scene_markers(const SimScene& scene,
+                                          const std::vector<VisualShape>& shapes);
 
 // The first shape with role `role`, or nullptr.
 const VisualShape* find_role(const std::vector<VisualShape>& shapes, const char* role);
