@@ -19,13 +19,10 @@ Vec3 draw_sign_vector(Rng& rng) {
   return s;
 }
 
-std::string missing_cameras(const View& view) {
-  if (view.complete) return {};
-  bool miss[2];
-  for (int i = 0; i < 2; ++i)
-    miss[i] = !view.obs.cameras[i].tip.visible || !view.obs.cameras[i].target.visible;
-  if (miss[0] && miss[1]) return "cameras A and B";
-  return miss[0] ? "camera A" : "camera B";
+std::string missing_markers(const View& view) {
+  std::string out;
+  for (const std::string& m : unseen_markers(view.obs)) out += (out.empty() ? "" : "; ") + m;
+  return out;
 }
 
 double stop_threshold(const View& view, double stop_J_px, double stop_ball) {
@@ -52,8 +49,7 @@ SpsaResult run_spsa(Environment& env, Rng& rng, const SpsaOptions& o) {
     env.move_by(good_tip - env.tip_mm());
     const View& back = env.observe("return");
     if (!back.complete) {
-      r.message =
-          what + "; after returning the target is still not seen by " + missing_cameras(back);
+      r.message = what + "; after returning still not seen: " + missing_markers(back);
       return false;
     }
     good_tip = env.tip_mm();
@@ -91,10 +87,10 @@ SpsaResult run_spsa(Environment& env, Rng& rng, const SpsaOptions& o) {
     if (!pv.complete || pm.status != MoveStatus::Reached) {
       it.lost = true;
       r.log.push_back(it);
-      const std::string what =
-          !pv.complete ? "target left the view of " + missing_cameras(pv) + " during a perturbation"
-                       : std::string("perturbation move ") + to_string(pm.status) +
-                             (pm.message.empty() ? "" : ": " + pm.message);
+      const std::string what = !pv.complete
+                                   ? "not seen during a perturbation: " + missing_markers(pv)
+                                   : std::string("perturbation move ") + to_string(pm.status) +
+                                         (pm.message.empty() ? "" : ": " + pm.message);
       if (!recover(what)) break;
       continue;
     }
@@ -109,7 +105,7 @@ SpsaResult run_spsa(Environment& env, Rng& rng, const SpsaOptions& o) {
     if (!nv.complete) {
       it.lost = true;
       r.log.push_back(it);
-      if (!recover("target left the view of " + missing_cameras(nv) + " after an update")) break;
+      if (!recover("not seen after an update: " + missing_markers(nv))) break;
       continue;
     }
     it.J_next = nv.J;

@@ -231,7 +231,7 @@ EpisodeResult run_episode(Strategy strategy, const LearnerOptions& o, Environmen
   const View start = env.observe("start");
   res.pattern = strategy == Strategy::DatabaseOnly ? Pattern::Miss : Pattern::Cold;
   if (!start.complete) {
-    res.message = "target not seen by " + missing_cameras(start) + " at the start";
+    res.message = "not seen at the start: " + missing_markers(start);
     finish(res, start_tip);
     return res;
   }
@@ -271,7 +271,7 @@ EpisodeResult run_episode(Strategy strategy, const LearnerOptions& o, Environmen
             env.true_error_mm().value_or(std::numeric_limits<double>::quiet_NaN());
       }
       if (!v.complete && strategy == Strategy::DatabaseOnly && step == 0) {
-        res.message = "target not seen by " + missing_cameras(v) + " after the move";
+        res.message = "not seen after the move: " + missing_markers(v);
         finish(res, start_tip);
         return res;
       }
@@ -281,7 +281,7 @@ EpisodeResult run_episode(Strategy strategy, const LearnerOptions& o, Environmen
         env.move_by(good_tip - env.tip_mm());
         const View& back = env.observe("return");
         if (!back.complete) {
-          res.message = "target not seen by " + missing_cameras(back) + " after returning";
+          res.message = "not seen after returning: " + missing_markers(back);
           finish(res, start_tip);
           return res;
         }

@@ -95,7 +95,7 @@ class CalibratedOracle final : public Learner {
         // the marker hides the ball (or the ball the marker) from a camera: back off toward the
         // cameras, to twice the standoff (one move)
         if (last_move.norm() < 1e-6 || env.moves() - moves0 >= max_moves_) {
-          res.message = "target not seen by " + missing_cameras(*v);
+          res.message = "not seen: " + missing_markers(*v);
           return finish();
         }
         const double further = std::max(standoff, standoff_mm_);

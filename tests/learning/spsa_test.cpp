@@ -286,8 +286,7 @@ TEST(Spsa, LostTargetWithOnLostStopEndsTheRun) {
   const SpsaResult r = run_spsa(env3, rng, o);
   EXPECT_FALSE(r.converged);
   EXPECT_EQ(r.lost, 1);
-  EXPECT_NE(r.message.find("target left the view of camera A during a perturbation"),
-            std::string::npos)
+  EXPECT_NE(r.message.find("not seen during a perturbation: target in camera A"), std::string::npos)
       << r.message;
   EXPECT_EQ(env3.moves(), 1);
   // on_lost = return gives up after max_lost returns when the target never comes back

@@ -101,7 +101,8 @@ SpsaResult run_spsa(Environment& env, Rng& rng, const SpsaOptions& options);
 // below the fixed stop_J_px.
 double stop_threshold(const View& view, double stop_J_px, double stop_ball);
 
-// Which cameras miss a marker in `view`, e.g. "camera A" or "cameras A and B"; empty if complete.
-std::string missing_cameras(const View& view);
+// What `view` does not see and why, for messages: unseen_markers() joined by "; ", e.g. "target
+// in camera A hidden behind the tool (22 % of it in view)"; empty if complete.
+std::string missing_markers(const View& view);
 
 }  // namespace calfree
