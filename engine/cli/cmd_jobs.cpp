@@ -6,9 +6,11 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 
 namespace calfree::cli {
 namespace {
@@ -259,10 +261,11 @@ void add_track_command(CLI::App& app, Runner& runner) {
   add_db_option(*cmd, o->run.db_path);
   cmd->add_option("-d,--duration", o->duration, "seconds of robot time (default: track.duration_s)")
       ->check(CLI::Range(0.01, 1e6));
-  cmd->add_flag("--json", o->json,
-                "print {mean_error_mm, p95_error_mm, mean_J, db_hit_rate, lost_fraction, "
-                "recoveries, loop_hz, cycle_ms, camera_fps, "
-                "frame_skew_ms, truth, ...}");
+  cmd->add_flag(
+      "--json", o->json,
+      "print {mean_error_mm, p95_error_mm, mean_J, db_hit_rate, lost_fraction, "
+      "recoveries, lost_why (cycles per marker, camera and reason), loop_hz, cycle_ms, camera_fps, "
+      "frame_skew_ms, truth, ...}");
   add_report_options(*cmd, o->report, o->no_report);
   cmd->add_option("--save-frames", o->run.save_frames_dir,
                   "write both camera streams as PNG sequences into DIR (a_%06d.png, b_...); "
@@ -301,6 +304,7 @@ void add_track_command(CLI::App& app, Runner& runner) {
                             {"lost_fraction", s.lost_fraction},
                             {"losses", s.losses},
                             {"recoveries", s.recoveries},
+                            {"lost_why", s.lost_why},
                             {"loop_hz", s.loop_hz},
                             {"cycle_ms", s.cycle_ms},
                             {"camera_fps", finite(s.camera_fps)},
@@ -317,6 +321,14 @@ void add_track_command(CLI::App& app, Runner& runner) {
             static_cast<long long>(s.cycles), s.loop_hz, s.mean_error_mm, s.p95_error_mm, s.mean_J,
             100 * s.db_hit_rate, 100 * s.lost_fraction, static_cast<long long>(s.losses),
             static_cast<long long>(s.recoveries), s.cycle_ms);
+        // why the ball was out of view, the commonest first
+        std::vector<std::pair<std::int64_t, std::string>> why;
+        for (const auto& [k, n] : s.lost_why) why.emplace_back(n, k);
+        std::sort(why.begin(), why.end(), std::greater<>());
+        std::string line;
+        for (const auto& [n, k] : why)
+          line += (line.empty() ? "" : ", ") + std::to_string(n) + " cycles " + k;
+        if (!line.empty()) std::printf("track: lost: %s\n", line.c_str());
       }
       if (!s.fault.empty()) {
         std::fprintf(stderr, "calfree: %s; tracking stopped after %lld cycles\n", s.fault.c_str(),

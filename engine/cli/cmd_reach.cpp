@@ -8,9 +8,10 @@
 // cameras see. The samples the learner returns are added to the database and committed in one
 // transaction (not with --no-learn, and never for database_only, which returns none).
 // --json prints exactly {pattern, moves, observations, final_J, success, deviation_mm,
-// tip_error_mm} (null for what is unknown); --trace writes the tip locus and J of every
-// observation as CSV. Exit status 0 when the episode succeeded, 1 when it did not, 2 for bad
-// input (config, database file refused).
+// tip_error_mm, message} (null for what is unknown; message: why not reached, e.g. "not seen at
+// the start: target in camera A hidden behind the tool (..)"); --trace writes the tip locus and J
+// of every observation as CSV. Exit status 0 when the episode succeeded, 1 when it did not, 2 for
+// bad input (config, database file refused).
 #include "commands.hpp"
 
 #include <calfree/engine/episode.hpp>
@@ -71,7 +72,7 @@ void add_reach_command(CLI::App& app, Runner& runner) {
   cmd->add_flag("--no-learn", o->no_learn, "leave the database as it is");
   cmd->add_flag("--json", o->json,
                 "print {pattern, moves, observations, final_J, success, deviation_mm, "
-                "tip_error_mm, truth}");
+                "tip_error_mm, message, truth}");
   cmd->add_option("--trace", o->trace, "write the tip locus and J of every step as CSV");
   cmd->callback([&runner, o] {
     runner = [o] {
@@ -130,7 +131,8 @@ void add_reach_command(CLI::App& app, Runner& runner) {
                               {"final_J", number_or_null(r.final_J)},
                               {"success", r.success},
                               {"deviation_mm", to_json(r.deviation_mm)},
-                              {"tip_error_mm", number_or_null(r.tip_error_mm)}};
+                              {"tip_error_mm", number_or_null(r.tip_error_mm)},
+                              {"message", r.message}};  // why not reached ("" when reached)
           j.update(truth_fields(truth));
           print_json(j);
         } else {

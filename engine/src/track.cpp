@@ -243,7 +243,11 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
       if (std::isfinite(sample.error_mm)) errors.push_back(sample.error_mm);
       if (std::isfinite(sample.J)) Js.push_back(sample.J);
       ++counted;
-      if (sample.lookup == 'l') ++lost_cycles;
+      if (sample.lookup == 'l') {
+        ++lost_cycles;
+        if (obs.complete()) ++s.lost_why["a marker at an implausible pixel"];
+        for (const std::string& why : unseen_markers(obs, true)) ++s.lost_why[why];
+      }
     }
     s.samples.push_back(sample);
     if (k % 50 == 0)

@@ -42,7 +42,8 @@ TEST_F(CliTest, ReachLearnsThenHitsAndPrintsExactlyTheEpisodeFields) {
   std::set<std::string> keys;
   for (const auto& [k, v] : j.items()) keys.insert(k);
   EXPECT_EQ(keys, (std::set<std::string>{"pattern", "moves", "observations", "final_J", "success",
-                                         "deviation_mm", "tip_error_mm", "truth"}));
+                                         "deviation_mm", "tip_error_mm", "message", "truth"}));
+  EXPECT_EQ(j["message"], "");
   EXPECT_EQ(j["truth"], "simulation");
   EXPECT_EQ(j["pattern"], "cold");
   EXPECT_EQ(j["success"], true);

@@ -11,6 +11,7 @@
 #include <atomic>
 #include <cstdint>
 #include <limits>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -191,6 +192,10 @@ struct TrackSummary {
   // of view, and came back into both (losses - recoveries = 1: lost at the end)
   double lost_fraction = 0;
   std::int64_t losses = 0, recoveries = 0;
+  // Why those cycles lost the ball: per marker, camera and kind of reason (unseen_markers with
+  // kinds only, e.g. "target in camera A hidden behind the tip marker"), the cycles it held in;
+  // a cycle missing two markers counts under both.
+  std::map<std::string, std::int64_t> lost_why;
   double loop_hz = 0;   // control cycles per second of robot time
   double cycle_ms = 0;  // wall-clock compute per cycle (observe, look up, command), median
   // New camera frames the loop got per second (the slower camera), and the median time between
