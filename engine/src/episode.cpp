@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <limits>
 #include <stdexcept>
 
 namespace calfree::engine {
@@ -168,15 +169,89 @@ std::vector<std::string> reach_warnings(const Setup& setup, const std::optional<
   return out;
 }
 
+bool ball_in_image(const CameraModel& cam, const Pose& mount, const Vec3& target,
+                   double radius_mm) {
+  const auto px = cam.project(mount, target);
+  if (!px) return false;
+  const Vec3 in_cam = (mount * cam.mount).inverse() * target;
+  const double r_px = cam.focal_px() * radius_mm / in_cam.z();
+  return cam.in_image(*px, r_px + 1.0);
+}
+
 bool target_in_view(const CameraRig& rig, const Pose& mount, const Vec3& target, double radius_mm) {
-  for (const auto& cam : rig.cameras) {
-    const auto px = cam.project(mount, target);
-    if (!px) return false;
-    const Vec3 in_cam = (mount * cam.mount).inverse() * target;
-    const double r_px = cam.focal_px() * radius_mm / in_cam.z();
-    if (!cam.in_image(*px, r_px + 1.0)) return false;
-  }
+  for (const auto& cam : rig.cameras)
+    if (!ball_in_image(cam, mount, target, radius_mm)) return false;
   return true;
+}
+
+ImagePoint image_point(const CameraModel& camera, const Pose& mount, const Vec3& point_mm) {
+  ImagePoint p;
+  const auto px = camera.project(mount, point_mm);
+  if (!px) {
+    p.where = "behind the camera";
+    return p;
+  }
+  p.px = *px;
+  p.in_front = true;
+  const std::string edges = camera.edges_crossed(*px, *px);
+  p.where = edges.empty() ? "in the image"
+                          : "outside, past the " + edges + " edge" +
+                                (edges.find(" and ") == std::string::npos ? "" : "s");
+  return p;
+}
+
+RigReport explain_rig(const Setup& setup, SimScene& scene, const Vec3& home_tip, int grid) {
+  RigReport r;
+  const CameraRig& rig = setup.rig();
+  const Pose mount = scene.mount_pose();
+  r.tip_mm = scene.tip_marker();
+  r.grid = grid;
+  for (int c = 0; c < 2; ++c) r.tip[c] = image_point(rig.cameras[c], mount, r.tip_mm);
+  r.hand_eye = r.tip[0].where == "in the image" && r.tip[1].where == "in the image";
+  const Params& t = setup.params("targets");
+  const Vec3 lo = t.vec3("min_mm"), hi = t.vec3("max_mm");
+  for (int k = 0; k < 8; ++k) {
+    r.corners_mm[k] =
+        Vec3((k & 1) ? hi.x() : lo.x(), (k & 2) ? hi.y() : lo.y(), (k & 4) ? hi.z() : lo.z());
+    for (int c = 0; c < 2; ++c)
+      r.corners[k][c] = image_point(rig.cameras[c], mount, r.corners_mm[k]);
+  }
+  // one move's limits, as reach_warnings names them
+  const Params& robot = setup.params("robot");
+  std::optional<std::pair<Vec3, Vec3>> workspace;
+  if (robot.has("workspace.min_mm") && robot.has("workspace.max_mm"))
+    workspace.emplace(robot.vec3("workspace.min_mm"), robot.vec3("workspace.max_mm"));
+  // (infinite where the robot section has none; GCC 12 misreads an optional here)
+  const double max_move = robot.has("max_move_mm") ? robot.number("max_move_mm")
+                                                   : std::numeric_limits<double>::infinity();
+  if (robot.has("max_move_mm")) r.reach_limits = fmt::format("robot.max_move_mm {:g} mm", max_move);
+  if (workspace)
+    r.reach_limits += std::string(r.reach_limits.empty() ? "" : ", ") + "robot.workspace";
+  const double radius = scene.target_radius_mm();
+  int seen[2] = {0, 0}, both = 0, reached = 0, usable = 0;
+  const int n = std::max(grid, 2);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      for (int k = 0; k < n; ++k) {
+        const Vec3 f(i, j, k);
+        const Vec3 p = lo + (hi - lo).cwiseProduct(f / (n - 1));
+        const bool a = ball_in_image(rig.cameras[0], mount, p, radius);
+        const bool b = ball_in_image(rig.cameras[1], mount, p, radius);
+        const bool reach = (p - home_tip).norm() <= max_move &&
+                           (!workspace || ((p.array() >= workspace->first.array()).all() &&
+                                           (p.array() <= workspace->second.array()).all()));
+        seen[0] += a;
+        seen[1] += b;
+        both += a && b;
+        reached += reach;
+        usable += a && b && reach;
+      }
+  const double total = static_cast<double>(n) * n * n;
+  r.seen_share = {seen[0] / total, seen[1] / total};
+  r.view_share = both / total;
+  r.reach_share = reached / total;
+  r.usable_share = usable / total;
+  return r;
 }
 
 Vec3 sample_target(const Setup& setup, Robot& robot, Rng& rng) {

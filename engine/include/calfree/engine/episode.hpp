@@ -7,8 +7,10 @@
 #include <calfree/engine/setup.hpp>
 #include <calfree/learner.hpp>
 
+#include <array>
 #include <functional>
 #include <optional>
+#include <string>
 #include <vector>
 
 namespace calfree::engine {
@@ -54,8 +56,40 @@ std::string implausible_marker(const Observation& obs, const CameraRig& rig);
 std::vector<std::string> reach_warnings(const Setup& setup, const std::optional<Vec3>& home_tip);
 
 // Whether both cameras of the rig see a ball of radius `radius_mm` at `target` entirely, from
-// the mount pose `mount`.
+// the mount pose `mount`; ball_in_image: whether `camera` does.
 bool target_in_view(const CameraRig& rig, const Pose& mount, const Vec3& target, double radius_mm);
+bool ball_in_image(const CameraModel& camera, const Pose& mount, const Vec3& target,
+                   double radius_mm);
+
+// Where a point lands in one camera: its pixel, and `where` it is: "in the image", "behind the
+// camera" (px then meaningless), "outside, past the left edge".
+struct ImagePoint {
+  Vec2 px = Vec2::Zero();
+  bool in_front = false;
+  std::string where;
+};
+ImagePoint image_point(const CameraModel& camera, const Pose& mount, const Vec3& point_mm);
+
+// `calfree check --session`'s account of the rig at home: where the tip and the targets box's
+// corners land in both images, whether the hand-eye condition holds, what share of the box
+// (sampled on a grid x grid x grid lattice) both cameras see a ball in (as sample_target draws
+// them) and what share one move from the home tip reaches (within robot.max_move_mm and the
+// robot's workspace box, where its section has them).
+struct RigReport {
+  Vec3 tip_mm = Vec3::Zero();      // the tip marker, world
+  std::array<ImagePoint, 2> tip;   // camera A, B
+  std::array<Vec3, 8> corners_mm;  // the targets box's corners
+  std::array<std::array<ImagePoint, 2>, 8> corners;
+  bool hand_eye = false;  // both cameras see the tip
+  int grid = 7;
+  std::array<double, 2> seen_share{};  // share of the box camera A / B sees
+  double view_share = 0;               // ... both see
+  double reach_share = 0;              // ... one move reaches
+  double usable_share = 0;             // ... both see and one move reaches
+  std::string reach_limits;            // what limits one move ("" : nothing known)
+};
+// Needs a simulated robot at home (its scene).
+RigReport explain_rig(const Setup& setup, SimScene& scene, const Vec3& home_tip, int grid = 7);
 
 // Parameters for plugin `plugin` in place of the one the config's `section` names: the keys the
 // two share (same name and type) are copied, the rest are the plugin's defaults. Evaluation
