@@ -44,6 +44,22 @@ add_dependencies(engine_test calfree calfree_plugin_mock calfree_plugin_projecte
 calfree_warnings(engine_test)
 gtest_discover_tests(engine_test DISCOVERY_TIMEOUT 60)
 
+# Messages that name what is missing, and `check --session`'s account of the rig (issue 15):
+# the real simulated PA-10 with the projected and rendered cameras
+add_executable(engine_missing_test missing_test.cpp)
+target_include_directories(engine_missing_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(engine_missing_test PRIVATE calfree::engine GTest::gtest_main GTest::gmock
+                      nlohmann_json::nlohmann_json)
+target_compile_definitions(engine_missing_test PRIVATE
+  CALFREE_BIN="$<TARGET_FILE:calfree>"
+  TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+add_dependencies(engine_missing_test calfree calfree_plugin_bullet_pa10 calfree_plugin_projected
+                 calfree_plugin_rendered calfree_plugin_neighbour_spsa)
+calfree_warnings(engine_missing_test)
+math(EXPR missing_timeout "300 * ${CALFREE_TEST_TIME_SCALE}")
+gtest_discover_tests(engine_missing_test DISCOVERY_TIMEOUT 60
+                     PROPERTIES TIMEOUT ${missing_timeout})
+
 # docs/bad-input.md: every row names a test that one of the test programs lists
 add_executable(bad_input_doc_test bad_input_doc_test.cpp)
 target_include_directories(bad_input_doc_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
@@ -52,7 +68,7 @@ target_compile_definitions(bad_input_doc_test PRIVATE
   CALFREE_DOCS="${PROJECT_SOURCE_DIR}/docs"
   TEST_BIN_DIR="$<TARGET_FILE_DIR:engine_test>")
 # the programs whose tests the table names (they must exist when it runs)
-add_dependencies(bad_input_doc_test engine_test jobs_test crash_safety_test hardware_test mpi_test
+add_dependencies(bad_input_doc_test engine_test engine_missing_test jobs_test crash_safety_test hardware_test mpi_test
                  learning_cli_test learning_database_file_test bullet_pa10_chain_test
                  bullet_pa10_robot_test calfree_serial_protocol_test calfree_serial_driver_test
                  calfree_twin_test vision_captured_test)

@@ -67,8 +67,9 @@ TEST(Docs, BadInputTableNamesRealTests) {
   const std::set<std::string> tests = listed_tests(TEST_BIN_DIR, programs);
   ASSERT_GT(tests.size(), 100u) << "too few tests listed in " TEST_BIN_DIR;
 
-  const std::set<std::string> kinds = {"config",       "plugin",        "database",
-                                       "serial bytes", "camera source", "arguments"};
+  // (scene, camera image: what the cameras cannot see, and the message naming it)
+  const std::set<std::string> kinds = {"config",        "plugin",       "database", "serial bytes",
+                                       "camera source", "camera image", "scene",    "arguments"};
   std::set<std::string> seen_kinds;
   std::istringstream in(doc);
   std::string line;
