@@ -26,7 +26,8 @@ cameras:
   a: {position_mm: [-150, 100, 80], look_at_mm: [300, 0, 0], fov_deg: 60}
   b: {position_mm: [-150, -100, 80], look_at_mm: [300, 0, 0], fov_deg: 60}
 targets:
-  # 300 x 400 x 300 mm (depth x across x high), all in view of both cameras from home
+  # 300 x 400 x 300 mm (depth x across x high), in view of both cameras from home but for its
+  # two near bottom corners (`calfree check --session`: 98 % of it)
   min_mm: [600, -200, 450]
   max_mm: [900, 200, 750]
 database:
