@@ -240,9 +240,8 @@ std::string why_unseen(const CameraModel& camera, const Pose& mount_in_world,
   }
   if (!img->inside(camera)) {
     const std::string edges = camera.edges_crossed(img->min, img->max);
-    std::snprintf(text, sizeof text, "out of the image, past the %s edge%s (at (%.1f, %.1f) px)",
-                  edges.c_str(), edges.find(" and ") == std::string::npos ? "" : "s",
-                  img->centre.x(), img->centre.y());
+    std::snprintf(text, sizeof text, "out of the image, past the %s (at (%.1f, %.1f) px)",
+                  edges.c_str(), img->centre.x(), img->centre.y());
     return text;
   }
   if (min_visible <= 0) return {};

@@ -194,9 +194,7 @@ ImagePoint image_point(const CameraModel& camera, const Pose& mount, const Vec3&
   p.px = *px;
   p.in_front = true;
   const std::string edges = camera.edges_crossed(*px, *px);
-  p.where = edges.empty() ? "in the image"
-                          : "outside, past the " + edges + " edge" +
-                                (edges.find(" and ") == std::string::npos ? "" : "s");
+  p.where = edges.empty() ? "in the image" : "outside, past the " + edges;
   return p;
 }
 

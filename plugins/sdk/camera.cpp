@@ -13,7 +13,8 @@ std::string CameraModel::edges_crossed(const Vec2& min, const Vec2& max) const {
   add(max.x() > width, "right");
   add(min.y() < 0, "top");
   add(max.y() > height, "bottom");
-  return out;
+  if (out.empty()) return out;
+  return out + (out.find(" and ") == std::string::npos ? " edge" : " edges");
 }
 
 double CameraModel::focal_px() const {

@@ -25,8 +25,8 @@ struct CameraModel {
   // is behind the camera (z <= 1 mm).
   std::optional<Vec2> project(const Pose& mount_in_world, const Vec3& world_mm) const;
   bool in_image(const Vec2& px, double margin_px = 0) const;
-  // The image edges a box [min, max] (px) reaches past: "left", "right", "top", "bottom", two
-  // joined by "and" ("left and top"); empty when it is inside the image.
+  // The image edges a box [min, max] (px) reaches past: "left edge", "right edge", "top edge",
+  // "bottom edge", or two ("left and top edges"); empty when it is inside the image.
   std::string edges_crossed(const Vec2& min, const Vec2& max) const;
 };
 
