@@ -320,7 +320,7 @@ std::optional<MarkerSighting> MarkerDetector::find_in(cv::Mat& mask, const cv::P
   }
   // a blob touching the border is cut off: its centroid is not the marker's. The sphere fit
   // finds the centre from the rest of the outline (it leaves border points out), so with it a
-  // cut blob stays visible if its centre is in the image; without it, it is not visible
+  // cut blob stays visible if its centre is in the image; without the fit it is not visible
   const bool cut =
       box.x == 0 || box.y == 0 || box.br().x == image.width || box.br().y == image.height;
   const bool sphere = config_.centre == DetectorConfig::Centre::Sphere && camera;

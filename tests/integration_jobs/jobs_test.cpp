@@ -287,17 +287,17 @@ TEST(Rigs, EveryTestRigIsAValidConfigWhoseCamerasSeeTheTip) {
   EXPECT_GE(rigs, 8);
 }
 
-// A rig the defaults were not tuned for (tests/rigs/rolled.yaml: both images rolled 30 degrees):
-// the tip soon hides the ball from one camera or lets it slip past an image's edge. on_lost: hold
-// waits for the ball to come round again and loses it for most of the run; on_lost: recover (the
-// default) backs off toward home and has it back within a fraction of a second, every time.
-TEST(Track, RecoversTheBallOnARolledRig) {
+// A rig the defaults were not tuned for (tests/rigs/rolled.yaml: both images rolled 30 degrees)
+// and a ball at 200 mm/s, twice the paper's: it slips out of a view again and again. on_lost:
+// hold keeps the arm where it lost the ball and waits for it to come round; on_lost: recover (the
+// default) backs off toward home and has it back sooner, every time.
+TEST(Track, RecoversAFastBallOnARolledRig) {
   const std::string rig = std::string(CALFREE_TESTS) + "/rigs/rolled.yaml";
   const auto p = db("track_rolled.db");
   ASSERT_EQ(run(kBin + " pretrain -c " + rig + " -n 5000 --no-report --db " + p).status, 0);
   auto tracked = [&](const std::string& on_lost) {
     const auto r = run(kBin + " track -c " + rig + " --set track.on_lost=" + on_lost +
-                       " -d 10 --json --no-report --db " + p);
+                       " --set track.speed_mm_s=200 -d 10 --json --no-report --db " + p);
     EXPECT_EQ(r.status, 0) << r.err;
     return nlohmann::json::parse(r.out);
   };
@@ -305,13 +305,15 @@ TEST(Track, RecoversTheBallOnARolledRig) {
   for (const auto* j : {&hold, &recover})
     RecordProperty((j == &hold ? "hold" : "recover"),
                    j->at("mean_error_mm").dump() + " mm, lost " + j->at("lost_fraction").dump());
-  EXPECT_GT(hold["lost_fraction"].get<double>(), 0.5);      // 0.89 here
-  EXPECT_GT(hold["mean_error_mm"].get<double>(), 50);       // 81 mm
-  EXPECT_LT(recover["lost_fraction"].get<double>(), 0.35);  // 0.20
-  EXPECT_LT(recover["mean_error_mm"].get<double>(), 30);    // 21 mm
+  const double hold_lost = hold["lost_fraction"].get<double>();
+  EXPECT_GT(hold_lost, 0.2);                                           // 0.33 here
+  EXPECT_LT(recover["lost_fraction"].get<double>(), 0.5 * hold_lost);  // 0.11
+  EXPECT_LT(recover["mean_error_mm"].get<double>(),
+            hold["mean_error_mm"].get<double>() - 10);  // 40 mm against 62
   EXPECT_GT(recover["losses"].get<int>(), 0);
   // every loss but perhaps one at the very end came back
   EXPECT_GE(recover["recoveries"].get<int>(), recover["losses"].get<int>() - 1);
+  EXPECT_TRUE(recover.contains("lost_why"));
 }
 
 // on_miss: spsa: with nothing in the database the loop still closes in on a ball at rest by

@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include <optional>
+
 namespace calfree {
 namespace {
 
@@ -35,9 +37,23 @@ class Pa10Test : public ::testing::Test {
 
 TEST_F(Pa10Test, EachStrategyReachesTheTarget) {
   auto neighbour = test::make_learner("neighbour_spsa", {{"learn_visited", false}});
-  const EpisodeResult cold = run(*neighbour, Database{});
-  EXPECT_EQ(cold.pattern, Pattern::Cold);
-  ASSERT_TRUE(cold.success) << cold.message;
+  // SPSA from nothing is a random walk: over seeds 1-24, 22 converge within 100 iterations (23
+  // before cut balls stayed in view, tests/vision/detector_test.cpp); of the first six, five
+  // must, and the first that does teaches the rest of this test
+  std::optional<EpisodeResult> first;
+  std::vector<TraceStep> first_trace;
+  int converged = 0;
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    EpisodeResult r = run(*neighbour, Database{}, seed);
+    EXPECT_EQ(r.pattern, Pattern::Cold);
+    if (!r.success) continue;
+    ++converged;
+    if (!first) first = std::move(r), first_trace = trace_;
+  }
+  EXPECT_GE(converged, 5);
+  ASSERT_TRUE(first);
+  const EpisodeResult& cold = *first;
+  trace_ = first_trace;
   EXPECT_LT(cold.final_J, 50);
   EXPECT_LT(cold.tip_error_mm, 60);
   ASSERT_EQ(cold.samples.size(), 1u);
