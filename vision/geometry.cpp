@@ -202,7 +202,7 @@ double visible_fraction(const std::vector<VisualShape>& shapes,
       eye_local[k] = shapes[near[k]].pose.inverse() * eye;
   int clear = 0;
   const int n = rim_points + 1;
-  std::vector<int> hid(near.size(), 0);  // sample rays each candidate hides first
+  std::vector<int> hid(blocker ? near.size() : 0, 0);  // sample rays each candidate hides first
   for (int k = 0; k < n; ++k) {
     const double ph = 2 * M_PI * k / rim_points;
     const Vec3 p =
@@ -214,7 +214,7 @@ double visible_fraction(const std::vector<VisualShape>& shapes,
     for (std::size_t k = 0; k < near.size() && !blocked; ++k) {
       const auto t = ray_hit_from(shapes[near[k]], eye, eye_local[k], dir);
       blocked = t && *t < limit;
-      if (blocked) ++hid[k];
+      if (blocked && blocker) ++hid[k];
     }
     if (!blocked) ++clear;
   }
@@ -245,10 +245,11 @@ std::string why_unseen(const CameraModel& camera, const Pose& mount_in_world,
     return text;
   }
   if (min_visible <= 0) return {};
-  std::size_t blocker = shapes.size();
-  const double seen =
-      visible_fraction(shapes, {self}, cam.translation(), centre, radius, 8, 0.9, &blocker);
+  // the plain test first (projected's every observation); which shape hides it only if one does
+  const double seen = visible_fraction(shapes, {self}, cam.translation(), centre, radius);
   if (seen >= min_visible) return {};
+  std::size_t blocker = shapes.size();
+  visible_fraction(shapes, {self}, cam.translation(), centre, radius, 8, 0.9, &blocker);
   // the hiding shape by its role: "the tool", "the tip marker", "the table"
   std::string by = blocker < shapes.size() ? shapes[blocker].role : std::string();
   std::replace(by.begin(), by.end(), '_', ' ');

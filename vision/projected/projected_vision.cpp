@@ -10,9 +10,10 @@ namespace calfree {
 Schema ProjectedVision::schema() {
   return {
       param::flag("occlusion", true, "markers hidden behind other shapes are not visible"),
-      param::number("min_visible", 0.5, "",
+      param::number("min_visible", vision::kDefaultMinVisible, "",
                     "share of a marker (centre and 8 outline points) that must be unhidden", 0, 1),
-      param::number("near_mm", 5, "mm", "markers closer to a camera than this are not visible", 0),
+      param::number("near_mm", vision::kDefaultNearMm, "mm",
+                    "markers closer to a camera than this are not visible", 0),
   };
 }
 

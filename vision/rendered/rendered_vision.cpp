@@ -9,8 +9,6 @@
 namespace calfree {
 
 namespace {
-// what explains a marker the detector did not find: `projected`'s defaults
-constexpr double kExplainNearMm = 5, kExplainMinVisible = 0.5;
 
 vision::RenderOptions render_options(const Params& p) {
   vision::RenderOptions o;
@@ -72,8 +70,9 @@ Observation RenderedVision::observe() {
       if (found[m]->visible) continue;
       if (!markers) markers = vision::scene_markers(*scene_, shapes);
       const vision::MarkerSphere& s = (*markers)[m];
-      std::string why = vision::why_unseen(rig_.cameras[c], mount, shapes, s.index, s.centre,
-                                           s.radius, kExplainNearMm, kExplainMinVisible);
+      std::string why =
+          vision::why_unseen(rig_.cameras[c], mount, shapes, s.index, s.centre, s.radius,
+                             vision::kDefaultNearMm, vision::kDefaultMinVisible);
       if (!why.empty()) found[m]->why = std::move(why);
     }
   }

@@ -68,6 +68,10 @@ double visible_fraction(const std::vector<VisualShape>& shapes,
 //   "hidden behind the tool (N % of it in view)": less than min_visible of it unhidden
 //     (visible_fraction); the shape hiding the most of it, by role. min_visible 0: not checked.
 // `image` gets the marker's image when it is wholly in front.
+// What a simulated camera takes for seeing a marker, unless configured otherwise: wholly this far
+// ahead of it, and at least this share of it unhidden (`projected`'s near_mm and min_visible
+// defaults; `rendered` explains its misses by the same).
+inline constexpr double kDefaultNearMm = 5, kDefaultMinVisible = 0.5;
 std::string why_unseen(const CameraModel& camera, const Pose& mount_in_world,
                        const std::vector<VisualShape>& shapes, std::size_t self, const Vec3& centre,
                        double radius, double near_mm, double min_visible,
