@@ -137,6 +137,15 @@ EpisodeRun run_episode(const Setup& setup, Session& session, const Database& db,
   return run;
 }
 
+std::optional<std::pair<Vec3, Vec3>> workspace_box(const Params& robot) {
+  if (!robot.has("workspace.min_mm") || !robot.has("workspace.max_mm")) return std::nullopt;
+  return std::pair{robot.vec3("workspace.min_mm"), robot.vec3("workspace.max_mm")};
+}
+
+Vec3 box_corner(const Vec3& lo, const Vec3& hi, int k) {
+  return Vec3((k & 1) ? hi.x() : lo.x(), (k & 2) ? hi.y() : lo.y(), (k & 4) ? hi.z() : lo.z());
+}
+
 std::vector<std::string> reach_warnings(const Setup& setup, const std::optional<Vec3>& home_tip) {
   std::vector<std::string> out;
   if (!setup.config().sections().count("robot")) return out;  // nothing to reach with
@@ -144,8 +153,8 @@ std::vector<std::string> reach_warnings(const Setup& setup, const std::optional<
   const Params& r = setup.params("robot");
   const Vec3 lo = t.vec3("min_mm"), hi = t.vec3("max_mm");
   auto text = [](const Vec3& v) { return fmt::format("({:g}, {:g}, {:g})", v.x(), v.y(), v.z()); };
-  if (r.has("workspace.min_mm") && r.has("workspace.max_mm")) {
-    const Vec3 wlo = r.vec3("workspace.min_mm"), whi = r.vec3("workspace.max_mm");
+  if (const auto box = workspace_box(r)) {
+    const auto& [wlo, whi] = *box;
     if ((lo.array() < wlo.array()).any() || (hi.array() > whi.array()).any())
       out.push_back(fmt::format(
           "targets box {} - {} mm reaches beyond robot.workspace {} - {} mm: moves there are "
@@ -154,11 +163,7 @@ std::vector<std::string> reach_warnings(const Setup& setup, const std::optional<
   }
   if (home_tip && r.has("max_move_mm")) {
     double far = 0;
-    for (int c = 0; c < 8; ++c) {
-      const Vec3 corner((c & 1) ? hi.x() : lo.x(), (c & 2) ? hi.y() : lo.y(),
-                        (c & 4) ? hi.z() : lo.z());
-      far = std::max(far, (corner - *home_tip).norm());
-    }
+    for (int c = 0; c < 8; ++c) far = std::max(far, (box_corner(lo, hi, c) - *home_tip).norm());
     const double max_move = r.number("max_move_mm");
     if (far > max_move)
       out.push_back(fmt::format(
@@ -209,16 +214,13 @@ RigReport explain_rig(const Setup& setup, SimScene& scene, const Vec3& home_tip,
   const Params& t = setup.params("targets");
   const Vec3 lo = t.vec3("min_mm"), hi = t.vec3("max_mm");
   for (int k = 0; k < 8; ++k) {
-    r.corners_mm[k] =
-        Vec3((k & 1) ? hi.x() : lo.x(), (k & 2) ? hi.y() : lo.y(), (k & 4) ? hi.z() : lo.z());
+    r.corners_mm[k] = box_corner(lo, hi, k);
     for (int c = 0; c < 2; ++c)
       r.corners[k][c] = image_point(rig.cameras[c], mount, r.corners_mm[k]);
   }
   // one move's limits, as reach_warnings names them
   const Params& robot = setup.params("robot");
-  std::optional<std::pair<Vec3, Vec3>> workspace;
-  if (robot.has("workspace.min_mm") && robot.has("workspace.max_mm"))
-    workspace.emplace(robot.vec3("workspace.min_mm"), robot.vec3("workspace.max_mm"));
+  const auto workspace = workspace_box(robot);
   // (infinite where the robot section has none; GCC 12 misreads an optional here)
   const double max_move = robot.has("max_move_mm") ? robot.number("max_move_mm")
                                                    : std::numeric_limits<double>::infinity();

@@ -133,10 +133,7 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
           "track: the database has no affine model around the zero key; track.aim ignored");
   }
   // the robot's workspace box, where its section has one: goals beyond it are clamped
-  std::optional<std::pair<Vec3, Vec3>> workspace;
-  if (const Params& r = setup.params("robot");
-      r.has("workspace.min_mm") && r.has("workspace.max_mm"))
-    workspace.emplace(r.vec3("workspace.min_mm"), r.vec3("workspace.max_mm"));
+  const auto workspace = workspace_box(setup.params("robot"));
   const double t0 = robot.state().time_s;
   // the loop runs for `duration` of robot time: in simulation `cycles` periods; over hardware a
   // cycle lasts as long as the cameras take, so fewer

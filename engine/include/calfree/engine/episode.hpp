@@ -11,6 +11,7 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace calfree::engine {
@@ -53,6 +54,11 @@ std::string implausible_marker(const Observation& obs, const CameraRig& rig);
 // of the box beyond the robot section's workspace box (workspace.min_mm / max_mm, where the
 // plugin has them) or, with the robot's home tip position known, farther from it than
 // max_move_mm. One line each; empty when nothing does.
+// The robot section's workspace box (workspace.min_mm, workspace.max_mm), where it has one.
+std::optional<std::pair<Vec3, Vec3>> workspace_box(const Params& robot);
+// Corner k (0..7) of the box [lo, hi]: bit 0 picks x, bit 1 y, bit 2 z from hi.
+Vec3 box_corner(const Vec3& lo, const Vec3& hi, int k);
+
 std::vector<std::string> reach_warnings(const Setup& setup, const std::optional<Vec3>& home_tip);
 
 // Whether both cameras of the rig see a ball of radius `radius_mm` at `target` entirely, from

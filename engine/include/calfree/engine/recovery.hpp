@@ -21,7 +21,7 @@ namespace calfree::engine {
 class Recovery {
  public:
   struct Options {
-    double predict_s = 0.3;     // s: follow the prediction this long after the last reading
+    double predict_s = 0;       // s: follow the prediction this long after the last reading
     double backoff_mm_s = 300;  // mm/s: then back off toward home this fast
   };
 
