@@ -277,6 +277,8 @@ enum class Say : std::uint8_t {
 // drew cheap episodes takes more and the batch ends with its dearest episode, not with the
 // dearest fixed share; rank 0's own workers take one episode at a time from the same counter.
 // Which rank runs an episode changes nothing in it (seed and database are the batch's).
+// Every other rank's first share is known to all without a message (first_share()), so no rank
+// waits for rank 0's answer at the batch's start.
 // Rank 0's workers first run `lead_first` (the previous batch's commit), while the others start.
 // At rank 0 `runs` holds every episode in order (the others' without traces) and `own` marks
 // its own; every rank gets `mine`, what it ran, with the indices. An error is raised only once
@@ -288,6 +290,15 @@ struct BatchRuns {
   std::vector<std::pair<std::int64_t, EpisodeRun>> mine;  // the other ranks
 };
 
+// Rank r's (r >= 1) first share of a batch of n episodes on `size` ranks: [start, start + count).
+// As guided scheduling's first answer would be (a quarter of the batch at 2 ranks); count 0 for
+// a rank the batch is too small for (it asks as usual, and is told there is no more).
+std::pair<std::int64_t, std::int64_t> first_share(int r, int size, std::int64_t n) {
+  const std::int64_t share = std::max<std::int64_t>(1, n / (2 * size));
+  const std::int64_t start = std::min(n, (r - 1) * share);
+  return {start, std::min(share, n - start)};
+}
+
 void run_batch(Ranks& ranks, tbb::task_arena& arena, std::int64_t first, std::int64_t n,
                const std::function<EpisodeRun(std::int64_t)>& episode,
                const std::function<void()>& lead_first, BatchRuns& out) {
@@ -295,7 +306,8 @@ void run_batch(Ranks& ranks, tbb::task_arena& arena, std::int64_t first, std::in
   if (ranks.lead()) {
     out.runs.assign(static_cast<std::size_t>(n), {});
     out.own.assign(static_cast<std::size_t>(n), 0);
-    std::atomic<std::int64_t> next{0};
+    std::atomic<std::int64_t> next{size > 1 ? first_share(size, size, n).first : 0};
+    std::atomic<bool> computed{false};  // rank 0's workers have no more to do
     std::exception_ptr local_error, serve_error;
     auto compute = [&] {
       try {
@@ -312,6 +324,7 @@ void run_batch(Ranks& ranks, tbb::task_arena& arena, std::int64_t first, std::in
         local_error = std::current_exception();
         next = n;
       }
+      computed = true;
     };
     if (size == 1) {
       compute();
@@ -320,6 +333,8 @@ void run_batch(Ranks& ranks, tbb::task_arena& arena, std::int64_t first, std::in
       try {
         // until every other rank has been told "no more" and has sent back all it was given
         std::vector<int> given(static_cast<std::size_t>(size), 0);
+        for (int r = 1; r < size; ++r)
+          given[static_cast<std::size_t>(r)] = first_share(r, size, n).second > 0 ? 1 : 0;
         std::vector<char> closed(static_cast<std::size_t>(size), 0);
         std::vector<std::int64_t> waiting(static_cast<std::size_t>(size), 0);  // held asks
         int open = size - 1;
@@ -338,8 +353,10 @@ void run_batch(Ranks& ranks, tbb::task_arena& arena, std::int64_t first, std::in
             closed[to] = 1;
         };
         while (open > 0) {
+          // naps short enough not to keep a rank waiting at the batch's end, long enough to leave
+          // the workers their cores (spinning instead costs more than it saves on a busy machine)
           const bool held = std::any_of(waiting.begin(), waiting.end(), [](auto t) { return t; });
-          auto message = ranks.receive(held ? 50 : 5000);
+          auto message = ranks.receive(5000, computed || held ? 50 : 250);
           if (!message) continue;
           const auto from = static_cast<std::size_t>(message->first);
           wire::Reader in(message->second);
@@ -389,16 +406,17 @@ void run_batch(Ranks& ranks, tbb::task_arena& arena, std::int64_t first, std::in
     ranks.send(0, w.bytes());
   };
   auto answer = [&] {
-    for (;;)
-      if (auto m = ranks.receive(1000)) {
+    for (;;)  // this rank's workers are idle meanwhile: short naps
+      if (auto m = ranks.receive(1000, 50)) {
         wire::Reader in(m->second);
         const auto k = in.pod<std::int64_t>();
         return std::pair{k, in.pod<std::int64_t>()};
       }
   };
   std::exception_ptr error;
-  ask(false);
-  for (auto [k, count] = answer(); count > 0; std::tie(k, count) = answer()) {
+  auto [k, count] = first_share(ranks.rank(), size, n);
+  if (count == 0) ask(false), std::tie(k, count) = answer();
+  for (; count > 0; std::tie(k, count) = answer()) {
     ask(true);  // the next share while this one runs
     std::vector<EpisodeRun> part(static_cast<std::size_t>(count));
     if (!error) {
@@ -502,6 +520,9 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
     std::int64_t done = 0, number = 0;
   };
   std::optional<Commit> pending;
+  using Clock = std::chrono::steady_clock;
+  auto seconds = [](Clock::duration d) { return std::chrono::duration<double>(d).count(); };
+  std::atomic<std::int64_t> episode_ns{0};  // this rank's workers, summed
   auto commit = [&] {
     if (!pending) return;
     file->commit_cells(pending->cells, {{"episodes_done", std::to_string(pending->done)}});
@@ -518,15 +539,22 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
         std::min(plan.target, plan.run_start + ((first - plan.run_start) / batch + 1) * batch);
     const std::int64_t n = end - first;
     BatchRuns batch_runs;
+    const auto batch_start = Clock::now();
     ranks.agree([&] {
       run_batch(
           ranks, arena, first, n,
           [&](std::int64_t index) {
+            const auto t0 = Clock::now();
             Rng rng(episode_seed(plan.seed, static_cast<std::uint64_t>(index)));
-            return run_episode(setup, pool.local(), db, rng, drawn_target(setup, rng));
+            EpisodeRun run = run_episode(setup, pool.local(), db, rng, drawn_target(setup, rng));
+            episode_ns +=
+                std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - t0).count();
+            return run;
           },
           commit, batch_runs);
     });
+    const auto batch_end = Clock::now();
+    sum.batches_s += seconds(batch_end - batch_start);
     const std::vector<EpisodeRun>& runs = batch_runs.runs;
     wire::Writer next;  // what the next batch reads, from rank 0
     ranks.agree([&] {
@@ -599,6 +627,7 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
     for (std::size_t k = 0; k < batch_runs.own.size(); ++k)
       if (batch_runs.own[k]) keep(first + static_cast<std::int64_t>(k), batch_runs.runs[k]);
     for (auto& [index, run] : batch_runs.mine) keep(index, run);
+    sum.between_s += seconds(Clock::now() - batch_end);
   }
   ranks.agree([&] {
     if (lead) commit();
@@ -606,9 +635,11 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
   progress.finish();
   sum.bytes_to_lead = ranks.bytes_to_lead();
   sum.bytes_from_lead = ranks.bytes_from_lead();
-  // the examples at rank 0: the latest of each pattern over every rank
+  sum.episode_s = 1e-9 * static_cast<double>(episode_ns.load());
+  // the examples at rank 0: the latest of each pattern over every rank, and their episode time
   if (n_ranks > 1) {
     wire::Writer w;
+    w.pod(sum.episode_s);
     for (const auto& [index, run] : examples) {
       w.pod(run ? index : std::int64_t{-1});
       if (run) messages::put(w, *run, true);
@@ -616,6 +647,7 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
     const auto all = ranks.gather(w.bytes());
     for (std::size_t r = 1; r < all.size(); ++r) {
       wire::Reader in(all[r]);
+      sum.episode_s += in.pod<double>();
       for (auto& [index, run] : examples) {
         const auto theirs = in.pod<std::int64_t>();
         if (theirs < 0) continue;

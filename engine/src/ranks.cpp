@@ -81,7 +81,9 @@ class SingleProcess final : public Ranks {
   void send(int, const std::vector<char>&) override {
     throw std::logic_error("a single process has no other rank to send to");
   }
-  std::optional<std::pair<int, std::vector<char>>> receive(int) override { return std::nullopt; }
+  std::optional<std::pair<int, std::vector<char>>> receive(int, int) override {
+    return std::nullopt;
+  }
 };
 
 }  // namespace

@@ -102,6 +102,12 @@ TEST_F(Mpi, AnyRanksAndThreadsGiveTheDatabaseOfOneProcess) {
     EXPECT_EQ(j["ranks"], 2);
     EXPECT_EQ(j["episodes"], 300);
     EXPECT_GT(j["bytes_to_rank0"].get<std::int64_t>(), 0);
+    // where the time went: the episodes of both ranks' workers fit in their batch time
+    const auto& t = j["time_s"];
+    const double episodes = t["episodes"], batches = t["batches"];
+    EXPECT_GT(episodes, 0);
+    EXPECT_LE(episodes, 2 * std::stoi(threads) * batches * 1.05 + 0.05);
+    EXPECT_GE(t["between_batches"].get<double>(), 0);
     EXPECT_EQ(export_csv(path), expected) << "2 ranks x " << threads << " threads";
   }
 }

@@ -56,6 +56,10 @@ struct PretrainSummary {
   std::int64_t bytes_to_lead = 0, bytes_from_lead = 0;
   std::int64_t remote_episodes = 0;  // episodes the other ranks ran (their bytes are above)
   std::int64_t batches = 0;          // batches merged by this call
+  // Where the run's time went (docs/scale-out.md), in seconds: the episodes' own time summed
+  // over every worker of every rank; rank 0's wall time running the batches (hand-out to the
+  // last result in); and its time between batches (merge, broadcast, the ranks' agreement).
+  double episode_s = 0, batches_s = 0, between_s = 0;
   std::vector<BatchStats> curve;
   // moves and episodes per pattern (hit, neighbour, cold), for mean moves per pattern
   std::array<std::pair<std::int64_t, std::int64_t>, 3> pattern_moves{};
