@@ -127,8 +127,9 @@ inline std::uint8_t lookup(const ColourTable& table, const std::uint8_t* p) {
   return c != kMixed ? c : table.fine[(std::size_t{p[0]} << 16) | (std::size_t{p[1]} << 8) | p[2]];
 }
 
-// mask(s) of a BGR image through a colour table: `first` gets bit `bit` of each entry, and
-// `second` (if given) bit 1, in the same pass
+// mask(s) of a BGR or BGRA image (CN bytes a pixel) through a colour table: `first` gets bit
+// `bit` of each entry, and `second` (if given) bit 1, in the same pass
+template <int CN>
 void classify(const ColourTable& table, const cv::Mat& bgr, int bit, cv::Mat& first,
               cv::Mat* second) {
   const std::uint8_t want = std::uint8_t(1u << bit);
@@ -138,7 +139,7 @@ void classify(const ColourTable& table, const cv::Mat& bgr, int bit, cv::Mat& fi
     const std::uint8_t* p = bgr.ptr<std::uint8_t>(y);
     std::uint8_t* a = first.ptr<std::uint8_t>(y);
     std::uint8_t* b = second ? second->ptr<std::uint8_t>(y) : nullptr;
-    for (int x = 0; x < bgr.cols; ++x, p += 3) {
+    for (int x = 0; x < bgr.cols; ++x, p += CN) {
       const std::uint8_t c = lookup(table, p);
       a[x] = c & want ? 255 : 0;
       if (b) b[x] = c & 2 ? 255 : 0;
@@ -146,16 +147,25 @@ void classify(const ColourTable& table, const cv::Mat& bgr, int bit, cv::Mat& fi
   }
 }
 
+void classify(const ColourTable& table, const cv::Mat& bgr, int bit, cv::Mat& first,
+              cv::Mat* second) {
+  if (bgr.channels() == 4) return classify<4>(table, bgr, bit, first, second);
+  classify<3>(table, bgr, bit, first, second);
+}
+
 // The bounding boxes of the grid points (pitch k) whose colour is in range, for bit 0 and 1.
+template <int CN>
 void sparse_hits(const ColourTable& table, const cv::Mat& bgr, int k, cv::Rect hits[2]) {
   int x0[2] = {bgr.cols, bgr.cols}, y0[2] = {bgr.rows, bgr.rows};
   int x1[2] = {-1, -1}, y1[2] = {-1, -1};
+  const int step = CN * k;
   for (int y = 0; y < bgr.rows; y += k) {
     const std::uint8_t* row = bgr.ptr<std::uint8_t>(y);
-    for (int x = 0; x < bgr.cols; x += k) {
-      const std::uint8_t* p = row + 3 * x;
+    const std::uint8_t* end = row + CN * bgr.cols;
+    for (const std::uint8_t* p = row; p < end; p += step) {
       const std::uint8_t c = lookup(table, p);
       if (!c) continue;
+      const int x = static_cast<int>(p - row) / CN;
       for (int m = 0; m < 2; ++m)
         if (c & (1u << m)) {
           x0[m] = std::min(x0[m], x), x1[m] = std::max(x1[m], x);
@@ -165,6 +175,11 @@ void sparse_hits(const ColourTable& table, const cv::Mat& bgr, int k, cv::Rect h
   }
   for (int m = 0; m < 2; ++m)
     hits[m] = x1[m] < 0 ? cv::Rect() : cv::Rect(x0[m], y0[m], x1[m] - x0[m] + 1, y1[m] - y0[m] + 1);
+}
+
+void sparse_hits(const ColourTable& table, const cv::Mat& bgr, int k, cv::Rect hits[2]) {
+  if (bgr.channels() == 4) return sparse_hits<4>(table, bgr, k, hits);
+  sparse_hits<3>(table, bgr, k, hits);
 }
 
 }  // namespace
@@ -228,7 +243,7 @@ CameraView MarkerDetector::detect(const Image& image, const CameraModel* camera)
 }
 
 CameraView MarkerDetector::detect(const cv::Mat& bgr, const CameraModel* camera) {
-  CV_Assert(bgr.type() == CV_8UC3);
+  CV_Assert(bgr.type() == CV_8UC3 || bgr.type() == CV_8UC4);
   CameraView v;
   MarkerSighting* out[2] = {&v.tip, &v.target};
   const int k = std::max(1, config_.morph_px);

@@ -224,20 +224,28 @@ void SceneRenderer::render(const SimScene& scene, const CameraModel& camera, Ima
 
 void SceneRenderer::render(const std::vector<VisualShape>& shapes, const CameraModel& camera,
                            const Pose& mount_in_world, Image& out) {
-  const Gl& g = gl();
+  render_bgra(shapes, camera, mount_in_world, impl_->bgra);
   const int w = camera.width, h = camera.height;
   out.width = w;
   out.height = h;
   out.bgr.resize(static_cast<std::size_t>(w) * h * 3);
-  impl_->bgra.resize(static_cast<std::size_t>(w) * h * 4);
+  cv::Mat src(h, w, CV_8UC4, impl_->bgra.data()), dst(h, w, CV_8UC3, out.bgr.data());
+  cv::cvtColor(src, dst, cv::COLOR_BGRA2BGR);
+}
+
+void SceneRenderer::render_bgra(const std::vector<VisualShape>& shapes, const CameraModel& camera,
+                                const Pose& mount_in_world, std::vector<std::uint8_t>& bgra) {
+  const Gl& g = gl();
+  const int w = camera.width, h = camera.height;
+  bgra.resize(static_cast<std::size_t>(w) * h * 4);
   ThreadGl& t = thread_gl();
-  if (t.buffer != impl_->bgra.data() || t.width != w || t.height != h) {
+  if (t.buffer != bgra.data() || t.width != w || t.height != h) {
     t.buffer = nullptr;
-    if (!OSMesaMakeCurrent(t.ctx, impl_->bgra.data(), GL_UNSIGNED_BYTE, w, h))
+    if (!OSMesaMakeCurrent(t.ctx, bgra.data(), GL_UNSIGNED_BYTE, w, h))
       throw BackendError("OSMesa: cannot make the context current for a " + std::to_string(w) +
                          "x" + std::to_string(h) + " image");
     OSMesaPixelStore(OSMESA_Y_UP, 0);  // row 0 is the top row
-    t.buffer = impl_->bgra.data(), t.width = w, t.height = h;
+    t.buffer = bgra.data(), t.width = w, t.height = h;
   }
 
   if (!t.box) {
@@ -338,9 +346,6 @@ void SceneRenderer::render(const std::vector<VisualShape>& shapes, const CameraM
   g.glFinish();  // the pixels land in the buffer here
   const unsigned err = g.glGetError();
   if (err != GL_NO_ERROR) throw BackendError("OSMesa: GL error " + std::to_string(err));
-
-  cv::Mat src(h, w, CV_8UC4, impl_->bgra.data()), dst(h, w, CV_8UC3, out.bgr.data());
-  cv::cvtColor(src, dst, cv::COLOR_BGRA2BGR);
 }
 
 }  // namespace calfree::vision

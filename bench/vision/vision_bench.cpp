@@ -166,9 +166,16 @@ void BM_Detector(benchmark::State& state) {
   vision::DetectorConfig c;
   if (state.range(0) == 1) c.centre = vision::DetectorConfig::Centre::Centroid;
   vision::MarkerDetector dut(c);
+  if (state.range(0) == 2) {  // sphere fit on the frame as GL draws it (rendered observe())
+    cv::Mat bgra;
+    cv::cvtColor(vision::as_mat(img), bgra, cv::COLOR_BGR2BGRA);
+    for (auto _ : state) benchmark::DoNotOptimize(dut.detect(bgra, &r.cameras[0]));
+    return;
+  }
   for (auto _ : state) benchmark::DoNotOptimize(dut.detect(img, &r.cameras[0]));
 }
-BENCHMARK(BM_Detector)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+// 0: sphere fit, 1: centroid, 2: sphere fit on a B G R A frame
+BENCHMARK(BM_Detector)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond);
 
 // The detection floor: what any colour detector pays on a whole 320 x 240 image with OpenCV's
 // vectorised primitives: HSV conversion, one colour threshold and the mask's moments.
@@ -224,6 +231,21 @@ void BM_RenderTwoFrames(benchmark::State& state) {
 }
 BENCHMARK(BM_RenderTwoFrames)->Unit(benchmark::kMillisecond);
 
+// the same two frames as GL draws them (B G R A), with no conversion to B G R: what rendered
+// observe() renders before it detects, one buffer per camera
+void BM_RenderTwoFramesBgra(benchmark::State& state) {
+  BenchRobot robot;
+  const CameraRig r = rig();
+  vision::SceneRenderer renderer;
+  std::array<std::vector<std::uint8_t>, 2> frame;
+  for (auto _ : state) {
+    const std::vector<VisualShape> shapes = robot.shapes();
+    const Pose mount = robot.mount_pose();
+    for (int c = 0; c < 2; ++c) renderer.render_bgra(shapes, r.cameras[c], mount, frame[c]);
+  }
+}
+BENCHMARK(BM_RenderTwoFramesBgra)->Unit(benchmark::kMillisecond);
+
 // Prints the table as usual and then each figure against its floor, from the medians when the
 // run has repetitions (else the single runs): detection against the detection floor, rendered
 // observe() against rendering its two frames.
@@ -256,6 +278,8 @@ class RatioReporter : public benchmark::ConsoleReporter {
     ratio("detector (sphere fit) / BGR threshold floor", "BM_Detector/0", "BM_ThresholdFloor");
     ratio("rendered observe() / rendering the two frames", "BM_RenderedObserve",
           "BM_RenderTwoFrames");
+    ratio("rendered observe() / the two frames, BGRA as drawn", "BM_RenderedObserve",
+          "BM_RenderTwoFramesBgra");
   }
 
  private:

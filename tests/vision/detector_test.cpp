@@ -9,6 +9,7 @@
 
 #include "support.hpp"
 
+#include <array>
 #include <cmath>
 #include <random>
 
@@ -255,11 +256,12 @@ MarkerSighting reference_centroid(const cv::Mat& bgr, const ColourRange& r, int 
 }
 
 // Rendered images of random rigs and poses, and synthetic ones with specks, a second red blob
-// and markers at the border: the detector gives the reference's answer, to rounding.
+// and markers at the border: the detector (its windows, its own opening and closing) gives the
+// reference's answer (OpenCV's morphology over the whole image), to rounding, for several
+// kernel sizes.
 TEST(Detector, ShortcutsGiveTheWholeImageResult) {
   DetectorConfig c;
   c.centre = DetectorConfig::Centre::Centroid;
-  MarkerDetector dut(c);
   Rng rng(episode_seed(20261217, 0));
   std::uniform_real_distribution<double> u(-1, 1);
   SceneRenderer renderer;
@@ -286,22 +288,65 @@ TEST(Detector, ShortcutsGiveTheWholeImageResult) {
           k % 2 ? cv::Vec3b(13, 13, 230) : cv::Vec3b(250, 250, 250);
     images.push_back(m);
   }
+  for (const int morph : {3, 2, 4, 5}) {
+    c.morph_px = morph;
+    MarkerDetector dut(c);
+    int visible = 0;
+    for (std::size_t i = 0; i < images.size(); ++i) {
+      const CameraView got = dut.detect(images[i]);
+      const MarkerSighting want[2] = {reference_centroid(images[i], c.tip, c.morph_px),
+                                      reference_centroid(images[i], c.target, c.morph_px)};
+      const MarkerSighting* have[2] = {&got.tip, &got.target};
+      for (int m = 0; m < 2; ++m) {
+        SCOPED_TRACE("morph_px " + std::to_string(morph) + ", image " + std::to_string(i) +
+                     (m ? " target" : " tip"));
+        ASSERT_EQ(have[m]->visible, want[m].visible);
+        if (!want[m].visible) continue;
+        ++visible;
+        EXPECT_NEAR(have[m]->area_px, want[m].area_px, 1e-9);
+        EXPECT_LT((have[m]->px - want[m].px).norm(), 1e-6);
+      }
+    }
+    EXPECT_GT(visible, 100);  // most markers are in view: the comparison is not empty
+  }
+}
+
+// Rendered observe() detects on the frame as GL draws it (B G R A, one buffer per camera): the
+// same sightings as on the B G R image render() gives, to the bit, sphere fit included.
+TEST(Detector, BgraFrameGivesTheSameSightingsAsBgr) {
+  MarkerDetector dut;
+  Rng rng(episode_seed(20261219, 0));
+  std::uniform_real_distribution<double> u(-1, 1);
+  SceneRenderer renderer;
+  std::array<std::vector<std::uint8_t>, 2> frames;
   int visible = 0;
-  for (std::size_t i = 0; i < images.size(); ++i) {
-    const CameraView got = dut.detect(images[i]);
-    const MarkerSighting want[2] = {reference_centroid(images[i], c.tip, c.morph_px),
-                                    reference_centroid(images[i], c.target, c.morph_px)};
-    const MarkerSighting* have[2] = {&got.tip, &got.target};
-    for (int m = 0; m < 2; ++m) {
-      SCOPED_TRACE("image " + std::to_string(i) + (m ? " target" : " tip"));
-      ASSERT_EQ(have[m]->visible, want[m].visible);
-      if (!want[m].visible) continue;
-      ++visible;
-      EXPECT_NEAR(have[m]->area_px, want[m].area_px, 1e-9);
-      EXPECT_LT((have[m]->px - want[m].px).norm(), 1e-6);
+  for (int r = 0; r < 4; ++r) {
+    const CameraRig rig = test::random_rig(rng);
+    for (int i = 0; i < 10; ++i) {
+      const Vec3 tip(450 + 200 * u(rng), 150 * u(rng), 600 + 150 * u(rng));
+      test::SceneRobot robot(tip, tip + Vec3(150 + 125 * (u(rng) + 1), 200 * u(rng), 150 * u(rng)));
+      const CameraModel& camera = rig.cameras[i % 2];
+      Image img;
+      renderer.render(robot, camera, img);
+      renderer.render_bgra(robot.shapes(), camera, robot.mount_pose(), frames[i % 2]);
+      const cv::Mat bgra(camera.height, camera.width, CV_8UC4, frames[i % 2].data());
+      cv::Mat bgr;
+      cv::cvtColor(bgra, bgr, cv::COLOR_BGRA2BGR);
+      ASSERT_EQ(cv::norm(bgr, as_mat(img), cv::NORM_INF), 0) << "the same pixels";
+      const CameraView want = dut.detect(img, &camera), got = dut.detect(bgra, &camera);
+      const MarkerSighting* pairs[2][2] = {{&want.tip, &got.tip}, {&want.target, &got.target}};
+      for (const auto& [a, b] : pairs) {
+        ASSERT_EQ(a->visible, b->visible);
+        EXPECT_EQ(a->why, b->why);
+        if (!a->visible) continue;
+        ++visible;
+        EXPECT_EQ(a->px, b->px);
+        EXPECT_EQ(a->area_px, b->area_px);
+        EXPECT_EQ(a->radius_px, b->radius_px);
+      }
     }
   }
-  EXPECT_GT(visible, 100);  // most markers are in view: the comparison is not empty
+  EXPECT_GT(visible, 40);
 }
 
 // On rendered images the detector finds the silhouette centres that project_sphere computes.

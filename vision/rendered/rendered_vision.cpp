@@ -3,6 +3,8 @@
 #include <calfree/robot.hpp>
 #include <calfree/vision/geometry.hpp>
 
+#include <opencv2/imgproc.hpp>
+
 #include <optional>
 #include <string>
 
@@ -61,8 +63,10 @@ Observation RenderedVision::observe() {
   obs.time_s = robot_.state().time_s;
   std::optional<std::array<vision::MarkerSphere, 2>> markers;  // only when one is not found
   for (int c = 0; c < 2; ++c) {
-    renderer_.render(shapes, rig_.cameras[c], mount, images_[c]);
-    obs.cameras[c] = detector_.detect(images_[c], &rig_.cameras[c]);
+    const CameraModel& camera = rig_.cameras[c];
+    renderer_.render_bgra(shapes, camera, mount, frames_[c]);
+    obs.cameras[c] =
+        detector_.detect(cv::Mat(camera.height, camera.width, CV_8UC4, frames_[c].data()), &camera);
     // a marker not found: the scene's geometry says why where it can (as `projected` would,
     // with its default min_visible), else the detector's own reason stays
     MarkerSighting* found[2] = {&obs.cameras[c].tip, &obs.cameras[c].target};
@@ -82,7 +86,14 @@ Observation RenderedVision::observe() {
 
 bool RenderedVision::last_images(std::array<Image, 2>& out) const {
   if (!have_images_) return false;
-  out = images_;
+  for (int c = 0; c < 2; ++c) {
+    const CameraModel& camera = rig_.cameras[c];
+    cv::Mat frame(camera.height, camera.width, CV_8UC4,
+                  const_cast<std::uint8_t*>(frames_[c].data()));
+    cv::Mat bgr;
+    cv::cvtColor(frame, bgr, cv::COLOR_BGRA2BGR);
+    out[c] = vision::to_image(bgr);
+  }
   return true;
 }
 

@@ -43,7 +43,8 @@ class RenderedVision final : public Vision {
   SimScene* scene_;
   vision::MarkerDetector detector_;
   vision::SceneRenderer renderer_;
-  std::array<Image, 2> images_;
+  // each camera's last frame as GL drew it (B G R A); last_images() converts on request
+  std::array<std::vector<std::uint8_t>, 2> frames_;
   bool have_images_ = false;
 };
 

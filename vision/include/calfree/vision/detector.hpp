@@ -87,7 +87,8 @@ class MarkerDetector {
   // size must match). Without a camera, centre: sphere falls back to the centroid.
   // Not thread-safe (scratch buffers): one detector per thread.
   CameraView detect(const Image& image, const CameraModel* camera = nullptr);
-  CameraView detect(const cv::Mat& bgr, const CameraModel* camera = nullptr);  // CV_8UC3
+  // CV_8UC3 (B G R) or CV_8UC4 (B G R A, as the renderer draws it: no conversion needed)
+  CameraView detect(const cv::Mat& bgr, const CameraModel* camera = nullptr);
   // One marker, for tests and tools.
   MarkerSighting find(const cv::Mat& bgr, const ColourRange& range,
                       const CameraModel* camera = nullptr);
@@ -105,10 +106,10 @@ class MarkerDetector {
                   const CameraModel& camera, Vec2& centre, double& radius_px);
 
   DetectorConfig config_;
-  cv::Mat kernel_;
   // the colour table of the tip's and the target's ranges (exactly their HSV thresholds)
   std::shared_ptr<const ColourTable> table_;
   cv::Mat masks_[2], blob_;
+  cv::Mat kernel_;
   std::vector<std::vector<cv::Point>> contours_;
   std::vector<int> hull_;
   std::vector<Vec2> boundary_;

@@ -59,6 +59,12 @@ class SceneRenderer {
               const Pose& mount_in_world, Image& out);
   // Same, for the scene's current shapes and mount pose.
   void render(const SimScene& scene, const CameraModel& camera, Image& out);
+  // Same, into `bgra` (camera.width x camera.height pixels of 4 bytes, B G R A, top row first),
+  // the format GL draws in: no conversion. The detector reads it as it is. Switching between
+  // buffers makes the context current again (a few microseconds), so one buffer per camera
+  // costs little.
+  void render_bgra(const std::vector<VisualShape>& shapes, const CameraModel& camera,
+                   const Pose& mount_in_world, std::vector<std::uint8_t>& bgra);
 
   const RenderOptions& options() const { return options_; }
 
