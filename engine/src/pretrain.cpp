@@ -660,6 +660,21 @@ std::vector<EpisodeRun> run_held_out(const Setup& setup, tbb::task_arena& arena,
 
 }  // namespace
 
+namespace {
+// Where eval's `key` came from: the learner section's key ("learner.stop_J (FILE:LINE:COL)", its
+// plugin's default), or database_only's default where the configured learner has no such key.
+std::string eval_source(const Setup& setup, const Params& eval_learner, const std::string& key) {
+  const std::string& where = eval_learner.entries().at(key).where;
+  const bool section = setup.config().sections().count("learner") > 0;
+  const std::string plugin = section ? "learner plugin '" + setup.plugin("learner").name + "'" : "";
+  if (where != "default") return "learner." + key + " (" + where + ")";
+  if (section && setup.params("learner").has(key))
+    return "learner." + key + " (the default of " + plugin + ")";
+  return "database_only's default (" +
+         (section ? plugin + " has no " + key : "no learner section") + ")";
+}
+}  // namespace
+
 EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& options) {
   const Params& p = setup.params("eval");
   const std::int64_t n = options.targets ? *options.targets : p.integer("targets");
@@ -686,8 +701,8 @@ EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& 
   s.truth = pool.truth();
   s.stop_J = learner.number("stop_J");
   s.stop_ball = learner.number("stop_ball");
-  s.stop_J_from = learner.entries().at("stop_J").where;
-  s.stop_ball_from = learner.entries().at("stop_ball").where;
+  s.stop_J_from = eval_source(setup, learner, "stop_J");
+  s.stop_ball_from = eval_source(setup, learner, "stop_ball");
   const Vec3 lo = setup.params("targets").vec3("min_mm"),
              hi = setup.params("targets").vec3("max_mm");
   const Vec3 mid = 0.5 * (lo + hi);

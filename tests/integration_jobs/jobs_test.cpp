@@ -147,13 +147,20 @@ TEST(Eval, ReportsRatesOnHeldOutTargets) {
   EXPECT_EQ(j["regions"].size(), 8u);
   // it says which end condition it judged by, and where each value came from
   EXPECT_EQ(j["end_condition"]["stop_J"], 50.0);
-  EXPECT_EQ(j["end_condition"]["stop_J_from"], "default");
+  EXPECT_EQ(j["end_condition"]["stop_J_from"],
+            "learner.stop_J (the default of learner plugin 'neighbour_spsa')");
   const auto k = run(kBin + " eval -c " + cfg + " --json -n 5 --set learner.stop_J=40 --db " + p);
   ASSERT_EQ(k.status, 0) << k.err;
   const auto e = nlohmann::json::parse(k.out)["end_condition"];
   EXPECT_EQ(e["stop_J"], 40.0);
-  EXPECT_THAT(e["stop_J_from"].get<std::string>(), HasSubstr("--set"));
+  EXPECT_EQ(e["stop_J_from"], "learner.stop_J (--set learner.stop_J)");
   EXPECT_TRUE(e["stop_ball"].is_number());
+  // the text's first line says the same
+  const auto t = run(kBin + " eval -c " + cfg + " -n 5 --db " + p);
+  ASSERT_EQ(t.status, 0) << t.err;
+  EXPECT_THAT(t.out, HasSubstr("else J < 50 px (stop_ball from learner.stop_ball (the default of "
+                               "learner plugin 'neighbour_spsa'), stop_J from learner.stop_J (the "
+                               "default of learner plugin 'neighbour_spsa'))\n"));
 }
 
 // calfree compare (issue 17): every method on the same held-out targets, the database unchanged;

@@ -118,8 +118,9 @@ struct EvalSummary {
   std::vector<EvalRegion> regions;
   std::string truth;  // where the tip errors come from (TrackSummary::truth)
   // The end condition the targets were judged by: the learner section's (database_only takes
-  // its stop_J and stop_ball), with where each value was set ("FILE:LINE:COL", "--set",
-  // "default").
+  // its stop_J and stop_ball), with where each value came from: "learner.stop_J (FILE:LINE:COL)"
+  // or "(--set learner.stop_J)", "learner.stop_J (the default of learner plugin 'spsa')", or
+  // "database_only's default (...)" when the configured learner has no such key.
   double stop_J = 0, stop_ball = 0;
   std::string stop_J_from, stop_ball_from;
 };
