@@ -1,6 +1,7 @@
 // calfree plugins [--config F] [--json]: every plugin the loader finds (with a config, as that
 // config's plugin_path finds them), with kind, name, version, file and description; --json adds
-// each plugin's config keys (its schema: key, type, default, unit, range, doc).
+// each plugin's config keys (its schema: key, type, default, unit, range as the reference prints
+// it, min, max, choices, doc).
 #include "commands.hpp"
 
 #include <cmath>
@@ -23,6 +24,7 @@ nlohmann::json schema_json(const Schema& schema) {
                         {"required", !s.fallback.has_value()},
                         {"unit", s.unit},
                         {"doc", s.doc}};
+    if (const std::string range = range_text(s); !range.empty()) k["range"] = range;
     if (std::isfinite(s.min)) k["min"] = s.min;
     if (std::isfinite(s.max)) k["max"] = s.max;
     if (!s.choices.empty()) k["choices"] = s.choices;

@@ -5,9 +5,6 @@
 
 #include <calfree/engine/sections.hpp>
 
-#include <fmt/format.h>
-
-#include <cmath>
 #include <sstream>
 
 namespace calfree::cli {
@@ -18,19 +15,9 @@ std::string table(const Schema& schema) {
   os << "| key | type | default | unit | range | description |\n"
      << "|---|---|---|---|---|---|\n";
   for (const auto& s : schema) {
-    std::string range;
-    if (!s.choices.empty()) {
-      for (const auto& c : s.choices) range += (range.empty() ? "" : ", ") + c;
-    } else if (std::isfinite(s.min) || std::isfinite(s.max)) {
-      // the shortest text that reads back as the number: 0.05, not 0.050000
-      auto text = [](double x, const char* none) {
-        return std::isfinite(x) ? fmt::format("{}", x) : std::string(none);
-      };
-      range = text(s.min, "-inf") + " .. " + text(s.max, "inf");
-    }
     os << "| `" << s.key << "` | " << to_string(s.type) << " | "
        << (s.fallback ? "`" + to_yaml(*s.fallback) + "`" : "**required**") << " | " << s.unit
-       << " | " << range << " | " << s.doc << " |\n";
+       << " | " << range_text(s) << " | " << s.doc << " |\n";
   }
   return os.str();
 }

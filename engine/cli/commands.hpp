@@ -60,6 +60,10 @@ void add_truth_option(CLI::App& cmd, ConfigOptions& config);
 nlohmann::json truth_fields(const std::string& source);
 void log_missing_truth(const std::string& command, const std::string& source);
 
+// A key's allowed values as the reference prints them: "0.05 .. 0.99" (numbers as written),
+// "-inf .. 10", "clamp, refuse"; "" for any.
+std::string range_text(const ParamSpec& spec);
+
 // Prints JSON on stdout, two-space indented, with a final newline.
 void print_json(const nlohmann::json& j);
 

@@ -1,11 +1,13 @@
 #include "commands.hpp"
 
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include <fcntl.h>
 #include <unistd.h>
 
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <vector>
@@ -69,6 +71,20 @@ void check_output_file(const std::string& path, const std::string& option) {
   if (fd < 0) throw UsageError(option + ": cannot write " + path + ": " + std::strerror(errno));
   ::close(fd);
   if (!existed) ::unlink(path.c_str());
+}
+
+std::string range_text(const ParamSpec& spec) {
+  std::string range;
+  if (!spec.choices.empty()) {
+    for (const auto& c : spec.choices) range += (range.empty() ? "" : ", ") + c;
+  } else if (std::isfinite(spec.min) || std::isfinite(spec.max)) {
+    // the shortest text that reads back as the number: 0.05, not 0.050000
+    auto text = [](double x, const char* none) {
+      return std::isfinite(x) ? fmt::format("{}", x) : std::string(none);
+    };
+    range = text(spec.min, "-inf") + " .. " + text(spec.max, "inf");
+  }
+  return range;
 }
 
 // Bytes that are not UTF-8 (a Latin-1 file name, a meta value of a foreign file) print as U+FFFD

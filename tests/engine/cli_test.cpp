@@ -38,6 +38,10 @@ TEST(Cli, PluginsJsonListsTheBuiltInPlugins) {
           EXPECT_EQ(k["default"], nlohmann::json({450.0, 0.0, 600.0}));
           EXPECT_EQ(k["unit"], "mm");
           EXPECT_FALSE(k["required"].get<bool>());
+        } else if (k["key"] == "noise_mm") {
+          EXPECT_EQ(k["range"], "0 .. 100");  // as the reference prints it
+          EXPECT_EQ(k["max"], 100.0);
+          EXPECT_THAT(k["doc"].get<std::string>(), HasSubstr("noise"));
         }
       EXPECT_TRUE(home) << p.dump();
     }
