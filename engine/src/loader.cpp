@@ -46,23 +46,32 @@ std::string handshake_diff(const AbiHandshake& got, const AbiHandshake& want) {
   return os.str();
 }
 
+// Runs `f`, a call into the plugin named `what` in messages ("factory", "validate").
 template <typename F>
-auto call_factory(const PluginInfo& info, F&& make) {
+auto guarded(const PluginInfo& info, const char* what, F&& f) {
   try {
-    auto* raw = make();
-    if (!raw)
-      throw PluginError(info.file + ": plugin '" + info.name + "': factory returned nothing");
-    return raw;
+    return f();
   } catch (const PluginError&) {
     throw;
   } catch (const ConfigError& e) {
     // keep the config location first; name the plugin after it
     throw ConfigError(std::string(e.what()) + " [plugin '" + info.name + "', " + info.file + "]");
   } catch (const std::exception& e) {
-    throw PluginError(info.file + ": plugin '" + info.name + "': factory failed: " + e.what());
+    throw PluginError(info.file + ": plugin '" + info.name + "': " + what + " failed: " + e.what());
   } catch (...) {
-    throw PluginError(info.file + ": plugin '" + info.name + "': factory threw a non-exception");
+    throw PluginError(info.file + ": plugin '" + info.name + "': " + what +
+                      " threw a non-exception");
   }
+}
+
+template <typename F>
+auto call_factory(const PluginInfo& info, F&& make) {
+  return guarded(info, "factory", [&] {
+    auto* raw = make();
+    if (!raw)
+      throw PluginError(info.file + ": plugin '" + info.name + "': factory returned nothing");
+    return raw;
+  });
 }
 
 }  // namespace
@@ -201,6 +210,10 @@ std::vector<const PluginInfo*> PluginRegistry::list() const {
     return std::tie(a->kind, a->name) < std::tie(b->kind, b->name);
   });
   return out;
+}
+
+void PluginRegistry::validate(const PluginInfo& info, const Params& params) const {
+  if (info.manifest->validate) guarded(info, "validate", [&] { info.manifest->validate(params); });
 }
 
 std::unique_ptr<Robot> PluginRegistry::make_robot(const PluginInfo& info,

@@ -6,7 +6,8 @@
 //   home_mm   [x, y, z] mm, default [450, 0, 600]: tip position at home
 //   noise_mm  mm, default 0: standard deviation of the noise added to every move
 //   seed      default 1: seed of that noise
-//   box_mm    mm, default 800: half-size of the cube around home the tip may move in
+//   box_mm    mm, default 800: half-size of the cube around home the tip may move in; above
+//             noise_mm (validate)
 #include <calfree/plugin.hpp>
 
 #include <optional>
@@ -26,6 +27,12 @@ class PointRobot final : public calfree::Robot {
         param::number("box_mm", 800, "mm", "half-size of the cube around home the tip stays in", 1,
                       1e5),
     };
+  }
+
+  // Checks across keys, which the schema's ranges cannot state. `calfree check` runs it without
+  // making the robot, the factory before the constructor; it must open and move nothing.
+  static void validate(const calfree::Params& p) {
+    if (p.number("noise_mm") >= p.number("box_mm")) p.fail("noise_mm", "must be below box_mm");
   }
 
   explicit PointRobot(const calfree::Params& p)

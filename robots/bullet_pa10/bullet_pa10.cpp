@@ -71,6 +71,61 @@ std::string resolve_model(const Params& p) {
                       "pa10_6c");
 }
 
+Chain load_chain(const Params& p) {
+  const std::string file = resolve_model(p);
+  try {
+    return Chain::from_file(file, p.text("tip_link"), p.text("mount_link"),
+                            {p.vec3("tip_offset_mm") / 1000, p.number("marker.radius_mm") / 1000});
+  } catch (const ChainError& e) {
+    p.fail("model", e.what());
+  }
+}
+
+bool in_box(const Vec3& v, const Vec3& lo, const Vec3& hi) {
+  return (v.array() >= lo.array()).all() && (v.array() <= hi.array()).all();
+}
+
+// The home posture (rad) of `home_deg`, or the model's bundled one: one angle per joint, each
+// within its limits, the tip inside the workspace box, whose corners (and the table's) are in
+// order. What needs the collision world (the arm free at home) is the constructor's.
+Eigen::VectorXd home_posture(const Params& p, const Chain& chain) {
+  const Vec3 box_min = p.vec3("workspace.min_mm"), box_max = p.vec3("workspace.max_mm");
+  if ((box_min.array() >= box_max.array()).any())
+    p.fail("workspace.max_mm", "must be above workspace.min_mm on every axis");
+  if (p.flag("table.enabled") &&
+      (p.vec3("table.min_mm").array() >= p.vec3("table.max_mm").array()).any())
+    p.fail("table.max_mm", "must be above table.min_mm on every axis");
+  const int n = chain.dof();
+  std::vector<double> home_deg = p.numbers("home_deg");
+  if (home_deg.empty()) {
+    auto it = bundled_homes().find(chain.name());
+    home_deg = it != bundled_homes().end() && static_cast<int>(it->second.size()) == n
+                   ? it->second
+                   : std::vector<double>(n, 0.0);
+  }
+  if (static_cast<int>(home_deg.size()) != n) {
+    std::string names;
+    for (const auto& j : chain.joints()) names += (names.empty() ? "" : ", ") + j.name;
+    p.fail("home_deg", "has " + std::to_string(home_deg.size()) + " values; the model has " +
+                           std::to_string(n) + " joints (" + names + ")");
+  }
+  Eigen::VectorXd q(n);
+  for (int j = 0; j < n; ++j) {
+    q[j] = home_deg[j] * kDeg;
+    const auto& jt = chain.joints()[j];
+    if (q[j] < jt.lower || q[j] > jt.upper) {
+      std::ostringstream os;
+      os << "joint " << jt.name << " = " << home_deg[j] << " deg lies outside its limits ["
+         << jt.lower / kDeg << ", " << jt.upper / kDeg << "] deg";
+      p.fail("home_deg", os.str());
+    }
+  }
+  const Vec3 home_mm = chain.tip_pose(q).translation() * 1000;
+  if (!in_box(home_mm, box_min, box_max))
+    p.fail("home_deg", "puts the tip at " + mm_text(home_mm) + ", outside the workspace box");
+  return q;
+}
+
 Pose scaled(const Pose& p_m) {
   Pose out = p_m;
   out.translation() *= 1000.0;
@@ -175,17 +230,10 @@ Schema BulletPa10::schema() {
   };
 }
 
+void BulletPa10::validate(const Params& p) { home_posture(p, load_chain(p)); }
+
 BulletPa10::BulletPa10(const Params& p)
-    : chain_([&] {
-        const std::string file = resolve_model(p);
-        try {
-          return Chain::from_file(
-              file, p.text("tip_link"), p.text("mount_link"),
-              {p.vec3("tip_offset_mm") / 1000, p.number("marker.radius_mm") / 1000});
-        } catch (const ChainError& e) {
-          p.fail("model", e.what());
-        }
-      }()),
+    : chain_(load_chain(p)),
       dynamics_(p.text("dynamics") == "kinematic" ? Dynamics::Kinematic : Dynamics::Full),
       dt_(p.number("time_step_s")),
       speed_fraction_(p.number("speed_fraction")),
@@ -205,11 +253,6 @@ BulletPa10::BulletPa10(const Params& p)
       table_max_mm_(p.vec3("table.max_mm")),
       target_mm_(p.vec3("target.position_mm")),
       target_radius_mm_(p.number("target.radius_mm")) {
-  if ((box_min_mm_.array() >= box_max_mm_.array()).any())
-    p.fail("workspace.max_mm", "must be above workspace.min_mm on every axis");
-  if (table_ && (table_min_mm_.array() >= table_max_mm_.array()).any())
-    p.fail("table.max_mm", "must be above table.min_mm on every axis");
-
   const int n = chain_.dof();
   ik_options_.max_iterations = static_cast<int>(p.integer("ik.max_iterations"));
   ik_options_.tolerance_m = p.number("ik.tolerance_mm") / 1000;
@@ -225,40 +268,13 @@ BulletPa10::BulletPa10(const Params& p)
   vmax_.resize(n);
   for (int j = 0; j < n; ++j) vmax_[j] = chain_.joints()[j].velocity;
 
-  // home
-  std::vector<double> home_deg = p.numbers("home_deg");
-  if (home_deg.empty()) {
-    auto it = bundled_homes().find(chain_.name());
-    home_deg = it != bundled_homes().end() && static_cast<int>(it->second.size()) == n
-                   ? it->second
-                   : std::vector<double>(n, 0.0);
-  }
-  if (static_cast<int>(home_deg.size()) != n) {
-    std::string names;
-    for (const auto& j : chain_.joints()) names += (names.empty() ? "" : ", ") + j.name;
-    p.fail("home_deg", "has " + std::to_string(home_deg.size()) + " values; the model has " +
-                           std::to_string(n) + " joints (" + names + ")");
-  }
-  q_home_.resize(n);
-  for (int j = 0; j < n; ++j) {
-    q_home_[j] = home_deg[j] * kDeg;
-    const auto& jt = chain_.joints()[j];
-    if (q_home_[j] < jt.lower || q_home_[j] > jt.upper) {
-      std::ostringstream os;
-      os << "joint " << jt.name << " = " << home_deg[j] << " deg lies outside its limits ["
-         << jt.lower / kDeg << ", " << jt.upper / kDeg << "] deg";
-      p.fail("home_deg", os.str());
-    }
-  }
+  q_home_ = home_posture(p, chain_);
   tip_home_ = chain_.tip_pose(q_home_);
   {
     std::vector<Pose> bodies;
     chain_.body_poses(q_home_, bodies);
     mount_home_rot_ = chain_.frame_pose(bodies, chain_.mount()).linear();
   }
-  const Vec3 home_mm = tip_home_.translation() * 1000;
-  if (!inside_box(home_mm))
-    p.fail("home_deg", "puts the tip at " + mm_text(home_mm) + ", outside the workspace box");
 
   WorldOptions wo;
   wo.time_step_s = dt_;
@@ -307,9 +323,7 @@ Vec3 BulletPa10::tip_m(const Eigen::VectorXd& q) const {
   return cache_tip_;
 }
 
-bool BulletPa10::inside_box(const Vec3& p) const {
-  return (p.array() >= box_min_mm_.array()).all() && (p.array() <= box_max_mm_.array()).all();
-}
+bool BulletPa10::inside_box(const Vec3& p) const { return in_box(p, box_min_mm_, box_max_mm_); }
 
 Vec3 BulletPa10::clamp_box(const Vec3& p) const {
   return p.cwiseMax(box_min_mm_).cwiseMin(box_max_mm_);

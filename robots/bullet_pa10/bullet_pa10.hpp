@@ -81,6 +81,10 @@ enum class Dynamics { Full, Kinematic };
 class BulletPa10 final : public Robot, public SimScene {
  public:
   static Schema schema();
+  // The model loads, the boxes' corners are in order, the home posture fits the model and puts
+  // the tip in the workspace; builds no world (calfree check). The constructor adds the
+  // collision check at home.
+  static void validate(const Params& p);
   explicit BulletPa10(const Params& p);
   ~BulletPa10() override;
 

@@ -15,6 +15,10 @@
 namespace calfree {
 namespace {
 
+bool in_box(const Vec3& p, const Vec3& lo, const Vec3& hi) {
+  return (p.array() >= lo.array()).all() && (p.array() <= hi.array()).all();
+}
+
 class MockRobot final : public Robot, public SimScene {
  public:
   // Config keys of `robot: {plugin: mock, ...}`.
@@ -34,6 +38,15 @@ class MockRobot final : public Robot, public SimScene {
     };
   }
 
+  // What the schema cannot say: the box's corners in order, home inside it.
+  static void validate(const Params& p) {
+    const Vec3 home = p.vec3("home_mm"), lo = p.vec3("workspace.min_mm"),
+               hi = p.vec3("workspace.max_mm");
+    if ((lo.array() >= hi.array()).any())
+      p.fail("workspace.max_mm", "must be above workspace.min_mm on every axis");
+    if (!in_box(home, lo, hi)) p.fail("home_mm", "lies outside the workspace box");
+  }
+
   explicit MockRobot(const Params& p)
       : home_(p.vec3("home_mm")),
         min_(p.vec3("workspace.min_mm")),
@@ -45,9 +58,6 @@ class MockRobot final : public Robot, public SimScene {
         target_(p.vec3("target_mm")),
         target_radius_(p.number("target_radius_mm")),
         marker_radius_(p.number("marker_radius_mm")) {
-    if ((min_.array() >= max_.array()).any())
-      p.fail("workspace.max_mm", "must be above workspace.min_mm on every axis");
-    if (!inside(home_)) p.fail("home_mm", "lies outside the workspace box");
     tip_ = goal_ = home_;
   }
 
@@ -140,9 +150,7 @@ class MockRobot final : public Robot, public SimScene {
   void do_set_goal(const Vec3& tip_mm) override { goal_ = clamp(tip_mm); }
 
  private:
-  bool inside(const Vec3& p) const {
-    return (p.array() >= min_.array()).all() && (p.array() <= max_.array()).all();
-  }
+  bool inside(const Vec3& p) const { return in_box(p, min_, max_); }
   Vec3 clamp(const Vec3& p) const { return p.cwiseMax(min_).cwiseMin(max_); }
 
   Vec3 home_, min_, max_;

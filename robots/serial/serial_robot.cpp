@@ -71,6 +71,9 @@ Schema SerialRobot::schema() {
   };
 }
 
+// options_from's checks, without opening the port (calfree check)
+void SerialRobot::validate(const Params& p) { options_from(p); }
+
 SerialRobot::SerialRobot(const Params& p) : SerialRobot(options_from(p)) {}
 
 SerialRobot::SerialRobot(const Options& o) : opt_(o), start_(Clock::now()) {

@@ -25,6 +25,13 @@ out=$("$prefix/bin/calfree" move --json -c "$work/example/example.yaml" --by 10,
 echo "$out"
 echo "$out" | grep -q '"status": "reached"'
 echo "$out" | tr -d ' \n' | grep -q '"tip_mm":\[460.0,-20.0,630.0\]'
+# its validate hook (noise_mm below box_mm) runs under plain check, which makes no robot
+if "$prefix/bin/calfree" check -c "$work/example/example.yaml" --set robot.box_mm=5 \
+    --set robot.noise_mm=10 > /dev/null 2> "$work/check.log"; then
+  echo "check accepted noise_mm above box_mm" >&2
+  exit 1
+fi
+grep -q "robot.noise_mm: must be below box_mm \[plugin 'example_point'" "$work/check.log"
 # calfree_add_plugin links with -z defs: a symbol the plugin uses but nobody defines is a link
 # error that names it, not a load-time "undefined symbol" in every command
 cp -r "$prefix/share/calfree/example" "$work/missing"

@@ -106,16 +106,10 @@ Schema CapturedVision::schema() {
   return s;
 }
 
-CapturedVision::CapturedVision(const Params& params, const VisionContext& context)
-    : rig_(context.rig),
-      detector_(vision::DetectorConfig::from_params(params, "detector.")),
-      reopen_attempts_(static_cast<int>(params.integer("reopen_attempts"))),
-      reopen_delay_s_(params.number("reopen_delay_s")),
-      timeout_s_(params.number("timeout_s")),
-      drain_wait_s_(params.number("drain_wait_s")),
-      drain_max_frames_(static_cast<int>(params.integer("drain_max_frames"))),
-      drain_(params.text("drain")),
-      threaded_(params.text("reader") == "thread") {
+std::array<std::unique_ptr<CapturedVision::Source>, 2> CapturedVision::parse_sources(
+    const Params& params) {
+  const std::string& drain = params.text("drain");
+  std::array<std::unique_ptr<Source>, 2> sources;
   const auto& specs = params.texts("sources");
   if (specs.size() != 2)
     params.fail("sources", "needs exactly 2 sources (camera A, camera B), got " +
@@ -144,9 +138,28 @@ CapturedVision::CapturedVision(const Params& params, const VisionContext& contex
     s->location = s->spec;
     if (!s->live() && !base.empty() && std::filesystem::path(s->spec).is_relative())
       s->location = (std::filesystem::path(base) / s->spec).lexically_normal().string();
-    s->drain = drain_ == "always" || (drain_ == "auto" && s->live());
-    sources_[c] = std::move(s);
+    s->drain = drain == "always" || (drain == "auto" && s->live());
+    sources[c] = std::move(s);
   }
+  return sources;
+}
+
+void CapturedVision::validate(const Params& params) {
+  vision::DetectorConfig::from_params(params, "detector.");
+  parse_sources(params);
+}
+
+CapturedVision::CapturedVision(const Params& params, const VisionContext& context)
+    : rig_(context.rig),
+      detector_(vision::DetectorConfig::from_params(params, "detector.")),
+      reopen_attempts_(static_cast<int>(params.integer("reopen_attempts"))),
+      reopen_delay_s_(params.number("reopen_delay_s")),
+      timeout_s_(params.number("timeout_s")),
+      drain_wait_s_(params.number("drain_wait_s")),
+      drain_max_frames_(static_cast<int>(params.integer("drain_max_frames"))),
+      drain_(params.text("drain")),
+      threaded_(params.text("reader") == "thread") {
+  sources_ = parse_sources(params);
   start_ = Clock::now();
   for (auto& s : sources_) open(*s);
   for (auto& s : sources_)

@@ -58,6 +58,9 @@ namespace calfree {
 class CapturedVision final : public Vision {
  public:
   static Schema schema();
+  // The detector's colour bands and `sources` (two, each a device, URL, file or image sequence
+  // with one %d); opens nothing (calfree check).
+  static void validate(const Params& params);
   // Opens both sources. ConfigError for a malformed `sources`, BackendError for a source that
   // cannot be opened.
   CapturedVision(const Params& params, const VisionContext& context);
@@ -68,6 +71,8 @@ class CapturedVision final : public Vision {
 
  private:
   struct Source;
+  // Both sources, checked, not opened.
+  static std::array<std::unique_ptr<Source>, 2> parse_sources(const Params& params);
   void open(Source& s);
   bool grab(Source& s);
   // A frame of `s`, reopening a dropped live source (reopen_attempts); false when it gave up.

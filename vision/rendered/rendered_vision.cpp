@@ -47,6 +47,11 @@ Schema RenderedVision::schema() {
   return s;
 }
 
+void RenderedVision::validate(const Params& params) {
+  vision::DetectorConfig::from_params(params, "detector.");
+  render_options(params);
+}
+
 RenderedVision::RenderedVision(const Params& params, const VisionContext& context)
     : rig_(context.rig),
       robot_(context.robot),

@@ -31,6 +31,8 @@ namespace calfree {
 class RenderedVision final : public Vision {
  public:
   static Schema schema();
+  // The detector's colour bands and the render options; renders nothing (calfree check).
+  static void validate(const Params& params);
   // Throws ConfigError when the robot has no simulated scene, BackendError when OSMesa fails.
   RenderedVision(const Params& params, const VisionContext& context);
 

@@ -8,6 +8,7 @@
 //   class PointRobot : public calfree::Robot {
 //    public:
 //     static calfree::Schema schema();                 // the config keys it accepts
+//     static void validate(const calfree::Params& p);  // optional: checks across keys
 //     explicit PointRobot(const calfree::Params& p);   // gets its own validated section
 //     ...
 //   };
@@ -16,6 +17,12 @@
 // Vision classes take (const Params&, const VisionContext&); learner classes take
 // (const Params&). The factory may throw (ConfigError for a bad value, anything else for a
 // failure); the loader reports it with the plugin's file and exits with status 2.
+//
+// `validate`, when the class declares it, checks what the schema cannot: a key against another
+// ("must be below step_mm"), a file a key names. It must build, open and move nothing:
+// `calfree check` runs it on every plugin section without making a plugin, and the factory runs
+// it before the constructor, so a constructor sees only parameters it accepted. Report with
+// `params.fail(key, why)`.
 #pragma once
 
 #include <calfree/learner.hpp>
@@ -30,8 +37,8 @@ namespace calfree {
 
 // Bumped whenever an SDK type changes layout or a virtual method is added or reordered.
 // 5: Environment takes a GroundTruth; 6: MarkerSighting::why (a std::string) says why a marker is
-// not seen, so messages can name the camera, the marker and the reason
-inline constexpr std::uint32_t kAbiVersion = 6;
+// not seen, so messages can name the camera, the marker and the reason; 7: PluginManifest::validate
+inline constexpr std::uint32_t kAbiVersion = 7;
 
 enum class PluginKind : std::uint32_t { Robot = 1, Vision = 2, Learner = 3 };
 const char* to_string(PluginKind kind);
@@ -84,7 +91,25 @@ struct PluginManifest {
   Robot* (*make_robot)(const Params&);
   Vision* (*make_vision)(const Params&, const VisionContext&);
   Learner* (*make_learner)(const Params&);
+  // The class's `static void validate(const Params&)`, or nullptr when it has none.
+  void (*validate)(const Params&);
 };
+
+namespace detail {
+using ValidateFn = void (*)(const Params&);
+template <typename Class>
+constexpr ValidateFn validator() {
+  if constexpr (requires(const Params& p) { Class::validate(p); })
+    return [](const Params& p) { Class::validate(p); };
+  else
+    return nullptr;
+}
+// Runs the class's validate, if any, before the constructor.
+template <typename Class>
+void validate(const Params& p) {
+  if constexpr (requires { Class::validate(p); }) Class::validate(p);
+}
+}  // namespace detail
 
 }  // namespace calfree
 
@@ -102,14 +127,19 @@ struct PluginManifest {
                                                     &Class::schema,                         \
                                                     robot_f,                                \
                                                     vision_f,                               \
-                                                    learner_f};                             \
+                                                    learner_f,                              \
+                                                    ::calfree::detail::validator<Class>()}; \
     return &manifest;                                                                       \
   }
 
 // Registers a Robot subclass with constructor (const Params&).
-#define CALFREE_REGISTER_ROBOT(Class, name, version, description)                          \
-  CALFREE_DETAIL_REGISTER(                                                                 \
-      Robot, [](const ::calfree::Params& p) -> ::calfree::Robot* { return new Class(p); }, \
+#define CALFREE_REGISTER_ROBOT(Class, name, version, description) \
+  CALFREE_DETAIL_REGISTER(                                        \
+      Robot,                                                      \
+      [](const ::calfree::Params& p) -> ::calfree::Robot* {       \
+        ::calfree::detail::validate<Class>(p);                    \
+        return new Class(p);                                      \
+      },                                                          \
       nullptr, nullptr, Class, name, version, description)
 
 // Registers a Vision subclass with constructor (const Params&, const VisionContext&).
@@ -117,13 +147,17 @@ struct PluginManifest {
   CALFREE_DETAIL_REGISTER(                                                                      \
       Vision, nullptr,                                                                          \
       [](const ::calfree::Params& p, const ::calfree::VisionContext& c) -> ::calfree::Vision* { \
+        ::calfree::detail::validate<Class>(p);                                                  \
         return new Class(p, c);                                                                 \
       },                                                                                        \
       nullptr, Class, name, version, description)
 
 // Registers a Learner subclass with constructor (const Params&).
-#define CALFREE_REGISTER_LEARNER(Class, name, version, description)                                \
-  CALFREE_DETAIL_REGISTER(                                                                         \
-      Learner, nullptr, nullptr,                                                                   \
-      [](const ::calfree::Params& p) -> ::calfree::Learner* { return new Class(p); }, Class, name, \
-      version, description)
+#define CALFREE_REGISTER_LEARNER(Class, name, version, description) \
+  CALFREE_DETAIL_REGISTER(                                          \
+      Learner, nullptr, nullptr,                                    \
+      [](const ::calfree::Params& p) -> ::calfree::Learner* {       \
+        ::calfree::detail::validate<Class>(p);                      \
+        return new Class(p);                                        \
+      },                                                            \
+      Class, name, version, description)

@@ -34,6 +34,7 @@ calfree::PluginManifest manifest() {
                             &ThrowingRobot::schema,
                             &make,
                             nullptr,
+                            nullptr,
                             nullptr};
 #if BAD_CASE == 1
   m.abi_version = 999;

@@ -62,6 +62,9 @@ class PluginRegistry {
   // All plugins, ordered by kind then name.
   std::vector<const PluginInfo*> list() const;
 
+  // The plugin's own checks of its section (PluginManifest::validate), which make nothing; the
+  // factories run them too. Errors as the factories': ConfigError at the key, else PluginError.
+  void validate(const PluginInfo& info, const Params& params) const;
   std::unique_ptr<Robot> make_robot(const PluginInfo& info, const Params& params) const;
   std::unique_ptr<Vision> make_vision(const PluginInfo& info, const Params& params,
                                       const VisionContext& context) const;

@@ -52,6 +52,9 @@ class SerialRobot final : public Robot {
   };
 
   static Schema schema();
+  // The checks across keys (a standard baud rate, the workspace's corners in order,
+  // move_timeout_s >= timeout_s); opens nothing.
+  static void validate(const Params& p);
   // Opens the port and does the handshake. Throws ConfigError for bad keys, BackendError when
   // the port cannot be opened or the device does not answer the handshake.
   explicit SerialRobot(const Params& p);
