@@ -1,10 +1,14 @@
 #include <calfree/engine/config.hpp>
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <regex>
 #include <sstream>
+#include <tuple>
 
 namespace fs = std::filesystem;
 
@@ -205,12 +209,10 @@ ParamValue convert(const ParamSpec& spec, const YAML::Node& n, const std::string
     throw ConfigError(where + ": " + full_key + ": " + what);
   };
   auto check_range = [&](double v) {
-    if (v < spec.min || v > spec.max) {
-      std::ostringstream os;
-      os << "value " << v << " out of range [" << spec.min << ", " << spec.max << "]";
-      if (!spec.unit.empty()) os << " " << spec.unit;
-      fail(os.str());
-    }
+    // numbers as they were written: the shortest text that reads back as the number
+    if (v < spec.min || v > spec.max)
+      fail(fmt::format("value {} out of range [{}, {}]{}", v, spec.min, spec.max,
+                       spec.unit.empty() ? "" : " " + spec.unit));
   };
   double d = 0;
   switch (spec.type) {
@@ -273,6 +275,45 @@ ParamValue convert(const ParamSpec& spec, const YAML::Node& n, const std::string
 }
 
 }  // namespace
+
+void ConfigErrors::add(std::exception_ptr error, std::string message) {
+  errors_.push_back({std::move(error), std::move(message)});
+}
+
+void ConfigErrors::throw_if_any() const {
+  if (errors_.empty()) return;
+  if (errors_.size() == 1) std::rethrow_exception(errors_.front().error);
+  // FILE:LINE:COL: ... (a file name may hold colons: the first ":LINE:COL: " ends it)
+  static const std::regex located(R"(^(.*?):(\d+):(\d+): )");
+  struct Line {
+    std::size_t file;  // rank of the file by first appearance; unlocated messages last
+    long line, col;
+    std::size_t index;
+  };
+  std::vector<std::string> files;
+  std::vector<Line> lines;
+  for (std::size_t i = 0; i < errors_.size(); ++i) {
+    std::smatch m;
+    const std::string& text = errors_[i].message;
+    if (!std::regex_search(text, m, located)) {
+      lines.push_back({std::size_t(-1), 0, 0, i});
+      continue;
+    }
+    auto f = std::find(files.begin(), files.end(), m[1].str());
+    if (f == files.end()) f = files.insert(files.end(), m[1].str());
+    lines.push_back({static_cast<std::size_t>(f - files.begin()), std::stol(m[2].str()),
+                     std::stol(m[3].str()), i});
+  }
+  std::stable_sort(lines.begin(), lines.end(), [](const Line& a, const Line& b) {
+    return std::tie(a.file, a.line, a.col) < std::tie(b.file, b.line, b.col);
+  });
+  std::string text;
+  for (std::size_t k = 0; k < lines.size() && k < kMaxReported; ++k)
+    text += (k ? "\n" : "") + errors_[lines[k].index].message;
+  if (lines.size() > kMaxReported)
+    text += fmt::format("\nand {} more", lines.size() - kMaxReported);
+  throw ConfigError(text);
+}
 
 Config Config::load_file(const std::string& path, const std::vector<std::string>& sets) {
   std::vector<std::string> stack;
@@ -353,54 +394,69 @@ std::string Config::text(const std::string& key) const {
 }
 
 Params Config::section(const std::string& section, const Schema& schema,
-                       const std::set<std::string>& skip) const {
+                       const std::set<std::string>& skip, ConfigErrors* errors) const {
   Params out(section);
   const std::string prefix = section + ".";
   std::map<std::string, const ParamSpec*> specs;
   for (const auto& s : schema) specs[s.key] = &s;
+  // each key on its own: with `errors`, one bad key does not hide the next
+  auto each = [errors](auto&& check) {
+    if (errors)
+      errors->run(check);
+    else
+      check();
+  };
   for (auto it = leaves_.lower_bound(prefix); it != leaves_.end() && it->first.starts_with(prefix);
        ++it) {
     const std::string rel = it->first.substr(prefix.size());
     if (skip.count(rel)) continue;
-    auto spec = specs.find(rel);
-    if (spec == specs.end()) {
-      // a map where a value was expected, or a name nobody declared
-      std::string hint;
-      std::size_t best = 4;
-      for (const auto& s : schema) {
-        if (s.key.starts_with(rel + "."))
-          throw ConfigError(it->second.where + ": " + section + "." + rel +
-                            ": expected a map with key '" + s.key.substr(rel.size() + 1) +
-                            "', got " + describe(it->second.value));
-        const std::size_t d = edit_distance(rel, s.key);
-        if (d < best) {
-          best = d;
-          hint = " (did you mean '" + s.key + "'?)";
+    each([&] {
+      auto spec = specs.find(rel);
+      if (spec == specs.end()) {
+        // a map where a value was expected, or a name nobody declared
+        std::string hint;
+        std::size_t best = 4;
+        for (const auto& s : schema) {
+          if (s.key.starts_with(rel + "."))
+            throw ConfigError(it->second.where + ": " + section + "." + rel +
+                              ": expected a map with key '" + s.key.substr(rel.size() + 1) +
+                              "', got " + describe(it->second.value));
+          const std::size_t d = edit_distance(rel, s.key);
+          if (d < best) {
+            best = d;
+            hint = " (did you mean '" + s.key + "'?)";
+          }
         }
+        if (hint.empty() && !schema.empty()) {
+          hint = " (known keys:";
+          for (const auto& s : schema) hint += " " + s.key;
+          hint += ")";
+        }
+        throw ConfigError(it->second.where + ": " + section + ": unknown key '" + rel + "'" + hint);
       }
-      if (hint.empty() && !schema.empty()) {
-        hint = " (known keys:";
-        for (const auto& s : schema) hint += " " + s.key;
-        hint += ")";
-      }
-      throw ConfigError(it->second.where + ": " + section + ": unknown key '" + rel + "'" + hint);
-    }
-    out.set(rel, Params::Entry{convert(*spec->second, it->second.value, it->second.where,
-                                       section + "." + rel),
-                               it->second.where, it->second.base_dir});
+      out.set(rel, Params::Entry{convert(*spec->second, it->second.value, it->second.where,
+                                         section + "." + rel),
+                                 it->second.where, it->second.base_dir});
+    });
   }
+  // a key written but refused above is not filled in with its default
+  std::set<std::string> written;
+  for (auto it = leaves_.lower_bound(prefix); it != leaves_.end() && it->first.starts_with(prefix);
+       ++it)
+    written.insert(it->first.substr(prefix.size()));
   for (const auto& s : schema) {
-    if (out.has(s.key)) continue;
-    // a leaf above the key (e.g. "workspace: 5" for workspace.min_mm)
+    if (out.has(s.key) || written.count(s.key)) continue;
+    // a leaf above the key ("workspace: 5" for workspace.min_mm): the loop above reported it
+    bool under_leaf = false;
     for (auto dot = s.key.find('.'); dot != std::string::npos; dot = s.key.find('.', dot + 1))
-      if (const Leaf* l = find(prefix + s.key.substr(0, dot)))
-        throw ConfigError(l->where + ": " + section + "." + s.key.substr(0, dot) +
-                          ": expected a map with key '" + s.key.substr(dot + 1) + "', got " +
-                          describe(l->value));
-    if (!s.fallback)
-      throw ConfigError(where(section) + ": " + section + ": missing required key '" + s.key + "'" +
-                        (s.doc.empty() ? "" : " (" + s.doc + ")"));
-    out.set(s.key, Params::Entry{*s.fallback, "default", ""});
+      under_leaf = under_leaf || written.count(s.key.substr(0, dot));
+    if (under_leaf) continue;
+    each([&] {
+      if (!s.fallback)
+        throw ConfigError(where(section) + ": " + section + ": missing required key '" + s.key +
+                          "'" + (s.doc.empty() ? "" : " (" + s.doc + ")"));
+      out.set(s.key, Params::Entry{*s.fallback, "default", ""});
+    });
   }
   return out;
 }

@@ -258,8 +258,7 @@ Vec3 sample_target(const Setup& setup, Robot& robot, Rng& rng) {
   SimScene* scene = robot.scene();
   if (!scene) throw ConfigError("drawing targets needs a simulated robot; this robot has no scene");
   const Params& t = setup.params("targets");
-  const Vec3 lo = t.vec3("min_mm"), hi = t.vec3("max_mm");
-  if ((lo.array() > hi.array()).any()) t.fail("max_mm", "must not be below min_mm on any axis");
+  const Vec3 lo = t.vec3("min_mm"), hi = t.vec3("max_mm");  // in order: check_engine_section
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const Pose mount = scene->mount_pose();
   for (int attempt = 0; attempt < 10000; ++attempt) {

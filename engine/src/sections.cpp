@@ -1,4 +1,5 @@
 #include <calfree/engine/sections.hpp>
+#include <calfree/engine/trajectory.hpp>
 
 #include <cmath>
 
@@ -195,6 +196,16 @@ Pose camera_pose(const Params& p, const std::string& cam) {
   return pose;
 }
 }  // namespace
+
+void check_engine_section(const std::string& name, const Params& params) {
+  if (name == "targets") {
+    const Vec3 lo = params.vec3("min_mm"), hi = params.vec3("max_mm");
+    if ((lo.array() > hi.array()).any())
+      params.fail("max_mm", "must not be below min_mm on any axis");
+  } else if (name == "track") {
+    Trajectory{params};  // its constructor checks the path's keys
+  }
+}
 
 CameraRig make_rig(const Params& p) {
   CameraRig rig;

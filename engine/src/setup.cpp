@@ -5,6 +5,7 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <set>
 #include <sstream>
 
 namespace fs = std::filesystem;
@@ -30,6 +31,17 @@ std::shared_ptr<const Setup> Setup::from_config(Config config) {
   std::shared_ptr<Setup> s(new Setup());
   s->config_ = std::move(config);
   const Config& c = s->config_;
+  // every error of the config at once; a part that depends on a bad one is not checked
+  ConfigErrors errors;
+  auto attempt = [&errors](auto&& f) {
+    try {
+      f();
+    } catch (const ConfigError& e) {
+      errors.add(std::current_exception(), e.what());
+    } catch (const PluginError& e) {
+      errors.add(std::current_exception(), e.what());
+    }
+  };
 
   // every top-level name must be a known section
   for (const auto& name : c.sections()) {
@@ -38,43 +50,66 @@ std::shared_ptr<const Setup> Setup::from_config(Config config) {
     std::string known = "plugin_path";
     for (const auto& [k, v] : plugin_sections()) known += ", " + k;
     for (const auto& [k, v] : engine_sections()) known += ", " + k;
-    throw ConfigError(c.where(name) + ": unknown section '" + name + "' (known: " + known + ")");
+    attempt([&] {
+      throw ConfigError(c.where(name) + ": unknown section '" + name + "' (known: " + known + ")");
+    });
   }
 
   // plugin_path: a folder or file, or a list of them, relative to the config file
   std::vector<std::string> paths;
   if (c.sections().count("plugin_path")) {
-    const Leaf* leaf = c.find("plugin_path");
-    std::vector<YAML::Node> items;
-    if (leaf && leaf->value.IsScalar()) items.push_back(leaf->value);
-    if (leaf && leaf->value.IsSequence())
-      for (const auto& n : leaf->value) items.push_back(n);
-    if (!leaf || (!leaf->value.IsScalar() && !leaf->value.IsSequence()))
-      throw ConfigError(c.where("plugin_path") + ": plugin_path: expected a folder or a list");
-    for (const auto& n : items) {
-      if (!n.IsScalar())
-        throw ConfigError(leaf->where + ": plugin_path: expected folder or file names");
-      fs::path path = n.Scalar();
-      if (path.is_relative() && !leaf->base_dir.empty()) path = fs::path(leaf->base_dir) / path;
-      paths.push_back(path.lexically_normal().string());
-    }
+    attempt([&] {
+      const Leaf* leaf = c.find("plugin_path");
+      std::vector<YAML::Node> items;
+      if (leaf && leaf->value.IsScalar()) items.push_back(leaf->value);
+      if (leaf && leaf->value.IsSequence())
+        for (const auto& n : leaf->value) items.push_back(n);
+      if (!leaf || (!leaf->value.IsScalar() && !leaf->value.IsSequence()))
+        throw ConfigError(c.where("plugin_path") + ": plugin_path: expected a folder or a list");
+      for (const auto& n : items) {
+        if (!n.IsScalar())
+          throw ConfigError(leaf->where + ": plugin_path: expected folder or file names");
+        fs::path path = n.Scalar();
+        if (path.is_relative() && !leaf->base_dir.empty()) path = fs::path(leaf->base_dir) / path;
+        paths.push_back(path.lexically_normal().string());
+      }
+    });
   }
   s->plugins_.load_default(paths);
 
   // plugin sections are validated when present; make_session() needs all three, a command
-  // that only moves the robot needs only `robot`
+  // that only moves the robot needs only `robot`. The plugin's own checks (validate) run on a
+  // section whose keys all passed, so `check` finds what the constructor would refuse.
   for (const auto& [section, kind] : plugin_sections()) {
     if (!c.sections().count(section)) continue;
-    const std::string name = c.text(section + ".plugin");
-    const PluginInfo& info = s->plugins_.require(kind, name, c.find(section + ".plugin")->where);
-    s->section_plugins_[section] = &info;
-    s->params_.emplace(section, c.section(section, info.schema(), {"plugin"}));
+    const PluginInfo* info = nullptr;
+    attempt([&] {
+      const std::string name = c.text(section + ".plugin");
+      info = &s->plugins_.require(kind, name, c.find(section + ".plugin")->where);
+    });
+    if (!info) continue;
+    s->section_plugins_[section] = info;
+    const std::size_t before = errors.size();
+    Params params = c.section(section, info->schema(), {"plugin"}, &errors);
+    if (errors.size() == before) attempt([&] { s->plugins_.validate(*info, params); });
+    s->params_.emplace(section, std::move(params));
   }
-  for (const auto& [section, schema] : engine_sections())
-    s->params_.emplace(section, c.section(section, schema));
-  s->rig_ = make_rig(s->params_.at("cameras"));
-  if (const std::string& url = s->params_.at("truth").text("url"); !url.empty())
-    check_truth_url(url);
+  std::set<std::string> bad;  // engine sections with a bad key
+  for (const auto& [section, schema] : engine_sections()) {
+    const std::size_t before = errors.size();
+    s->params_.emplace(section, c.section(section, schema, {}, &errors));
+    if (errors.size() != before)
+      bad.insert(section);
+    else
+      attempt([&] { check_engine_section(section, s->params_.at(section)); });
+  }
+  if (!bad.count("cameras")) attempt([&] { s->rig_ = make_rig(s->params_.at("cameras")); });
+  if (!bad.count("truth"))
+    attempt([&] {
+      if (const std::string& url = s->params_.at("truth").text("url"); !url.empty())
+        check_truth_url(url);
+    });
+  errors.throw_if_any();
   return s;
 }
 

@@ -22,6 +22,8 @@ target_compile_definitions(calfree_plugin_dup_two PRIVATE BAD_CASE=0 BAD_NAME="t
 # plugins that work, then fail mid-episode where their config says (the engine's fault handling)
 bad_plugin(faulty faulty_robot bad_plugins/faulty_robot.cpp)
 bad_plugin(faulty faulty_vision bad_plugins/faulty_vision.cpp LINK calfree_projected_impl)
+# a learner with a constraint across keys in its validate hook
+bad_plugin(checked checked_learner bad_plugins/checked_learner.cpp)
 # a file with a plugin's name that is not a shared library at all
 file(MAKE_DIRECTORY "${bad_root}/not_shared")
 file(WRITE "${bad_root}/not_shared/calfree-text.so" "this is not an ELF file\n")

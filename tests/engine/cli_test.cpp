@@ -6,6 +6,9 @@
 #include <nlohmann/json.hpp>
 
 #include <filesystem>
+#include <sstream>
+#include <string>
+#include <vector>
 
 using calfree::test::run;
 using calfree::test::write_file;
@@ -146,6 +149,88 @@ TEST(Cli, UnknownSectionAndBadArguments) {
   EXPECT_THAT(r.err, HasSubstr("--by: expected three numbers X,Y,Z in mm, got '1,2'"));
   r = run(kBin + " frobnicate");
   EXPECT_EQ(r.status, 2);
+}
+
+// Plain check runs each plugin's own validation (its validate hook), which makes nothing: a
+// constraint across keys fails check as it would fail the job, with the same line; a plugin
+// whose constructor fails passes plain check and fails only --session, which makes it.
+TEST(Cli, CheckRunsEveryPluginsOwnValidation) {
+  const std::string head = "plugin_path: " BAD_PLUGIN_ROOT
+                           "/checked\nrobot:\n  plugin: mock\nvision:\n  plugin: projected\n";
+  const auto bad = write_file(kDir / "checked_bad.yaml",
+                              head +
+                                  "learner:\n  plugin: checked_learner\n  step_mm: 3\n"
+                                  "  c_mm: 5\n");
+  auto r = run(kBin + " check --config " + bad);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err,
+              MatchesRegex(".*checked_bad.yaml:9:9: learner.c_mm: must be below step_mm "
+                           "\\[plugin 'checked_learner', .*calfree-checked_learner.so\\]\n"));
+  const auto job = run(kBin + " reach --db " + (kDir / "checked.db").string() + " --config " + bad);
+  EXPECT_EQ(job.status, 2);
+  EXPECT_EQ(job.err, r.err);
+  EXPECT_FALSE(std::filesystem::exists(kDir / "checked.db"));
+  // a built-in plugin's constraint and an engine section's, found without building anything
+  r = run(kBin + " check --set robot.plugin=mock --set robot.workspace.max_mm=[1100,600,50]");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, MatchesRegex("--set robot.workspace.max_mm: robot.workspace.max_mm: must be "
+                                  "above workspace.min_mm on every axis \\[plugin 'mock', "
+                                  "[^\n]*calfree-mock.so\\]\n"));
+  r = run(kBin + " check --set robot.plugin=mock --set targets.max_mm=[0,0,0]");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_EQ(r.err, "--set targets.max_mm: targets.max_mm: must not be below min_mm on any axis\n");
+  // validate passes and the constructor would fail: plain check constructs nothing
+  const auto ctor =
+      write_file(kDir / "checked_ctor.yaml", head +
+                                                 "learner:\n  plugin: checked_learner\n"
+                                                 "  construct_fails: true\n");
+  r = run(kBin + " check --config " + ctor);
+  EXPECT_EQ(r.status, 0) << r.err;
+  r = run(kBin + " check --session --config " + ctor);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, HasSubstr("plugin 'checked_learner': factory failed: constructed"));
+}
+
+// Every error of a file at once, in file order, one line each as it would read alone; past
+// twenty, "and N more".
+TEST(Cli, CheckReportsEveryConfigErrorAtOnce) {
+  const auto f = write_file(kDir / "many.yaml",
+                            "robot:\n"
+                            "  plugin: mock\n"
+                            "  noise_mm: lots\n"
+                            "  sped_mm_s: 5\n"
+                            "vision:\n"
+                            "  plugin: nosuch\n"
+                            "targets:\n"
+                            "  max_mm: [1, 2]\n"
+                            "robto: 1\n");
+  auto r = run(kBin + " check --config " + f);
+  EXPECT_EQ(r.status, 2);
+  const std::string file = f;
+  EXPECT_THAT(r.err,
+              MatchesRegex(file + ":3:13: robot.noise_mm: expected a number, got 'lots'\n" + file +
+                           ":4:14: robot: unknown key 'sped_mm_s' \\(did you mean "
+                           "'speed_mm_s'\\?\\)\n" +
+                           file +
+                           ":6:11: no vision plugin named 'nosuch' \\(available: "
+                           "[^\n]*\\)\n" +
+                           file +
+                           ":8:11: targets.max_mm: expected \\[x, y, z\\] \\(3 "
+                           "numbers\\), got 2\n" +
+                           file + ":9:1: unknown section 'robto' \\(known: [^\n]*\\)\n"));
+  std::string yaml = "robot:\n  plugin: mock\n";
+  for (int i = 0; i < 25; ++i) yaml += "  key" + std::to_string(i) + ": 1\n";
+  r = run(kBin + " check --config " + write_file(kDir / "many_keys.yaml", yaml));
+  EXPECT_EQ(r.status, 2);
+  std::vector<std::string> lines;
+  std::stringstream err(r.err);
+  for (std::string line; std::getline(err, line);) lines.push_back(line);
+  ASSERT_EQ(lines.size(), 21u) << r.err;
+  for (int i = 0; i < 20; ++i)
+    EXPECT_THAT(lines[i],
+                MatchesRegex(".*many_keys.yaml:" + std::to_string(i + 3) +
+                             ":[0-9]+: robot: unknown key 'key" + std::to_string(i) + "'.*"));
+  EXPECT_EQ(lines[20], "and 5 more");
 }
 
 TEST(Cli, MoveMovesTheMockRobot) {

@@ -83,6 +83,27 @@ TEST(Config, OutOfRangeAndChoices) {
               MatchesRegex(".*c.yaml:3:9: robot.mode: 'wobble' is not one of: clamp, refuse"));
 }
 
+// Ranges and values print as they were written (the shortest text that reads back as the
+// number), not in six significant digits: 1234567.5, not 1.23457e+06; 0.05, not 0.050000.
+TEST(Config, OutOfRangeNumbersPrintAsWritten) {
+  const calfree::Schema s = {param::number("ratio", 0.5, "", "ratio", 0.05, 0.99),
+                             param::number("far_mm", 1, "mm", "far", 0.5, 1234567.5)};
+  const auto file = calfree::test::write_file(test_dir() / "c.yaml",
+                                              "robot:\n  ratio: 0.001\n  far_mm: 2345678.25\n");
+  calfree::engine::ConfigErrors errors;
+  Config::load_file(file).section("robot", s, {}, &errors);
+  ASSERT_EQ(errors.size(), 2u);
+  try {
+    errors.throw_if_any();
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_THAT(e.what(), MatchesRegex(".*c.yaml:2:10: robot.ratio: value 0.001 out of range "
+                                       "\\[0.05, 0.99\\]\n"
+                                       ".*c.yaml:3:11: robot.far_mm: value 2345678.25 out of range "
+                                       "\\[0.5, 1234567.5\\] mm"));
+  }
+}
+
 TEST(Config, MissingRequiredKeyPointsAtSection) {
   EXPECT_THAT(error_of("robot:\n  count: 1\n"),
               MatchesRegex(".*c.yaml:1:1: robot: missing required key 'port'.*"));

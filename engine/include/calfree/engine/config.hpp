@@ -17,6 +17,8 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <cstddef>
+#include <exception>
 #include <map>
 #include <set>
 #include <string>
@@ -28,6 +30,38 @@ struct Leaf {
   YAML::Node value;      // a scalar or a sequence
   std::string where;     // "FILE:LINE:COL" or "--set KEY"
   std::string base_dir;  // folder of the file that wrote it
+};
+
+// Config errors gathered instead of thrown at the first, so a config's every error is reported
+// at once (`calfree check`): in file order, each line the message it would have alone.
+class ConfigErrors {
+ public:
+  static constexpr std::size_t kMaxReported = 20;  // then "and N more"
+
+  // Runs `f`; a ConfigError it throws is recorded. False when it threw.
+  template <typename F>
+  bool run(F&& f) {
+    try {
+      f();
+      return true;
+    } catch (const ConfigError& e) {
+      add(std::current_exception(), e.what());
+      return false;
+    }
+  }
+  // Records the exception being handled (any kind of bad input), `message` its what().
+  void add(std::exception_ptr error, std::string message);
+  std::size_t size() const { return errors_.size(); }
+  // One error: rethrown as it was. Several: one ConfigError, a line each, sorted by file (in the
+  // order the files first appear), then line and column; messages without a line come last.
+  void throw_if_any() const;
+
+ private:
+  struct Error {
+    std::exception_ptr error;
+    std::string message;
+  };
+  std::vector<Error> errors_;
 };
 
 class Config {
@@ -48,9 +82,10 @@ class Config {
   const std::string& name() const { return name_; }
 
   // Validates `section` against `schema` and returns its parameters with defaults filled in.
-  // Keys in `skip` (relative to the section) are accepted without a spec. Throws ConfigError.
+  // Keys in `skip` (relative to the section) are accepted without a spec. Throws ConfigError;
+  // with `errors`, records each bad key there and goes on (the Params then lack those keys).
   Params section(const std::string& section, const Schema& schema,
-                 const std::set<std::string>& skip = {}) const;
+                 const std::set<std::string>& skip = {}, ConfigErrors* errors = nullptr) const;
   // The string value of a key, or ConfigError naming where the section is.
   std::string text(const std::string& key) const;
 
