@@ -5,9 +5,6 @@
 
 #include <calfree/engine/sections.hpp>
 
-#include <fmt/format.h>
-
-#include <cmath>
 #include <sstream>
 
 namespace calfree::cli {
@@ -18,19 +15,9 @@ std::string table(const Schema& schema) {
   os << "| key | type | default | unit | range | description |\n"
      << "|---|---|---|---|---|---|\n";
   for (const auto& s : schema) {
-    std::string range;
-    if (!s.choices.empty()) {
-      for (const auto& c : s.choices) range += (range.empty() ? "" : ", ") + c;
-    } else if (std::isfinite(s.min) || std::isfinite(s.max)) {
-      // the shortest text that reads back as the number: 0.05, not 0.050000
-      auto text = [](double x, const char* none) {
-        return std::isfinite(x) ? fmt::format("{}", x) : std::string(none);
-      };
-      range = text(s.min, "-inf") + " .. " + text(s.max, "inf");
-    }
     os << "| `" << s.key << "` | " << to_string(s.type) << " | "
        << (s.fallback ? "`" + to_yaml(*s.fallback) + "`" : "**required**") << " | " << s.unit
-       << " | " << range << " | " << s.doc << " |\n";
+       << " | " << range_text(s) << " | " << s.doc << " |\n";
   }
   return os.str();
 }
@@ -48,7 +35,9 @@ std::string config_reference(const engine::PluginRegistry& registry) {
      << "changes the `plugin` of a section it includes, the included keys of that section are\n"
      << "dropped. `plugin_path` adds plugin folders or files (relative to the config file).\n"
      << "Every key is checked: an unknown key, a wrong type, a value out of range or a missing\n"
-     << "required key is reported as `FILE:LINE:COL: message` with exit status 2.\n\n"
+     << "required key is reported as `FILE:LINE:COL: message` with exit status 2, every error\n"
+     << "of a config at once (a line each, in file order, up to 20). `calfree check` also runs\n"
+     << "each plugin's own checks across its keys (docs/plugin-guide.md), making nothing.\n\n"
      << "Units: mm in the robot base frame (z up); px in the image; `_deg` keys in degrees.\n"
      << "Relative paths of input files (models) resolve against the config file's folder;\n"
      << "output paths (the database, reports) against the working directory.\n\n"
