@@ -2,14 +2,18 @@
 # (parameters, camera model and grid, the episode Environment, the in-memory Database).
 add_library(calfree_sdk SHARED
   sdk/params.cpp
+  sdk/plugin.cpp
   sdk/robot.cpp
   sdk/camera.cpp
   sdk/vision.cpp
   sdk/environment.cpp
   ${PROJECT_SOURCE_DIR}/learning/database.cpp)
 add_library(calfree::sdk ALIAS calfree_sdk)
+# calfree/version.hpp: the project's VERSION, which plugins' handshakes carry
+configure_file(include/calfree/version.hpp.in include/calfree/version.hpp @ONLY)
 target_include_directories(calfree_sdk PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/include>
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/learning/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(calfree_sdk PUBLIC Eigen3::Eigen)
@@ -19,7 +23,9 @@ set_target_properties(calfree_sdk PROPERTIES EXPORT_NAME sdk VERSION ${PROJECT_V
 calfree_warnings(calfree_sdk)
 install(TARGETS calfree_sdk EXPORT calfreeTargets
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(DIRECTORY include/calfree DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY include/calfree DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} PATTERN *.in EXCLUDE)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/include/calfree/version.hpp
+        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/calfree)
 install(FILES ${PROJECT_SOURCE_DIR}/learning/include/calfree/database.hpp
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/calfree)
 install(DIRECTORY example DESTINATION ${CMAKE_INSTALL_DATADIR}/calfree)

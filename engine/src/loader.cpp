@@ -2,13 +2,20 @@
 
 #include <spdlog/spdlog.h>
 
+#include <cxxabi.h>
 #include <dlfcn.h>
+#include <elf.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <bit>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <optional>
 #include <sstream>
+#include <string_view>
 
 namespace fs = std::filesystem;
 
@@ -24,26 +31,80 @@ bool valid_name(const char* name) {
   return true;
 }
 
-std::string handshake_diff(const AbiHandshake& got, const AbiHandshake& want) {
-  std::ostringstream os;
-  auto field = [&](const char* what, std::uint32_t g, std::uint32_t w) {
-    if (g != w) os << (os.tellp() > 0 ? ", " : "") << what << " " << g << " (expected " << w << ")";
+// dlerror()'s text with the file it starts with cut (the message names it already) and every
+// mangled C++ name (_Z...) demangled, the mangled one kept in brackets for nm -D
+std::string load_error(const std::string& file) {
+  const char* err = dlerror();
+  std::string text = err ? err : "not a shared library";
+  if (text.starts_with(file + ": ")) text.erase(0, file.size() + 2);
+  std::string out;
+  for (std::size_t i = 0; i < text.size();) {
+    const bool starts = text.compare(i, 2, "_Z") == 0 && (i == 0 || text[i - 1] == ' ');
+    const std::size_t end = starts ? std::min(text.find_first_of(" ,;", i), text.size()) : i;
+    int status = -1;
+    char* name =
+        starts ? abi::__cxa_demangle(text.substr(i, end - i).c_str(), nullptr, nullptr, &status)
+               : nullptr;
+    if (status == 0 && name) {
+      out += std::string(name) + " [" + text.substr(i, end - i) + "]";
+      i = end;
+    } else {
+      out += text[i++];
+    }
+    std::free(name);
+  }
+  return out;
+}
+
+// The handshake read from the file's dynamic symbol table and the loadable segment that holds
+// it, running nothing in the file: the reason to give when the dynamic linker refused it. Empty
+// when the file is not a 64-bit ELF of this byte order or has no such symbol.
+std::optional<PluginAbi> abi_from_file(const std::string& file) {
+  std::ifstream in(file, std::ios::binary);
+  // n bytes at `at` into `to`, as many as the file has there
+  auto read_to = [&](std::uint64_t at, void* to, std::size_t n) {
+    in.clear();
+    in.seekg(static_cast<std::streamoff>(at));
+    in.read(static_cast<char*>(to), static_cast<std::streamsize>(n));
+    return static_cast<std::size_t>(in ? n : in.gcount());
   };
-  field("sizeof(Robot)", got.robot_size, want.robot_size);
-  field("alignof(Robot)", got.robot_align, want.robot_align);
-  field("sizeof(Vision)", got.vision_size, want.vision_size);
-  field("alignof(Vision)", got.vision_align, want.vision_align);
-  field("sizeof(Learner)", got.learner_size, want.learner_size);
-  field("alignof(Learner)", got.learner_align, want.learner_align);
-  field("sizeof(Params)", got.params_size, want.params_size);
-  field("alignof(Params)", got.params_align, want.params_align);
-  field("sizeof(Observation)", got.observation_size, want.observation_size);
-  field("sizeof(MoveResult)", got.move_result_size, want.move_result_size);
-  field("sizeof(EpisodeResult)", got.episode_result_size, want.episode_result_size);
-  field("sizeof(std::string)", got.string_size, want.string_size);
-  field("sizeof(std::vector)", got.vector_size, want.vector_size);
-  field("_GLIBCXX_USE_CXX11_ABI", got.cxx11_abi, want.cxx11_abi);
-  return os.str();
+  auto read = [&](std::uint64_t at, auto& out) {
+    return read_to(at, &out, sizeof out) == sizeof out;
+  };
+  constexpr unsigned char order =
+      std::endian::native == std::endian::little ? ELFDATA2LSB : ELFDATA2MSB;
+  Elf64_Ehdr eh;
+  if (!read(0, eh) || std::memcmp(eh.e_ident, ELFMAG, SELFMAG) != 0 ||
+      eh.e_ident[EI_CLASS] != ELFCLASS64 || eh.e_ident[EI_DATA] != order)
+    return std::nullopt;
+  constexpr std::string_view want = CALFREE_PLUGIN_ABI_NAME;
+  for (unsigned i = 0; i < eh.e_shnum; ++i) {
+    Elf64_Shdr syms, names;
+    if (!read(eh.e_shoff + std::uint64_t{i} * eh.e_shentsize, syms) || syms.sh_type != SHT_DYNSYM ||
+        !read(eh.e_shoff + std::uint64_t{syms.sh_link} * eh.e_shentsize, names))
+      continue;
+    for (std::uint64_t j = 0; j < syms.sh_size / sizeof(Elf64_Sym); ++j) {
+      Elf64_Sym sym;
+      char name[want.size() + 1];
+      if (!read(syms.sh_offset + j * sizeof(Elf64_Sym), sym) || sym.st_shndx == SHN_UNDEF ||
+          !read(names.sh_offset + sym.st_name, name) ||
+          std::string_view(name, sizeof name) != std::string_view(want.data(), sizeof name))
+        continue;
+      for (unsigned k = 0; k < eh.e_phnum; ++k) {
+        Elf64_Phdr ph;
+        if (!read(eh.e_phoff + std::uint64_t{k} * eh.e_phentsize, ph) || ph.p_type != PT_LOAD ||
+            sym.st_value < ph.p_vaddr || sym.st_value - ph.p_vaddr >= ph.p_filesz)
+          continue;
+        // another ABI's handshake may be shorter or longer: what it has, zeros for the rest
+        PluginAbi abi{};
+        const std::uint64_t in_segment = sym.st_value - ph.p_vaddr;
+        read_to(ph.p_offset + in_segment, &abi,
+                std::min<std::uint64_t>({sizeof abi, sym.st_size, ph.p_filesz - in_segment}));
+        return abi;
+      }
+    }
+  }
+  return std::nullopt;
 }
 
 template <typename F>
@@ -114,26 +175,31 @@ void PluginRegistry::load(const std::string& path, std::string& name) {
   // RTLD_LOCAL: plugins do not see each other's symbols; RTLD_NOW: missing symbols fail here
   void* handle = dlopen(file.c_str(), RTLD_NOW | RTLD_LOCAL);
   if (!handle) {
-    const char* err = dlerror();
-    throw PluginError(file + ": cannot load plugin: " + (err ? err : "not a shared library"));
+    const std::string why = load_error(file);
+    // a plugin for another SDK or standard library fails here, on a symbol of the other ABI: its
+    // handshake, read from the file, says why
+    if (const auto abi = abi_from_file(file))
+      if (const std::string m = abi_mismatch(*abi); !m.empty()) throw PluginError(file + ": " + m);
+    throw PluginError(file + ": cannot load plugin: " + why);
   }
   // handles stay open for the life of the process: objects made by a plugin may outlive us
   dlerror();
+  // the handshake first, plain data: nothing of C++ is used before it matches
+  const void* abi = dlsym(handle, CALFREE_PLUGIN_ABI_NAME);
   void* entry = dlsym(handle, CALFREE_PLUGIN_ENTRY_NAME);
+  if (!abi && entry)
+    throw PluginError(file + ": built for an older calfree (ABI 6 or before, no '" +
+                      CALFREE_PLUGIN_ABI_NAME "'): rebuild the plugin against this SDK");
   if (!entry)
-    throw PluginError(file + ": not a calfree plugin: no entry point '" CALFREE_PLUGIN_ENTRY_NAME
-                             "' (register it with CALFREE_REGISTER_ROBOT/VISION/LEARNER)");
+    throw PluginError(file + ": not a calfree plugin: no entry point" +
+                      (abi ? " '" : "s '" CALFREE_PLUGIN_ABI_NAME "' and '") +
+                      CALFREE_PLUGIN_ENTRY_NAME
+                      "' (register it with CALFREE_REGISTER_ROBOT/VISION/LEARNER)");
+  if (const std::string m = abi_mismatch(*static_cast<const PluginAbi*>(abi)); !m.empty())
+    throw PluginError(file + ": " + m);
   using Entry = const PluginManifest* (*)();
   const PluginManifest* m = reinterpret_cast<Entry>(entry)();
   if (!m) throw PluginError(file + ": entry point returned no manifest");
-  if (m->abi_version != kAbiVersion)
-    throw PluginError(file + ": ABI version " + std::to_string(m->abi_version) +
-                      ", this calfree needs " + std::to_string(kAbiVersion) +
-                      ": rebuild the plugin against this SDK");
-  if (!(m->handshake == abi_handshake()))
-    throw PluginError(file +
-                      ": ABI handshake mismatch: " + handshake_diff(m->handshake, abi_handshake()) +
-                      ": rebuild the plugin against this SDK with the same compiler");
   const auto kind = static_cast<std::uint32_t>(m->kind);
   if (kind < 1 || kind > 3)
     throw PluginError(file + ": unknown plugin kind " + std::to_string(kind));

@@ -38,18 +38,6 @@ const char* to_string(Pattern pattern) {
   return "?";
 }
 
-const char* to_string(PluginKind kind) {
-  switch (kind) {
-    case PluginKind::Robot:
-      return "robot";
-    case PluginKind::Vision:
-      return "vision";
-    case PluginKind::Learner:
-      return "learner";
-  }
-  return "unknown";
-}
-
 // The public methods check their input once, for every backend (Drake's NVI habit).
 MoveResult Robot::move_by(const Vec3& delta_mm) {
   if (!delta_mm.allFinite()) throw std::invalid_argument("move_by: delta is not finite");

@@ -12,6 +12,23 @@ bad_plugin(abi_version badabi bad_plugins/manifest.cpp)
 target_compile_definitions(calfree_plugin_badabi PRIVATE BAD_CASE=1 BAD_NAME="badabi")
 bad_plugin(handshake badshake bad_plugins/manifest.cpp)
 target_compile_definitions(calfree_plugin_badshake PRIVATE BAD_CASE=2 BAD_NAME="badshake")
+bad_plugin(sdk_version badsdk bad_plugins/manifest.cpp)
+target_compile_definitions(calfree_plugin_badsdk PRIVATE BAD_CASE=3 BAD_NAME="badsdk")
+bad_plugin(older older bad_plugins/manifest.cpp)
+target_compile_definitions(calfree_plugin_older PRIVATE BAD_CASE=4 BAD_NAME="older")
+# built as if elsewhere, so its symbols are missing at load time, not at link time (-z undefs
+# after calfree_add_plugin's -z defs): against libstdc++'s old std::string ABI, and with a
+# symbol nothing defines
+bad_plugin(other_stdlib oldabi bad_plugins/manifest.cpp)
+target_compile_definitions(calfree_plugin_oldabi PRIVATE BAD_CASE=0 BAD_NAME="oldabi"
+                           _GLIBCXX_USE_CXX11_ABI=0)
+target_link_options(calfree_plugin_oldabi PRIVATE "LINKER:-z,undefs")
+bad_plugin(undefined undefsym bad_plugins/manifest.cpp)
+target_compile_definitions(calfree_plugin_undefsym PRIVATE BAD_CASE=5 BAD_NAME="undefsym")
+target_link_options(calfree_plugin_undefsym PRIVATE "LINKER:-z,undefs")
+# a plugin on CALFREE_PLUGIN_PATH that claims a built-in plugin's name
+bad_plugin(builtin_name fake_mock bad_plugins/manifest.cpp)
+target_compile_definitions(calfree_plugin_fake_mock PRIVATE BAD_CASE=0 BAD_NAME="mock")
 bad_plugin(throws thrower bad_plugins/manifest.cpp)
 target_compile_definitions(calfree_plugin_thrower PRIVATE BAD_CASE=0 BAD_NAME="thrower")
 # two different files that both claim the name "twin_name"

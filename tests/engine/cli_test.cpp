@@ -63,6 +63,32 @@ TEST(Cli, BadPluginOnThePathIsSkippedUnlessTheConfigNamesIt) {
                                   ".*calfree-badabi.so: ABI version 999.*"));
 }
 
+// Of two files claiming one name the one found later is blamed: a plugin on the path named like
+// a built-in one is skipped with one warning (the built-in one stays listed); a config naming
+// that name fails, with one error line after the warning.
+TEST(Cli, APluginNamedLikeABuiltInOneIsTheOneSkipped) {
+  const std::string env = "CALFREE_PLUGIN_PATH=" BAD_PLUGIN_ROOT "/builtin_name ";
+  auto r = run(env + kBin + " plugins --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_THAT(r.err, MatchesRegex("\\[warning\\] skipped plugin file [^\n]*/builtin_name/"
+                                  "calfree-fake_mock.so: plugin name 'mock' is already taken by "
+                                  "[^\n]*/calfree-mock.so\n"));
+  bool mock = false;
+  for (const auto& p : nlohmann::json::parse(r.out))
+    if (p["name"] == "mock") {
+      mock = true;
+      EXPECT_THAT(p["file"].get<std::string>(), Not(HasSubstr("fake_mock")));
+    }
+  EXPECT_TRUE(mock);
+  const auto f = write_file(kDir / "twice_mock.yaml", "robot:\n  plugin: mock\n");
+  r = run(env + kBin + " check --config " + f);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.err, MatchesRegex("\\[warning\\] skipped plugin file [^\n]*\n"
+                                  "[^\n]*twice_mock.yaml:2:11: plugin 'mock' cannot be used: "
+                                  "[^\n]*/calfree-fake_mock.so: plugin name 'mock' is already "
+                                  "taken by [^\n]*/calfree-mock.so\n"));
+}
+
 // --config: the plugins as that config finds them, its plugin_path included
 TEST(Cli, PluginsWithAConfigListTheConfigsPluginPath) {
   const auto f = write_file(kDir / "with_path.yaml",

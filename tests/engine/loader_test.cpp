@@ -79,8 +79,16 @@ TEST(Loader, NotASharedLibrary) {
 
 TEST(Loader, NoEntryPoint) {
   EXPECT_THAT(skipped_why("no_entry", "noentry"),
-              MatchesRegex(".*/calfree-noentry.so: not a calfree plugin: no entry point "
-                           "'calfree_plugin_manifest'.*"));
+              MatchesRegex(".*/calfree-noentry.so: not a calfree plugin: no entry points "
+                           "'calfree_plugin_abi' and 'calfree_plugin_manifest'.*"));
+}
+
+// A plugin of ABI 6 or before has a manifest but no handshake symbol: refused before its
+// manifest (whose layout was another) is called
+TEST(Loader, PluginWithoutTheHandshakeIsFromAnOlderCalfree) {
+  EXPECT_THAT(skipped_why("older", "older"),
+              MatchesRegex(".*/calfree-older.so: built for an older calfree \\(ABI 6 or before, "
+                           "no 'calfree_plugin_abi'\\): rebuild the plugin against this SDK"));
 }
 
 TEST(Loader, AbiVersionMismatch) {
@@ -94,7 +102,36 @@ TEST(Loader, AbiVersionMismatch) {
 TEST(Loader, HandshakeMismatch) {
   EXPECT_THAT(skipped_why("handshake", "badshake"),
               MatchesRegex(".*/calfree-badshake.so: ABI handshake mismatch: sizeof.Robot. [0-9]+ "
-                           ".expected [0-9]+.*"));
+                           ".expected [0-9]+.: rebuild the plugin against this SDK with the same "
+                           "compiler and standard library"));
+}
+
+TEST(Loader, SdkVersionMismatch) {
+  EXPECT_THAT(skipped_why("sdk_version", "badsdk"),
+              MatchesRegex(".*/calfree-badsdk.so: built against calfree SDK 9.1.0, this calfree "
+                           "is " CALFREE_SDK_VERSION ": rebuild the plugin against this SDK"));
+}
+
+// Built with libstdc++'s old std::string ABI, the plugin needs SDK symbols that do not exist, so
+// the dynamic linker refuses it before any entry point can be looked up: the handshake, read
+// from the file, gives the cause instead of a mangled "undefined symbol". The name is the file's
+// (its manifest cannot be read).
+TEST(Loader, OtherStandardLibraryAbiIsRefusedByItsHandshake) {
+  EXPECT_THAT(
+      skipped_why("other_stdlib", "oldabi"),
+      MatchesRegex(".*/calfree-oldabi.so: ABI handshake mismatch: _GLIBCXX_USE_CXX11_ABI 0 "
+                   "\\(expected 1\\), sizeof\\(std::string\\) 8 \\(expected 32\\), .*: "
+                   "rebuild the plugin against this SDK with the same compiler and standard "
+                   "library"));
+}
+
+// A symbol nothing defines (a plugin linked without -z defs): the dynamic linker's message, with
+// the name demangled and the mangled one in brackets, and the file named once
+TEST(Loader, UndefinedSymbolIsDemangled) {
+  const std::string why = skipped_why("undefined", "undefsym");
+  EXPECT_THAT(why, MatchesRegex(".*/calfree-undefsym.so: cannot load plugin: undefined symbol: "
+                                "calfree::test::defined_nowhere\\(int\\) "
+                                "\\[_ZN7calfree4test15defined_nowhereEi\\]"));
 }
 
 // The file found later is the one blamed; naming the plugin is then an error (which of the two

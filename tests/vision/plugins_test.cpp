@@ -27,6 +27,12 @@ const PluginManifest* load(const std::string& name) {
     ADD_FAILURE() << dlerror();
     return nullptr;
   }
+  const auto* abi = static_cast<const PluginAbi*>(dlsym(handle, CALFREE_PLUGIN_ABI_NAME));
+  if (!abi) {
+    ADD_FAILURE() << path << ": no " << CALFREE_PLUGIN_ABI_NAME;
+    return nullptr;
+  }
+  EXPECT_EQ(abi_mismatch(*abi), "") << path;
   auto entry =
       reinterpret_cast<const PluginManifest* (*)()>(dlsym(handle, CALFREE_PLUGIN_ENTRY_NAME));
   if (!entry) {
@@ -46,8 +52,6 @@ TEST(Plugins, ManifestsAndSchemas) {
   for (const char* name : {"rendered", "projected", "captured"}) {
     const PluginManifest* m = load(name);
     ASSERT_TRUE(m) << name;
-    EXPECT_EQ(m->abi_version, kAbiVersion);
-    EXPECT_EQ(m->handshake, abi_handshake());
     EXPECT_EQ(m->kind, PluginKind::Vision);
     EXPECT_STREQ(m->name, name);
     ASSERT_TRUE(m->make_vision);

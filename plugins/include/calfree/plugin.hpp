@@ -1,9 +1,11 @@
-// The plugin ABI: a plugin is a shared library exporting one C entry point,
-// `calfree_plugin_manifest`, that returns a PluginManifest. The engine's loader checks the ABI
-// version and the sizeof/alignof handshake before it calls anything else, then reads the kind,
-// name, version, schema and factory.
+// The plugin ABI: a plugin is a shared library exporting two C symbols. `calfree_plugin_abi` is a
+// PluginAbi, plain data: the loader checks it (ABI version, SDK version, standard library,
+// sizeof/alignof table) before it uses any C++ symbol of the plugin, and reads it from the file
+// itself when the dynamic linker refuses the file (a plugin built against another libstdc++ ABI
+// fails there, on a symbol of that ABI). `calfree_plugin_manifest` returns the PluginManifest:
+// kind, name, version, schema and factory.
 //
-// A plugin author writes a class and registers it with one macro:
+// A plugin author writes a class and registers it with one macro, which writes both:
 //
 //   class PointRobot : public calfree::Robot {
 //    public:
@@ -21,60 +23,90 @@
 #include <calfree/learner.hpp>
 #include <calfree/params.hpp>
 #include <calfree/robot.hpp>
+#include <calfree/version.hpp>
 #include <calfree/vision.hpp>
 
+#include <cstddef>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace calfree {
 
 // Bumped whenever an SDK type changes layout or a virtual method is added or reordered.
 // 5: Environment takes a GroundTruth; 6: MarkerSighting::why (a std::string) says why a marker is
-// not seen, so messages can name the camera, the marker and the reason
-inline constexpr std::uint32_t kAbiVersion = 6;
+// not seen, so messages can name the camera, the marker and the reason; 7: the handshake is the C
+// symbol calfree_plugin_abi (PluginAbi), out of the manifest, so it is checked before any C++
+// symbol is needed
+inline constexpr std::uint32_t kAbiVersion = 7;
+// PluginAbi::magic: the symbol is calfree's handshake ("CFAB")
+inline constexpr std::uint32_t kAbiMagic = 0x42414643;
 
 enum class PluginKind : std::uint32_t { Robot = 1, Vision = 2, Learner = 3 };
 const char* to_string(PluginKind kind);
 
-// Sizes and alignments of the types that cross the plugin boundary, as the plugin was compiled.
-// The loader compares them with its own: a mismatch means the plugin was built against another
-// SDK or with another standard library, and calling into it would corrupt memory.
-struct AbiHandshake {
+// The handshake, as the plugin was compiled: fixed-width integers and characters only, no
+// pointer, so it means the same to any compiler and standard library, and it can be read from the
+// file without running anything in it. magic, abi_version and size open it in every ABI version,
+// so any calfree can tell which one a plugin has. A mismatch in the table means the plugin was
+// built against another SDK or with another standard library, and calling into it would corrupt
+// memory.
+struct PluginAbi {
+  std::uint32_t magic;        // kAbiMagic
+  std::uint32_t abi_version;  // kAbiVersion
+  std::uint32_t size;         // sizeof(PluginAbi)
+  std::uint32_t stdlib;       // 1 libstdc++, 2 libc++, 0 another
+  std::uint32_t cxx11_abi;    // _GLIBCXX_USE_CXX11_ABI (std::string and std::list of libstdc++)
+  std::uint32_t string_size, vector_size;
   std::uint32_t robot_size, robot_align;
   std::uint32_t vision_size, vision_align;
   std::uint32_t learner_size, learner_align;
   std::uint32_t params_size, params_align;
   std::uint32_t observation_size, move_result_size, episode_result_size;
-  std::uint32_t string_size, vector_size;
-  std::uint32_t cxx11_abi;  // _GLIBCXX_USE_CXX11_ABI
-  friend bool operator==(const AbiHandshake&, const AbiHandshake&) = default;
+  char sdk_version[16];  // CALFREE_SDK_VERSION; major.minor must match
+  char compiler[64];     // __VERSION__, named in a mismatch's message only
 };
 
-constexpr AbiHandshake abi_handshake() {
-  return AbiHandshake{sizeof(Robot),
-                      alignof(Robot),
-                      sizeof(Vision),
-                      alignof(Vision),
-                      sizeof(Learner),
-                      alignof(Learner),
-                      sizeof(Params),
-                      alignof(Params),
-                      sizeof(Observation),
-                      sizeof(MoveResult),
-                      sizeof(EpisodeResult),
-                      sizeof(std::string),
-                      sizeof(std::vector<int>),
-#ifdef _GLIBCXX_USE_CXX11_ABI
-                      static_cast<std::uint32_t>(_GLIBCXX_USE_CXX11_ABI)
-#else
-                      0u
+constexpr PluginAbi plugin_abi() {
+  PluginAbi a{};
+  a.magic = kAbiMagic;
+  a.abi_version = kAbiVersion;
+  a.size = sizeof(PluginAbi);
+#if defined(__GLIBCXX__)
+  a.stdlib = 1;
+#elif defined(_LIBCPP_VERSION)
+  a.stdlib = 2;
 #endif
+#ifdef _GLIBCXX_USE_CXX11_ABI
+  a.cxx11_abi = static_cast<std::uint32_t>(_GLIBCXX_USE_CXX11_ABI);
+#endif
+  a.string_size = sizeof(std::string);
+  a.vector_size = sizeof(std::vector<int>);
+  a.robot_size = sizeof(Robot);
+  a.robot_align = alignof(Robot);
+  a.vision_size = sizeof(Vision);
+  a.vision_align = alignof(Vision);
+  a.learner_size = sizeof(Learner);
+  a.learner_align = alignof(Learner);
+  a.params_size = sizeof(Params);
+  a.params_align = alignof(Params);
+  a.observation_size = sizeof(Observation);
+  a.move_result_size = sizeof(MoveResult);
+  a.episode_result_size = sizeof(EpisodeResult);
+  auto copy = [](char* to, std::size_t n, const char* from) {
+    for (std::size_t i = 0; i + 1 < n && from[i]; ++i) to[i] = from[i];
   };
+  copy(a.sdk_version, sizeof a.sdk_version, CALFREE_SDK_VERSION);
+  copy(a.compiler, sizeof a.compiler, __VERSION__);
+  return a;
 }
 
+// Why a plugin with handshake `plugin` cannot be loaded into this program, or "" when it can: one
+// phrase for a message that starts with the file, e.g. "ABI version 6, this calfree needs 7:
+// rebuild the plugin against this SDK".
+std::string abi_mismatch(const PluginAbi& plugin);
+
 struct PluginManifest {
-  std::uint32_t abi_version;  // kAbiVersion the plugin was built with
-  AbiHandshake handshake;     // abi_handshake() as the plugin was built
   PluginKind kind;
   const char* name;         // unique among plugins of all kinds: [a-z0-9_.]+
   const char* version;      // the plugin's own version, e.g. "1.0.0"
@@ -89,13 +121,16 @@ struct PluginManifest {
 }  // namespace calfree
 
 #define CALFREE_PLUGIN_ENTRY_NAME "calfree_plugin_manifest"
+#define CALFREE_PLUGIN_ABI_NAME "calfree_plugin_abi"
 
+// constinit: the handshake is data in the file, computed by the compiler, no code runs for it
 #define CALFREE_DETAIL_REGISTER(Kind, robot_f, vision_f, learner_f, Class, name, ver, desc) \
+  extern "C" __attribute__((                                                                \
+      visibility("default"))) constinit const ::calfree::PluginAbi calfree_plugin_abi =     \
+      ::calfree::plugin_abi();                                                              \
   extern "C" __attribute__((visibility("default"))) const ::calfree::PluginManifest*        \
   calfree_plugin_manifest() {                                                               \
-    static const ::calfree::PluginManifest manifest{::calfree::kAbiVersion,                 \
-                                                    ::calfree::abi_handshake(),             \
-                                                    ::calfree::PluginKind::Kind,            \
+    static const ::calfree::PluginManifest manifest{::calfree::PluginKind::Kind,            \
                                                     name,                                   \
                                                     ver,                                    \
                                                     desc,                                   \

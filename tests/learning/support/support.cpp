@@ -35,12 +35,14 @@ const PluginManifest& load_plugin(const std::string& name) {
   const std::string path = std::string(CALFREE_TEST_PLUGIN_DIR) + "/calfree-" + name + ".so";
   void* h = ::dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
   if (!h) throw std::runtime_error("dlopen " + path + ": " + ::dlerror());
+  const auto* abi = static_cast<const PluginAbi*>(::dlsym(h, CALFREE_PLUGIN_ABI_NAME));
+  if (!abi) throw std::runtime_error(path + ": no " CALFREE_PLUGIN_ABI_NAME);
+  if (const std::string why = abi_mismatch(*abi); !why.empty())
+    throw std::runtime_error(path + ": " + why);
   using Entry = const PluginManifest* (*)();
   auto entry = reinterpret_cast<Entry>(::dlsym(h, CALFREE_PLUGIN_ENTRY_NAME));
   if (!entry) throw std::runtime_error(path + ": no " CALFREE_PLUGIN_ENTRY_NAME);
   const PluginManifest* mf = entry();
-  if (mf->abi_version != kAbiVersion || !(mf->handshake == abi_handshake()))
-    throw std::runtime_error(path + ": ABI mismatch");
   if (name != mf->name) throw std::runtime_error(path + ": names itself " + mf->name);
   loaded[name] = mf;
   return *mf;

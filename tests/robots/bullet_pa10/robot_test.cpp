@@ -546,12 +546,13 @@ TEST(BulletPa10Config, BadHomeIsAConfigError) {
 TEST(BulletPa10Plugin, RegistersAndBuildsARobotWithTheBundledModel) {
   void* h = dlopen(CALFREE_BULLET_PA10_PLUGIN, RTLD_NOW | RTLD_LOCAL);
   ASSERT_NE(h, nullptr) << dlerror();
+  const auto* abi = static_cast<const calfree::PluginAbi*>(dlsym(h, CALFREE_PLUGIN_ABI_NAME));
+  ASSERT_NE(abi, nullptr);
+  EXPECT_EQ(calfree::abi_mismatch(*abi), "");
   using Entry = const PluginManifest* (*)();
   auto entry = reinterpret_cast<Entry>(dlsym(h, CALFREE_PLUGIN_ENTRY_NAME));
   ASSERT_NE(entry, nullptr);
   const PluginManifest* m = entry();
-  EXPECT_EQ(m->abi_version, kAbiVersion);
-  EXPECT_TRUE(m->handshake == abi_handshake());
   EXPECT_EQ(m->kind, PluginKind::Robot);
   EXPECT_STREQ(m->name, "bullet_pa10");
   const Schema schema = m->schema();

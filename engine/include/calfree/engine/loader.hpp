@@ -3,9 +3,10 @@
 //   2. the folders in the environment variable CALFREE_PLUGIN_PATH (colon-separated),
 //   3. the program's own plugin folder, <program>/../lib/calfree/plugins (the build folder when
 //      run from build/bin, the install folder when installed).
-// Each file is opened and its manifest checked (entry point, ABI version, sizeof/alignof
-// handshake, kind, name, factory) before anything else in it is called. Any failure is a
-// PluginError whose message is one line naming the file and the cause.
+// Each file's handshake (calfree_plugin_abi: ABI and SDK version, standard library, sizeof/alignof
+// table) is checked before any C++ symbol in it is used, read from the file itself when the
+// dynamic linker refuses it; then its manifest (kind, name, factory). Any failure is a
+// PluginError whose message is one line naming the file and the cause, C++ symbols demangled.
 #pragma once
 
 #include <calfree/plugin.hpp>
@@ -35,7 +36,7 @@ struct PluginInfo {
 class PluginRegistry {
  public:
   // A file a folder scan found but could not take: not a shared library, no entry point,
-  // another ABI, a name an earlier file has. It is skipped with one warning; only a config
+  // another ABI or SDK, a name an earlier file has. It is skipped with one warning; only a config
   // that names it (require()) fails, with `why`.
   struct Skipped {
     std::string file;
