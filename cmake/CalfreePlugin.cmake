@@ -13,8 +13,12 @@ function(calfree_add_plugin name)
   add_library(${target} MODULE ${ARG_SOURCES})
   target_link_libraries(${target} PRIVATE calfree::sdk ${ARG_LINK})
   # every symbol resolved when the plugin is linked, not at load time: a missing one is a link
-  # error naming it (sanitizer runtimes come from the program, so not under a sanitizer)
-  if(NOT CALFREE_SANITIZE AND NOT CALFREE_PLUGIN_SANITIZE)
+  # error naming it. GNU ld, gold, lld and mold on Linux take -z defs. Under a sanitizer GCC links
+  # its shared runtime (libasan, libubsan, libtsan) into the plugin, so -z defs holds; Clang
+  # leaves the runtime to the program, whose __asan_* / __tsan_* symbols the plugin gets only
+  # when it is loaded, so there it is left out.
+  if(CMAKE_SYSTEM_NAME STREQUAL "Linux" AND
+     (CMAKE_CXX_COMPILER_ID STREQUAL "GNU" OR (NOT CALFREE_SANITIZE AND NOT CALFREE_PLUGIN_SANITIZE)))
     target_link_options(${target} PRIVATE "LINKER:-z,defs")
   endif()
   if(COMMAND calfree_warnings)

@@ -77,6 +77,24 @@ math(EXPR missing_timeout "300 * ${CALFREE_TEST_TIME_SCALE}")
 gtest_discover_tests(engine_missing_test DISCOVERY_TIMEOUT 60
                      PROPERTIES TIMEOUT ${missing_timeout})
 
+# calfree_add_plugin links with -z defs: the same plugin with a symbol nothing defines, built by
+# the test, must fail to link, naming the symbol (CALFREE_TEST_ZDEFS: where it must not, the test
+# says so and is skipped)
+bad_plugin(zdefs zdefs_probe bad_plugins/manifest.cpp)
+list(REMOVE_ITEM bad_targets calfree_plugin_zdefs_probe)
+target_compile_definitions(calfree_plugin_zdefs_probe PRIVATE BAD_CASE=5 BAD_NAME="zdefs")
+set_target_properties(calfree_plugin_zdefs_probe PROPERTIES EXCLUDE_FROM_ALL ON)
+if(CALFREE_TEST_ZDEFS STREQUAL "defs")
+  add_test(NAME Loader.AddPluginLinksWithZDefs
+           COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target calfree_plugin_zdefs_probe)
+  set_tests_properties(Loader.AddPluginLinksWithZDefs PROPERTIES
+    PASS_REGULAR_EXPRESSION "undefined reference to .calfree::test::defined_nowhere\\(int\\)")
+else()
+  add_test(NAME Loader.AddPluginLinksWithZDefs
+           COMMAND ${CMAKE_COMMAND} -E echo "skipped: no -z defs with a sanitizer under Clang")
+  set_tests_properties(Loader.AddPluginLinksWithZDefs PROPERTIES SKIP_REGULAR_EXPRESSION skipped)
+endif()
+
 # docs/bad-input.md: every row names a test that one of the test programs lists
 add_executable(bad_input_doc_test bad_input_doc_test.cpp)
 target_include_directories(bad_input_doc_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)

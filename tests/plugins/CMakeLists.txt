@@ -5,5 +5,6 @@ calfree_warnings(sdk_test)
 gtest_discover_tests(sdk_test DISCOVERY_TIMEOUT 60)
 
 add_test(NAME Sdk.ExamplePluginBuildsAgainstInstalledSdk
-         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/example_install_test.sh ${PROJECT_BINARY_DIR})
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/example_install_test.sh ${PROJECT_BINARY_DIR}
+                 ${CALFREE_TEST_ZDEFS})
 set_tests_properties(Sdk.ExamplePluginBuildsAgainstInstalledSdk PROPERTIES TIMEOUT 300)

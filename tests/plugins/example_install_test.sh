@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Installs calfree into a temporary prefix, builds plugins/example against the installed SDK
-# only, and loads and runs it through a config with the installed program.
+# only, and loads and runs it through a config with the installed program. $2: "defs" when
+# calfree_add_plugin links with -z defs in this build (cmake/CalfreePlugin.cmake says when not).
 set -euo pipefail
 build_dir=$1
+zdefs=${2:-defs}
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 prefix=$work/prefix
@@ -25,6 +27,12 @@ out=$("$prefix/bin/calfree" move --json -c "$work/example/example.yaml" --by 10,
 echo "$out"
 echo "$out" | grep -q '"status": "reached"'
 echo "$out" | tr -d ' \n' | grep -q '"tip_mm":\[460.0,-20.0,630.0\]'
+# the installed headers carry the handshake: the example's is the installed program's
+grep -q "calfree_plugin_abi" <<< "$(nm -D --defined-only "$work/example/build/calfree-example_point.so")"
+if [ "$zdefs" != defs ]; then
+  echo "example plugin built against the installed SDK, loaded and moved (no -z defs here)"
+  exit 0
+fi
 # calfree_add_plugin links with -z defs: a symbol the plugin uses but nobody defines is a link
 # error that names it, not a load-time "undefined symbol" in every command
 cp -r "$prefix/share/calfree/example" "$work/missing"
