@@ -12,6 +12,23 @@ bad_plugin(abi_version badabi bad_plugins/manifest.cpp)
 target_compile_definitions(calfree_plugin_badabi PRIVATE BAD_CASE=1 BAD_NAME="badabi")
 bad_plugin(handshake badshake bad_plugins/manifest.cpp)
 target_compile_definitions(calfree_plugin_badshake PRIVATE BAD_CASE=2 BAD_NAME="badshake")
+bad_plugin(sdk_version badsdk bad_plugins/manifest.cpp)
+target_compile_definitions(calfree_plugin_badsdk PRIVATE BAD_CASE=3 BAD_NAME="badsdk")
+bad_plugin(older older bad_plugins/manifest.cpp)
+target_compile_definitions(calfree_plugin_older PRIVATE BAD_CASE=4 BAD_NAME="older")
+# built as if elsewhere, so its symbols are missing at load time, not at link time (-z undefs
+# after calfree_add_plugin's -z defs): against libstdc++'s old std::string ABI, and with a
+# symbol nothing defines
+bad_plugin(other_stdlib oldabi bad_plugins/manifest.cpp)
+target_compile_definitions(calfree_plugin_oldabi PRIVATE BAD_CASE=0 BAD_NAME="oldabi"
+                           _GLIBCXX_USE_CXX11_ABI=0)
+target_link_options(calfree_plugin_oldabi PRIVATE "LINKER:-z,undefs")
+bad_plugin(undefined undefsym bad_plugins/manifest.cpp)
+target_compile_definitions(calfree_plugin_undefsym PRIVATE BAD_CASE=5 BAD_NAME="undefsym")
+target_link_options(calfree_plugin_undefsym PRIVATE "LINKER:-z,undefs")
+# a plugin on CALFREE_PLUGIN_PATH that claims a built-in plugin's name
+bad_plugin(builtin_name fake_mock bad_plugins/manifest.cpp)
+target_compile_definitions(calfree_plugin_fake_mock PRIVATE BAD_CASE=0 BAD_NAME="mock")
 bad_plugin(throws thrower bad_plugins/manifest.cpp)
 target_compile_definitions(calfree_plugin_thrower PRIVATE BAD_CASE=0 BAD_NAME="thrower")
 # two different files that both claim the name "twin_name"
@@ -61,6 +78,24 @@ calfree_warnings(engine_missing_test)
 math(EXPR missing_timeout "300 * ${CALFREE_TEST_TIME_SCALE}")
 gtest_discover_tests(engine_missing_test DISCOVERY_TIMEOUT 60
                      PROPERTIES TIMEOUT ${missing_timeout})
+
+# calfree_add_plugin links with -z defs: the same plugin with a symbol nothing defines, built by
+# the test, must fail to link, naming the symbol (CALFREE_TEST_ZDEFS: where it must not, the test
+# says so and is skipped)
+bad_plugin(zdefs zdefs_probe bad_plugins/manifest.cpp)
+list(REMOVE_ITEM bad_targets calfree_plugin_zdefs_probe)
+target_compile_definitions(calfree_plugin_zdefs_probe PRIVATE BAD_CASE=5 BAD_NAME="zdefs")
+set_target_properties(calfree_plugin_zdefs_probe PROPERTIES EXCLUDE_FROM_ALL ON)
+if(CALFREE_TEST_ZDEFS STREQUAL "defs")
+  add_test(NAME Loader.AddPluginLinksWithZDefs
+           COMMAND ${CMAKE_COMMAND} --build ${PROJECT_BINARY_DIR} --target calfree_plugin_zdefs_probe)
+  set_tests_properties(Loader.AddPluginLinksWithZDefs PROPERTIES
+    PASS_REGULAR_EXPRESSION "undefined reference to .calfree::test::defined_nowhere\\(int\\)")
+else()
+  add_test(NAME Loader.AddPluginLinksWithZDefs
+           COMMAND ${CMAKE_COMMAND} -E echo "skipped: no -z defs with a sanitizer under Clang")
+  set_tests_properties(Loader.AddPluginLinksWithZDefs PROPERTIES SKIP_REGULAR_EXPRESSION skipped)
+endif()
 
 # docs/bad-input.md: every row names a test that one of the test programs lists
 add_executable(bad_input_doc_test bad_input_doc_test.cpp)
