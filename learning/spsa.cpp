@@ -25,11 +25,6 @@ std::string missing_markers(const View& view) {
   return out;
 }
 
-double stop_threshold(const View& view, double stop_J_px, double stop_ball) {
-  const double r = view.complete ? view.obs.target_radius_sum_px() : 0.0;
-  return stop_ball > 0 && r > 0 ? stop_ball * r : stop_J_px;
-}
-
 SpsaResult run_spsa(Environment& env, Rng& rng, const SpsaOptions& o) {
   SpsaResult r;
   const View& start = env.last();

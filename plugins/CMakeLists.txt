@@ -6,11 +6,10 @@ add_library(calfree_sdk SHARED
   sdk/camera.cpp
   sdk/vision.cpp
   sdk/environment.cpp
-  ${PROJECT_SOURCE_DIR}/learning/database.cpp)
+  sdk/database.cpp)
 add_library(calfree::sdk ALIAS calfree_sdk)
 target_include_directories(calfree_sdk PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
-  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/learning/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(calfree_sdk PUBLIC Eigen3::Eigen)
 target_compile_features(calfree_sdk PUBLIC cxx_std_20)
@@ -20,6 +19,4 @@ calfree_warnings(calfree_sdk)
 install(TARGETS calfree_sdk EXPORT calfreeTargets
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/calfree DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(FILES ${PROJECT_SOURCE_DIR}/learning/include/calfree/database.hpp
-        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/calfree)
 install(DIRECTORY example DESTINATION ${CMAKE_INSTALL_DATADIR}/calfree)

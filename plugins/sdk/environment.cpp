@@ -9,6 +9,11 @@ Environment::Environment(Robot& robot, Vision& vision, const CameraRig& rig, Epi
                          GroundTruth* truth)
     : robot_(robot), vision_(vision), rig_(rig), grid_(rig), limits_(limits), truth_(truth) {}
 
+double stop_threshold(const View& view, double stop_J_px, double stop_ball) {
+  const double r = view.complete ? view.obs.target_radius_sum_px() : 0.0;
+  return stop_ball > 0 && r > 0 ? stop_ball * r : stop_J_px;
+}
+
 const View& Environment::observe(const std::string& action) {
   if (observations_ >= limits_.max_observations)
     throw EpisodeStopped("observation budget of " + std::to_string(limits_.max_observations) +

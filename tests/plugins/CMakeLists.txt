@@ -1,9 +1,11 @@
-# The SDK: parameters, and the out-of-tree example plugin built against an installed calfree.
+# The SDK: parameters, and (against an installed calfree) its headers alone and the out-of-tree
+# example plugin.
 add_executable(sdk_test params_test.cpp)
 target_link_libraries(sdk_test PRIVATE calfree::sdk GTest::gtest_main)
 calfree_warnings(sdk_test)
 gtest_discover_tests(sdk_test DISCOVERY_TIMEOUT 60)
 
 add_test(NAME Sdk.ExamplePluginBuildsAgainstInstalledSdk
-         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/example_install_test.sh ${PROJECT_BINARY_DIR})
-set_tests_properties(Sdk.ExamplePluginBuildsAgainstInstalledSdk PROPERTIES TIMEOUT 300)
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/example_install_test.sh ${PROJECT_BINARY_DIR}
+                 ${PROJECT_SOURCE_DIR})
+set_tests_properties(Sdk.ExamplePluginBuildsAgainstInstalledSdk PROPERTIES TIMEOUT 600)

@@ -1,19 +1,36 @@
 #!/usr/bin/env bash
-# Installs calfree into a temporary prefix, builds plugins/example against the installed SDK
-# only, and loads and runs it through a config with the installed program.
+# Installs calfree into a temporary prefix and, against the installed SDK only:
+#  - the headers: the installed ones are exactly the SDK's (plugins/include), and each compiles
+#    alone with only them and Eigen on the include path (sdk_headers/);
+#  - plugins/example: builds, loads and moves; with a symbol defined nowhere it fails to link.
 set -euo pipefail
 build_dir=$1
+source_dir=$2
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
+# runs a command quietly; prints its output when it fails
+quiet() { "$@" > "$work/quiet.log" 2>&1 || { cat "$work/quiet.log" >&2; return 1; }; }
 prefix=$work/prefix
-cmake --install "$build_dir" --prefix "$prefix" >/dev/null
+quiet cmake --install "$build_dir" --prefix "$prefix"
 test -x "$prefix/bin/calfree"
 test -f "$prefix/lib/cmake/calfree/calfreeConfig.cmake"
 test -f "$prefix/lib/cmake/calfree/calfreeConfigVersion.cmake"
-test -f "$prefix/include/calfree/robot.hpp"
+
+# the SDK stands on its own (a calfree/ folder on the compiler's own path would hide a gap)
+for dir in /usr/include /usr/local/include; do
+  if [ -e "$dir/calfree" ]; then
+    echo "$dir/calfree exists: the SDK headers cannot be tested alone" >&2
+    exit 1
+  fi
+done
+diff -r "$source_dir/plugins/include/calfree" "$prefix/include/calfree"
+quiet cmake -S "$source_dir/tests/plugins/sdk_headers" -B "$work/headers" \
+  -DCALFREE_INCLUDE="$prefix/include"
+quiet cmake --build "$work/headers" -j2
+
 cp -r "$prefix/share/calfree/example" "$work/example"
-cmake -S "$work/example" -B "$work/example/build" -DCMAKE_PREFIX_PATH="$prefix" >/dev/null
-cmake --build "$work/example/build" >/dev/null
+quiet cmake -S "$work/example" -B "$work/example/build" -DCMAKE_PREFIX_PATH="$prefix"
+quiet cmake --build "$work/example/build"
 test -f "$work/example/build/calfree-example_point.so"
 export CALFREE_PLUGIN_PATH=$work/example/build
 # read it whole first: grep -q stops reading at its match, and under pipefail the writer's
@@ -23,8 +40,9 @@ grep -q '"name": "example_point"' <<< "$plugins"
 grep -q '"name": "mock"' <<< "$plugins"   # the installed plugins too
 out=$("$prefix/bin/calfree" move --json -c "$work/example/example.yaml" --by 10,-20,30)
 echo "$out"
-echo "$out" | grep -q '"status": "reached"'
-echo "$out" | tr -d ' \n' | grep -q '"tip_mm":\[460.0,-20.0,630.0\]'
+grep -q '"status": "reached"' <<< "$out"
+tr -d ' \n' <<< "$out" | grep -q '"tip_mm":\[460.0,-20.0,630.0\]'
+
 # calfree_add_plugin links with -z defs: a symbol the plugin uses but nobody defines is a link
 # error that names it, not a load-time "undefined symbol" in every command
 cp -r "$prefix/share/calfree/example" "$work/missing"
@@ -32,11 +50,12 @@ cat >> "$work/missing/point_robot.cpp" <<'CPP'
 void calfree_example_defined_nowhere();
 void calfree_example_calls_it() { calfree_example_defined_nowhere(); }
 CPP
-cmake -S "$work/missing" -B "$work/missing/build" -DCMAKE_PREFIX_PATH="$prefix" >/dev/null
+quiet cmake -S "$work/missing" -B "$work/missing/build" -DCMAKE_PREFIX_PATH="$prefix"
 if cmake --build "$work/missing/build" > "$work/missing.log" 2>&1; then
   echo "a plugin with an undefined symbol linked" >&2
   exit 1
 fi
 grep -q "undefined reference to .calfree_example_defined_nowhere" "$work/missing.log" ||
   { cat "$work/missing.log" >&2; exit 1; }
-echo "example plugin built against the installed SDK, loaded and moved; a missing symbol fails its link"
+echo "SDK headers stand alone; example plugin built against the installed SDK, loaded and" \
+  "moved; a missing symbol fails its link"

@@ -39,6 +39,12 @@ struct View {
   double J = 0;           // d1 + d2, px; valid only when complete
 };
 
+// The end condition for `view` the built-in learners use: J must fall below stop_ball times the
+// target ball's image radius in A plus in B (MarkerSighting::radius_px; image data only, no
+// calibration), so the threshold follows the ball's depth; with stop_ball = 0, or where the
+// vision backend reports no radius, below the fixed stop_J_px.
+double stop_threshold(const View& view, double stop_J_px, double stop_ball);
+
 struct TraceStep {
   int index = 0;
   double time_s = 0;

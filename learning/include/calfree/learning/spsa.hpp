@@ -7,8 +7,8 @@
 //   move by q_t = -alpha (J(w_t + c s_t) - J(w_t)) / c * s_t - c s_t       (eq. 4)
 //   (the last term undoes the perturbation, so the tip lands on w_{t+1} = w_t + dw_t, eq. 2-3),
 //   observe J(w_{t+1}).
-// It stops when J < the end condition (converged; stop_threshold()) or after max_iterations
-// iterations.
+// It stops when J < the end condition (converged; stop_threshold(), environment.hpp) or after
+// max_iterations iterations.
 //
 // Units: the tip moves in mm and J is in px, so c is in mm and alpha in mm^2/px: the gradient
 // estimate (J+ - J)/c is px/mm and alpha times it is a step in mm. The paper gives c = 30,
@@ -94,12 +94,6 @@ struct SpsaResult {
 // env: budget spent, robot fault). A target lost with on_lost = stop, or more than max_lost
 // times, ends the run unconverged with a message.
 SpsaResult run_spsa(Environment& env, Rng& rng, const SpsaOptions& options);
-
-// The end condition for `view`: J must fall below stop_ball times the target ball's image radius
-// in A plus in B (MarkerSighting::radius_px; image data only, no calibration), so the threshold
-// follows the ball's depth; with stop_ball = 0, or where the vision backend reports no radius,
-// below the fixed stop_J_px.
-double stop_threshold(const View& view, double stop_J_px, double stop_ball);
 
 // What `view` does not see and why, for messages: unseen_markers() joined by "; ", e.g. "target
 // in camera A hidden behind the tool (22 % of it in view)"; empty if complete.
