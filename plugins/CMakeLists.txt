@@ -19,4 +19,7 @@ calfree_warnings(calfree_sdk)
 install(TARGETS calfree_sdk EXPORT calfreeTargets
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/calfree DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(DIRECTORY example DESTINATION ${CMAKE_INSTALL_DATADIR}/calfree)
+# what an author starts from: the guide and the two examples (without and with a scene)
+install(DIRECTORY example example_scene DESTINATION ${CMAKE_INSTALL_DATADIR}/calfree)
+install(FILES ${PROJECT_SOURCE_DIR}/docs/plugin-guide.md
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/calfree)

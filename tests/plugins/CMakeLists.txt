@@ -1,5 +1,5 @@
-# The SDK: parameters, and (against an installed calfree) its headers alone and the out-of-tree
-# example plugin.
+# The SDK: parameters, and (against an installed calfree) its headers alone and the two
+# out-of-tree examples.
 add_executable(sdk_test params_test.cpp)
 target_link_libraries(sdk_test PRIVATE calfree::sdk GTest::gtest_main)
 calfree_warnings(sdk_test)

@@ -2,7 +2,9 @@
 # Installs calfree into a temporary prefix and, against the installed SDK only:
 #  - the headers: the installed ones are exactly the SDK's (plugins/include), and each compiles
 #    alone with only them and Eigen on the include path (sdk_headers/);
-#  - plugins/example: builds, loads and moves; with a symbol defined nowhere it fails to link.
+#  - plugins/example: builds, loads and moves; with a symbol defined nowhere it fails to link;
+#  - plugins/example_scene: builds, loads and pretrains on its scene through projected cameras,
+#    and a few episodes through rendered ones.
 set -euo pipefail
 build_dir=$1
 source_dir=$2
@@ -15,6 +17,7 @@ quiet cmake --install "$build_dir" --prefix "$prefix"
 test -x "$prefix/bin/calfree"
 test -f "$prefix/lib/cmake/calfree/calfreeConfig.cmake"
 test -f "$prefix/lib/cmake/calfree/calfreeConfigVersion.cmake"
+test -f "$prefix/share/calfree/plugin-guide.md"
 
 # the SDK stands on its own (a calfree/ folder on the compiler's own path would hide a gap)
 for dir in /usr/include /usr/local/include; do
@@ -28,20 +31,46 @@ quiet cmake -S "$source_dir/tests/plugins/sdk_headers" -B "$work/headers" \
   -DCALFREE_INCLUDE="$prefix/include"
 quiet cmake --build "$work/headers" -j2
 
-cp -r "$prefix/share/calfree/example" "$work/example"
-quiet cmake -S "$work/example" -B "$work/example/build" -DCMAKE_PREFIX_PATH="$prefix"
-quiet cmake --build "$work/example/build"
+# builds the example `name` copied from the prefix into $work/$2 (default: the name)
+build_example() {
+  cp -r "$prefix/share/calfree/$1" "$work/${2:-$1}"
+  quiet cmake -S "$work/${2:-$1}" -B "$work/${2:-$1}/build" -DCMAKE_PREFIX_PATH="$prefix"
+  quiet cmake --build "$work/${2:-$1}/build"
+}
+build_example example
+build_example example_scene
 test -f "$work/example/build/calfree-example_point.so"
-export CALFREE_PLUGIN_PATH=$work/example/build
+test -f "$work/example_scene/build/calfree-example_scene.so"
+export CALFREE_PLUGIN_PATH=$work/example/build:$work/example_scene/build
 # read it whole first: grep -q stops reading at its match, and under pipefail the writer's
 # SIGPIPE would fail the test whenever the list is longer than a pipe's buffer
 plugins=$("$prefix/bin/calfree" plugins --json)
 grep -q '"name": "example_point"' <<< "$plugins"
+grep -q '"name": "example_scene"' <<< "$plugins"
 grep -q '"name": "mock"' <<< "$plugins"   # the installed plugins too
+
 out=$("$prefix/bin/calfree" move --json -c "$work/example/example.yaml" --by 10,-20,30)
 echo "$out"
 grep -q '"status": "reached"' <<< "$out"
 tr -d ' \n' <<< "$out" | grep -q '"tip_mm":\[460.0,-20.0,630.0\]'
+
+# the scene example's own config: its rig sees the tip and the targets box, pretraining learns
+# (field NAME JSON: the integer value of a top-level key of a `--json` print)
+field() { sed -n "s/^  \"$1\": \([0-9]*\),\{0,1\}$/\1/p" <<< "$2"; }
+cd "$work"
+scene=$work/example_scene/example_scene.yaml
+out=$("$prefix/bin/calfree" pretrain -c "$scene" -n 20 --db "$work/scene.db" --no-report --json)
+echo "$out"
+[ "$(field episodes "$out")" = 20 ]
+[ "$(field failed "$out")" = 0 ]
+[ "$(field converged "$out")" -ge 15 ]
+[ "$(field cells "$out")" -gt 0 ]
+out=$("$prefix/bin/calfree" pretrain -c "$scene" -n 4 --db "$work/rendered.db" --no-report --json \
+  --set vision.plugin=rendered)
+echo "$out"
+[ "$(field episodes "$out")" = 4 ]
+[ "$(field failed "$out")" = 0 ]
+[ "$(field converged "$out")" -ge 3 ]
 
 # calfree_add_plugin links with -z defs: a symbol the plugin uses but nobody defines is a link
 # error that names it, not a load-time "undefined symbol" in every command
@@ -57,5 +86,5 @@ if cmake --build "$work/missing/build" > "$work/missing.log" 2>&1; then
 fi
 grep -q "undefined reference to .calfree_example_defined_nowhere" "$work/missing.log" ||
   { cat "$work/missing.log" >&2; exit 1; }
-echo "SDK headers stand alone; example plugin built against the installed SDK, loaded and" \
-  "moved; a missing symbol fails its link"
+echo "SDK headers stand alone; both examples built against the installed SDK: example_point" \
+  "moved, example_scene pretrained (projected and rendered); a missing symbol fails its link"

@@ -1,0 +1,145 @@
+// example_scene: the template for a simulated robot that calfree's simulated cameras can see.
+// A 3-axis gantry: its tip (a point) moves straight to each command inside a box, and it offers
+// a SimScene (calfree/scene.hpp), so the `projected` and `rendered` vision backends work on it
+// and pretraining can place the target ball. Copy this folder, rename the class and the plugin
+// name, and replace the motion with your simulator's.
+//
+// The scene contract it keeps (calfree/scene.hpp, docs/plugin-guide.md "Simulated scene"):
+// a white sphere of role "tip_marker" at the tip, a red sphere of role "target" where the ball
+// was put, and a camera mount frame whose origin is the tip and whose axes are the base frame's
+// (a gantry never turns its tool), so the config's `cameras` see the tip and, from home, the
+// `targets` box.
+//
+// Config keys (`robot: {plugin: example_scene, ...}`):
+//   home_mm            [x, y, z] mm, default [450, 0, 600]: tip position at home
+//   travel.min_mm      [x, y, z] mm, default [200, -500, 200]: lower end of each axis' travel
+//   travel.max_mm      [x, y, z] mm, default [1000, 500, 1000]: upper end of each axis' travel
+//   speed_mm_s         mm/s, default 500: tip speed toward a streamed goal (calfree track)
+//   marker_radius_mm   mm, default 10: radius of the white tip marker
+//   target_radius_mm   mm, default 20: radius of the red target ball
+#include <calfree/plugin.hpp>
+#include <calfree/scene.hpp>
+
+#include <string>
+#include <vector>
+
+namespace example {
+
+class SceneRobot final : public calfree::Robot, public calfree::SimScene {
+ public:
+  static calfree::Schema schema() {
+    namespace param = calfree::param;
+    return {
+        param::vec3("home_mm", {450, 0, 600}, "mm", "tip position at home"),
+        param::vec3("travel.min_mm", {200, -500, 200}, "mm", "lower end of each axis' travel"),
+        param::vec3("travel.max_mm", {1000, 500, 1000}, "mm", "upper end of each axis' travel"),
+        param::number("speed_mm_s", 500, "mm/s", "tip speed toward a streamed goal", 1, 1e5),
+        param::number("marker_radius_mm", 10, "mm", "radius of the white tip marker", 1, 100),
+        param::number("target_radius_mm", 20, "mm", "radius of the red target ball", 1, 200),
+    };
+  }
+
+  explicit SceneRobot(const calfree::Params& p)
+      : home_(p.vec3("home_mm")),
+        min_(p.vec3("travel.min_mm")),
+        max_(p.vec3("travel.max_mm")),
+        speed_(p.number("speed_mm_s")),
+        marker_radius_(p.number("marker_radius_mm")),
+        target_radius_(p.number("target_radius_mm")),
+        tip_(home_),
+        goal_(home_),
+        // somewhere in front of the tip until the engine places it
+        target_(home_ + calfree::Vec3(300, 0, 0)) {
+    // well-typed but unusable values: one line naming the file, the line and the key
+    if ((min_.array() >= max_.array()).any())
+      p.fail("travel.max_mm", "must be above travel.min_mm on every axis");
+    if (clamp(home_) != home_) p.fail("home_mm", "lies outside the axes' travel");
+  }
+
+  // Robot
+  calfree::RobotState state() override {
+    calfree::RobotState s;
+    s.tip_mm = tip_;
+    s.joints = {tip_.x(), tip_.y(), tip_.z()};  // the gantry's three axes, mm
+    s.moving = tip_ != goal_;
+    s.time_s = time_;
+    return s;
+  }
+
+  void advance(double dt_s) override {
+    if (!(dt_s > 0)) return;
+    time_ += dt_s;
+    const calfree::Vec3 d = goal_ - tip_;
+    const double step = speed_ * dt_s;
+    tip_ = d.norm() <= step ? goal_ : calfree::Vec3(tip_ + d.normalized() * step);
+  }
+
+  calfree::MoveResult home() override {
+    tip_ = goal_ = home_;  // the same state every time: episodes do not depend on their order
+    return {calfree::MoveStatus::Reached, tip_, home_, 0, ""};
+  }
+
+  void stop() override { goal_ = tip_; }
+
+  calfree::SimScene* scene() override { return this; }
+
+  // SimScene: what the simulated cameras draw (rendered) or project (projected)
+  std::vector<calfree::VisualShape> shapes() const override {
+    using calfree::VisualShape;
+    auto shape = [](VisualShape::Kind kind, const calfree::Vec3& size, const calfree::Pose& pose,
+                    const Eigen::Vector3f& rgb, std::string role) {
+      VisualShape s;
+      s.kind = kind;
+      s.size = size;
+      s.pose = pose;
+      s.rgb = rgb;
+      s.role = std::move(role);
+      return s;
+    };
+    const auto at = [](const calfree::Vec3& p) { return calfree::Pose(Eigen::Translation3d(p)); };
+    // the tool: a grey rod from the carriage 100 mm behind the tip (cylinders lie along their
+    // local z, turned here onto x); neither white nor red, so the detector never takes it for a
+    // marker
+    const calfree::Pose rod = at(tip_ - calfree::Vec3(50 + marker_radius_ / 2, 0, 0)) *
+                              Eigen::AngleAxisd(EIGEN_PI / 2, calfree::Vec3::UnitY());
+    return {
+        shape(VisualShape::Kind::Cylinder, {4, 4, 100 - marker_radius_}, rod, {0.3f, 0.3f, 0.3f},
+              "tool"),
+        shape(VisualShape::Kind::Sphere, calfree::Vec3::Constant(marker_radius_), at(tip_),
+              {1, 1, 1}, "tip_marker"),
+        shape(VisualShape::Kind::Sphere, calfree::Vec3::Constant(target_radius_), at(target_),
+              {0.9f, 0.05f, 0.05f}, "target"),
+    };
+  }
+  calfree::Pose mount_pose() const override { return calfree::Pose(Eigen::Translation3d(tip_)); }
+  calfree::Vec3 tip_marker() const override { return tip_; }
+  calfree::Vec3 target() const override { return target_; }
+  double target_radius_mm() const override { return target_radius_; }
+  void set_target(const calfree::Vec3& position_mm) override { target_ = position_mm; }
+
+ protected:
+  // each axis drives to its end of travel at most: a move past it is cut there (clamped)
+  calfree::MoveResult do_move_by(const calfree::Vec3& delta_mm) override {
+    const calfree::Vec3 wanted = tip_ + delta_mm;
+    tip_ = goal_ = clamp(wanted);
+    const bool cut = tip_ != wanted;
+    return {cut ? calfree::MoveStatus::Clamped : calfree::MoveStatus::Reached, tip_, tip_, 0,
+            cut ? "an axis reached the end of its travel" : ""};
+  }
+
+  void do_set_goal(const calfree::Vec3& tip_mm) override { goal_ = clamp(tip_mm); }
+
+ private:
+  calfree::Vec3 clamp(const calfree::Vec3& p) const { return p.cwiseMax(min_).cwiseMin(max_); }
+
+  calfree::Vec3 home_, min_, max_;
+  double speed_, marker_radius_, target_radius_;
+  calfree::Vec3 tip_, goal_, target_;
+  double time_ = 0;
+};
+
+}  // namespace example
+
+CALFREE_REGISTER_ROBOT(example::SceneRobot, "example_scene", "1.0.0",
+                       "example out-of-tree simulated robot: a gantry tip with a scene for the "
+                       "simulated cameras")
