@@ -2,7 +2,10 @@
 //
 // Image coordinates: pixel (u, v) with u to the right and v downwards from the top-left corner
 // of the image (OpenCV's convention). Grid keys and J are measured relative to the tip's image
-// position, with x to the right and y upwards (DESIGN.md section 6).
+// position, with x to the right and y upwards.
+//
+// Values and pure functions: nothing blocks or does I/O, const members are safe from any
+// thread. Lengths mm, angles deg where named _deg, image positions px.
 #pragma once
 
 #include <calfree/types.hpp>

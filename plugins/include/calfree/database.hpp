@@ -1,7 +1,13 @@
 // The database of the paper (Table I): for each key (the target's grid cell in camera A and in
 // camera B) the 3-D move of the tip, in mm in the robot base frame, that brings the tip onto the
 // target. Held in memory for constant-time lookups; stored on disk by DatabaseFile
-// (database_file.hpp).
+// (database_file.hpp, outside the SDK: the engine loads and stores it).
+//
+// Units: moves mm in the robot base frame, image offsets and J px, keys and distances in cells.
+// Threading: the const members may run in many threads at once (pretraining's workers all read
+// one batch's table); add(), merge(), put() and set_answer_options() need it to themselves.
+// Nothing blocks; nothing is written to disk here. Learners get it const: they read, the engine
+// merges what they return (learner.hpp).
 #pragma once
 
 #include <calfree/camera.hpp>

@@ -4,6 +4,9 @@
 // A target out of view does not stop it: observe() returns a View with complete = false, and
 // the learner decides (move back, give up).
 // Every learner therefore works on every backend, simulated or real.
+//
+// The engine makes one Environment per episode, for the thread that runs it; observe() and
+// move_by() block for the vision and the robot. Units: mm in the robot base frame, px, s.
 #pragma once
 
 #include <calfree/camera.hpp>

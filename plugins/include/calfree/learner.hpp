@@ -6,6 +6,12 @@
 // episode order, so pretraining is reproducible for any thread count).
 //
 // Thread rules: one Learner per worker; run() may be called many times, one episode at a time.
+// Factories may run in several worker threads at once; learners on different workers read the
+// same Database at once (const: it is not written during a batch).
+//
+// What the engine calls when: the factory once per session; run() once per episode, from that
+// worker's thread, after the engine has homed the robot and placed the target. run() blocks
+// for the whole episode (it moves the robot). Units: moves mm in the robot base frame, J px.
 #pragma once
 
 #include <calfree/database.hpp>

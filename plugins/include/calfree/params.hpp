@@ -7,6 +7,9 @@
 // same schemas generate docs/config.md, so the reference cannot drift from the code.
 //
 // Keys are dotted paths inside the section: "settle.tip_mm" is `settle: {tip_mm: ...}` in YAML.
+//
+// A plugin reads its Params in its constructor (the factory); they are read-only values there,
+// safe from any thread. Errors: ConfigError only (Params::fail for a value a plugin cannot use).
 #pragma once
 
 #include <calfree/types.hpp>

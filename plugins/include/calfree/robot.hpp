@@ -9,6 +9,14 @@
 // home() and advance(). advance(dt) is "let dt seconds of robot time pass": the simulation
 // steps its world, hardware sleeps. The tracking loop calls it once per control period, so the
 // same loop runs on both.
+//
+// What the engine calls when: the factory once per session (pretraining: once per worker
+// thread, so factories may run in several threads at once); each episode home(), then move_by()
+// and state() as the learner asks, then stop(); `calfree track` set_goal() and advance() once
+// per control period. Units: tip mm in the base frame (z up), joints rad (prismatic axes mm),
+// time s. Errors: a move the arm cannot make is a MoveStatus, never an exception; a failed
+// device (lost line, dead controller) throws BackendError, which ends the job; state() and
+// stop() do not throw.
 #pragma once
 
 #include <calfree/types.hpp>
@@ -41,7 +49,7 @@ struct MoveResult {
 
 struct RobotState {
   Vec3 tip_mm = Vec3::Zero();  // tip position, base frame
-  std::vector<double> joints;  // joint positions, rad
+  std::vector<double> joints;  // joint positions, rad (prismatic axes: mm)
   bool moving = false;         // still travelling toward a streamed goal
   double time_s = 0;           // robot time: simulated seconds, or seconds since start
   std::string fault;           // empty unless the robot is faulted (then it refuses to move)

@@ -1,6 +1,28 @@
 // SimScene: the optional capability of simulated robots that vision backends render or project,
-// and that pretraining and tracking use to place and move the target ball.
+// and that pretraining and tracking use to place and move the target ball. A robot offers it by
+// returning itself (or a member) from Robot::scene(); hardware returns nullptr.
 // All positions in mm, in the robot base frame (which is the world frame of the simulation).
+//
+// The contract a scene keeps for the simulated cameras (`projected`, `rendered`; guide section
+// "Simulated scene"; share/calfree/example_scene keeps it in one file):
+// - Markers: one Sphere of role "tip_marker" centred on tip_marker() and one Sphere of role
+//   "target" centred on target() with radius target_radius_mm() (the first shape of a role
+//   counts). `projected` takes the centres from those methods and the tip marker's radius from
+//   its shape; `rendered` draws every shape and finds the markers by colour (detector defaults:
+//   the tip marker white, the target red), so no other shape may be white or red. The other
+//   roles ("link", "tool", "table", "floor", any name) only hide markers, and name what hides
+//   them in messages ("hidden behind the tool").
+// - The mount frame: mount_pose() is the frame the cameras ride on (the config's `cameras`
+//   positions are in it). Its origin is the tip marker's centre and, at home, its axes are the
+//   base frame's; it moves rigidly with the tool. The engine refuses a rig whose cameras do not
+//   both see the tip (the hand-eye condition).
+// - The target box: from home, both cameras must see points of the config's `targets` box;
+//   pretraining draws each episode's target from the part in view (`calfree check --session`
+//   says how much that is) and fails when there is none.
+// - Calls: from the thread that runs the robot, between its moves, never concurrently with it.
+//   shapes() is asked at every observation, so keep it cheap; none of the methods blocks or
+//   throws. set_target() is kinematic: the engine places the ball after home() for each episode
+//   and moves it every control cycle of `calfree track`.
 #pragma once
 
 #include <calfree/types.hpp>

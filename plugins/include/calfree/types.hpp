@@ -1,6 +1,6 @@
 // Basic value types shared by every part of calfree.
 //
-// Units (DESIGN.md section 6): robot space in millimetres in the robot's base frame (z up);
+// Units: robot space in millimetres in the robot's base frame (z up);
 // image space in pixels; angles in radians in code.
 #pragma once
 

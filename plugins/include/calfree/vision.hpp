@@ -5,6 +5,14 @@
 //
 // Thread rules: one Vision is used by one thread at a time; separate Vision objects may run in
 // separate threads at once (each rendered backend owns its GL context).
+//
+// What the engine calls when: the factory once per session, after the robot's (pretraining:
+// once per worker thread); observe() at every Environment::observe() of an episode and once per
+// control cycle of `calfree track`; it blocks until both cameras' frames are in. Units: pixels
+// (u right, v down), times on the robot's clock (s). Errors: a marker not found is not visible,
+// with a reason (MarkerSighting::why), never an exception; BackendError only for a source that
+// fails beyond its retries; the factory throws ConfigError for a rig it cannot serve (`rendered`
+// and `projected` on a robot without a scene).
 #pragma once
 
 #include <calfree/camera.hpp>
