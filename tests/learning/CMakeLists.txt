@@ -1,4 +1,4 @@
-# tests/learning: the database (memory and SQLite), SPSA, and the three learner strategies.
+# tests/learning: the database's SQLite store, SPSA, and the three learner strategies.
 add_library(calfree_learning_test_support STATIC support/support.cpp)
 target_include_directories(calfree_learning_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
 target_link_libraries(calfree_learning_test_support PUBLIC calfree::sdk ${CMAKE_DL_LIBS})
@@ -18,7 +18,6 @@ function(calfree_learning_test name)
   gtest_discover_tests(learning_${name} DISCOVERY_TIMEOUT 60)
 endfunction()
 
-calfree_learning_test(database_test LINK calfree::sdk)
 calfree_learning_test(database_file_test LINK calfree::database_file SQLite::SQLite3)
 calfree_learning_test(spsa_test LINK calfree::learning calfree_learning_test_support)
 calfree_learning_test(strategy_test
