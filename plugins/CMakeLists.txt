@@ -7,14 +7,13 @@ add_library(calfree_sdk SHARED
   sdk/camera.cpp
   sdk/vision.cpp
   sdk/environment.cpp
-  ${PROJECT_SOURCE_DIR}/learning/database.cpp)
+  sdk/database.cpp)
 add_library(calfree::sdk ALIAS calfree_sdk)
 # calfree/version.hpp: the project's VERSION, which plugins' handshakes carry
 configure_file(include/calfree/version.hpp.in include/calfree/version.hpp @ONLY)
 target_include_directories(calfree_sdk PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/include>
-  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/learning/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(calfree_sdk PUBLIC Eigen3::Eigen)
 target_compile_features(calfree_sdk PUBLIC cxx_std_20)
@@ -26,6 +25,7 @@ install(TARGETS calfree_sdk EXPORT calfreeTargets
 install(DIRECTORY include/calfree DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} PATTERN *.in EXCLUDE)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/include/calfree/version.hpp
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/calfree)
-install(FILES ${PROJECT_SOURCE_DIR}/learning/include/calfree/database.hpp
-        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/calfree)
-install(DIRECTORY example DESTINATION ${CMAKE_INSTALL_DATADIR}/calfree)
+# what an author starts from: the guide and the two examples (without and with a scene)
+install(DIRECTORY example example_scene DESTINATION ${CMAKE_INSTALL_DATADIR}/calfree)
+install(FILES ${PROJECT_SOURCE_DIR}/docs/plugin-guide.md
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/calfree)

@@ -4,6 +4,9 @@
 // A target out of view does not stop it: observe() returns a View with complete = false, and
 // the learner decides (move back, give up).
 // Every learner therefore works on every backend, simulated or real.
+//
+// The engine makes one Environment per episode, for the thread that runs it; observe() and
+// move_by() block for the vision and the robot. Units: mm in the robot base frame, px, s.
 #pragma once
 
 #include <calfree/camera.hpp>
@@ -38,6 +41,12 @@ struct View {
   Key key;                // valid only when complete
   double J = 0;           // d1 + d2, px; valid only when complete
 };
+
+// The end condition for `view` the built-in learners use: J must fall below stop_ball times the
+// target ball's image radius in A plus in B (MarkerSighting::radius_px; image data only, no
+// calibration), so the threshold follows the ball's depth; with stop_ball = 0, or where the
+// vision backend reports no radius, below the fixed stop_J_px.
+double stop_threshold(const View& view, double stop_J_px, double stop_ball);
 
 struct TraceStep {
   int index = 0;
