@@ -110,6 +110,14 @@ tail_share = lambda N: 0 if N == 1 else min(1.0, 0.5 + 0.5 * math.log2(N) / 9)  
 T2 = batch / rate["2x1"]
 s = max(0.0, T2 - batch_time(2, batch, t_proj, 0, tail_share))
 print(f"  rank 0's serial part per batch, from the 2-rank run: {s * 1e3:.2f} ms")
+# where the 2-rank run's time went, as pretrain --json measures it (time_s), per batch
+ts, ts1 = m["time_s"], J("p1x1_1")["time_s"]
+nb = m["batches"]
+print(f"  measured, 2 ranks x 1, per batch: episodes {ts['episodes'] / nb * 1e3:.2f} ms of worker "
+      f"time over 2 workers (1 rank x 1: {ts1['episodes'] / nb * 1e3:.2f} ms), batch wall "
+      f"{ts['batches'] / nb * 1e3:.2f} ms, workers idle within it "
+      f"{(2 * ts['batches'] - ts['episodes']) / nb * 1e3:.2f} ms, between batches "
+      f"{ts['between_batches'] / nb * 1e3:.2f} ms")
 print("\nmodelled efficiency (speed-up / N) on 10 GbE; 'for 90 %': the smallest batch (a multiple of N) the model gives 90 % at")
 eff = lambda N, b, t: (b * t + s) / (N * batch_time(N, b, t, s, tail_share))
 for cams, t in (("projected", t_proj), ("rendered", t_rend)):
