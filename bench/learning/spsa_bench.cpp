@@ -26,17 +26,17 @@ namespace {
 // The tool of the PA-10 (plate, rod, white marker) and the red ball; moves are exact.
 class IdealArm : public Robot, public SimScene {
  public:
-  RobotState state() override {
+  RobotState do_state() override {
     RobotState s;
     s.tip_mm = tip_;
     return s;
   }
-  void advance(double) override {}
-  MoveResult home() override {
+  void do_advance(double) override {}
+  MoveResult do_home() override {
     tip_ = Vec3(450, 0, 600);
     return reached();
   }
-  void stop() override {}
+  void do_stop() override {}
   SimScene* scene() override { return this; }
   std::vector<VisualShape> shapes() const override {
     std::vector<VisualShape> out(4);

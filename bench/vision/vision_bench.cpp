@@ -32,10 +32,10 @@ namespace {
 // The PA-10-like tool (plate, rod, white marker) and the red ball, as in the tests.
 class BenchRobot : public Robot, public SimScene {
  public:
-  RobotState state() override { return {}; }
-  void advance(double) override {}
-  MoveResult home() override { return {}; }
-  void stop() override {}
+  RobotState do_state() override { return {}; }
+  void do_advance(double) override {}
+  MoveResult do_home() override { return {}; }
+  void do_stop() override {}
   SimScene* scene() override { return this; }
   std::vector<VisualShape> shapes() const override {
     std::vector<VisualShape> out(4);

@@ -42,25 +42,25 @@ class PointRobot final : public calfree::Robot {
         rng_(static_cast<std::uint64_t>(p.integer("seed"))),
         tip_(home_) {}
 
-  calfree::RobotState state() override {
+  calfree::RobotState do_state() override {
     calfree::RobotState s;
     s.tip_mm = tip_;
     s.time_s = time_;
     return s;
   }
 
-  void advance(double dt_s) override {
+  void do_advance(double dt_s) override {
     time_ += dt_s;
     tip_ = goal_.value_or(tip_);  // a point has no dynamics: it is there at once
   }
 
-  calfree::MoveResult home() override {
+  calfree::MoveResult do_home() override {
     tip_ = home_;
     goal_.reset();
     return {calfree::MoveStatus::Reached, tip_, home_, 0, ""};
   }
 
-  void stop() override { goal_.reset(); }
+  void do_stop() override { goal_.reset(); }
 
  protected:
   calfree::MoveResult do_move_by(const calfree::Vec3& delta_mm) override {

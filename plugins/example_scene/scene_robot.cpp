@@ -57,7 +57,7 @@ class SceneRobot final : public calfree::Robot, public calfree::SimScene {
   }
 
   // Robot
-  calfree::RobotState state() override {
+  calfree::RobotState do_state() override {
     calfree::RobotState s;
     s.tip_mm = tip_;
     s.joints = {tip_.x(), tip_.y(), tip_.z()};  // the gantry's three axes, mm
@@ -66,7 +66,7 @@ class SceneRobot final : public calfree::Robot, public calfree::SimScene {
     return s;
   }
 
-  void advance(double dt_s) override {
+  void do_advance(double dt_s) override {
     if (!(dt_s > 0)) return;
     time_ += dt_s;
     const calfree::Vec3 d = goal_ - tip_;
@@ -74,12 +74,12 @@ class SceneRobot final : public calfree::Robot, public calfree::SimScene {
     tip_ = d.norm() <= step ? goal_ : calfree::Vec3(tip_ + d.normalized() * step);
   }
 
-  calfree::MoveResult home() override {
+  calfree::MoveResult do_home() override {
     tip_ = goal_ = home_;  // the same state every time: episodes do not depend on their order
     return {calfree::MoveStatus::Reached, tip_, home_, 0, ""};
   }
 
-  void stop() override { goal_ = tip_; }
+  void do_stop() override { goal_ = tip_; }
 
   calfree::SimScene* scene() override { return this; }
 

@@ -2,7 +2,9 @@
 #include <calfree/plugin.hpp>
 #include <calfree/robot.hpp>
 
+#include <cmath>
 #include <stdexcept>
+#include <string>
 
 namespace calfree {
 
@@ -47,6 +49,13 @@ MoveResult Robot::move_by(const Vec3& delta_mm) {
 void Robot::set_goal(const Vec3& tip_mm) {
   if (!tip_mm.allFinite()) throw std::invalid_argument("set_goal: goal is not finite");
   do_set_goal(tip_mm);
+}
+
+void Robot::advance(double dt_s) {
+  if (!std::isfinite(dt_s))
+    throw std::invalid_argument("advance: dt_s " + std::to_string(dt_s) +
+                                " is not a finite number of seconds");
+  if (dt_s > 0) do_advance(dt_s);  // no time: nothing for the backend to do
 }
 
 std::uint64_t episode_seed(std::uint64_t run_seed, std::uint64_t index) {

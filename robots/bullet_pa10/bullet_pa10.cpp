@@ -377,7 +377,7 @@ bool BulletPa10::step_once() {
 // ---------------------------------------------------------------------------------------------
 // Robot
 
-RobotState BulletPa10::state() {
+RobotState BulletPa10::do_state() {
   RobotState s;
   s.tip_mm = tip_m(q_) * 1000;
   s.joints.assign(q_.data(), q_.data() + q_.size());
@@ -580,13 +580,13 @@ MoveResult BulletPa10::run_path(std::vector<Eigen::VectorXd> path, const Vec3& g
   return r;
 }
 
-MoveResult BulletPa10::home() {
+MoveResult BulletPa10::do_home() {
   if (!fault_.empty()) return fault_result();
   streaming_ = false;
   return run_path({q_, q_home_}, tip_home_.translation(), MoveStatus::Reached, "", 0);
 }
 
-void BulletPa10::stop() {
+void BulletPa10::do_stop() {
   streaming_ = false;
   stream_ik_pending_ = false;
   q_cmd_ = q_;
@@ -701,7 +701,7 @@ void BulletPa10::stream_step() {
   }
 }
 
-void BulletPa10::advance(double dt_s) {
+void BulletPa10::do_advance(double dt_s) {
   if (!std::isfinite(dt_s)) throw std::invalid_argument("advance: time step is not finite");
   if (!(dt_s > 0) || !fault_.empty()) return;
   pending_s_ += dt_s;

@@ -88,10 +88,10 @@ class BulletPa10 final : public Robot, public SimScene {
   explicit BulletPa10(const Params& p);
   ~BulletPa10() override;
 
-  RobotState state() override;
-  void advance(double dt_s) override;
-  MoveResult home() override;
-  void stop() override;
+  RobotState do_state() override;
+  void do_advance(double dt_s) override;
+  MoveResult do_home() override;
+  void do_stop() override;
   SimScene* scene() override { return this; }
 
   // SimScene

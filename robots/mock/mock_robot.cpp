@@ -61,7 +61,7 @@ class MockRobot final : public Robot, public SimScene {
     tip_ = goal_ = home_;
   }
 
-  RobotState state() override {
+  RobotState do_state() override {
     RobotState s;
     s.tip_mm = tip_;
     s.joints = {tip_.x(), tip_.y(), tip_.z()};
@@ -70,7 +70,7 @@ class MockRobot final : public Robot, public SimScene {
     return s;
   }
 
-  void advance(double dt_s) override {
+  void do_advance(double dt_s) override {
     if (dt_s <= 0) return;
     time_ += dt_s;
     const Vec3 d = goal_ - tip_;
@@ -78,13 +78,13 @@ class MockRobot final : public Robot, public SimScene {
     tip_ = d.norm() <= step ? goal_ : Vec3(tip_ + d.normalized() * step);
   }
 
-  MoveResult home() override {
+  MoveResult do_home() override {
     tip_ = goal_ = home_;
     time_ += move_time_;
     return {MoveStatus::Reached, tip_, home_, 0, ""};
   }
 
-  void stop() override { goal_ = tip_; }
+  void do_stop() override { goal_ = tip_; }
 
   SimScene* scene() override { return this; }
 

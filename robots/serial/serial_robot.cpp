@@ -293,7 +293,7 @@ bool SerialRobot::refresh_tip() {
   return true;
 }
 
-RobotState SerialRobot::state() {
+RobotState SerialRobot::do_state() {
   if (fault_.empty()) refresh_tip();
   RobotState s;
   s.tip_mm = tip_;
@@ -304,7 +304,7 @@ RobotState SerialRobot::state() {
   return s;
 }
 
-void SerialRobot::advance(double dt_s) {
+void SerialRobot::do_advance(double dt_s) {
   const auto deadline = Clock::now() + span_s(std::max(dt_s, 0.0));
   // hardware time passes by itself; watch the line meanwhile so a fault is seen at once
   for (;;) {
@@ -420,12 +420,12 @@ void SerialRobot::do_set_goal(const Vec3& tip_mm) {
   if (!send(f)) enter_fault("line lost while sending a streamed goal");
 }
 
-MoveResult SerialRobot::home() {
+MoveResult SerialRobot::do_home() {
   if (!fault_.empty()) return refused();
   return motion(MsgType::Home, {}, tip_);
 }
 
-void SerialRobot::stop() {
+void SerialRobot::do_stop() {
   moving_ = false;
   if (port_->closed()) return;
   if (!fault_.empty()) {

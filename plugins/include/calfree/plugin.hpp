@@ -44,7 +44,8 @@ namespace calfree {
 // 5: Environment takes a GroundTruth; 6: MarkerSighting::why (a std::string) says why a marker is
 // not seen, so messages can name the camera, the marker and the reason; 7: the handshake is the C
 // symbol calfree_plugin_abi (PluginAbi), out of the manifest, so it is checked before any C++
-// symbol is needed, and PluginManifest::validate
+// symbol is needed; PluginManifest::validate; Robot's state, advance, home and stop are public
+// non-virtual methods over protected do_* virtuals (advance checks its argument)
 inline constexpr std::uint32_t kAbiVersion = 7;
 // PluginAbi::magic: the symbol is calfree's handshake ("CFAB")
 inline constexpr std::uint32_t kAbiMagic = 0x42414643;

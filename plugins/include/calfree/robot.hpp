@@ -59,8 +59,12 @@ class Robot {
  public:
   virtual ~Robot() = default;
 
+  // The public methods are the contract the engine relies on: each checks its arguments once,
+  // for every backend, and calls the backend's protected do_* method. (What a backend reports
+  // is checked by the engine per episode: a robot reporting nonsense fails that episode.)
+
   // Current state. Non-blocking.
-  virtual RobotState state() = 0;
+  RobotState state() { return do_state(); }
 
   // Moves the tip by `delta_mm` in the base frame, tool orientation held as at home. Blocks until
   // the arm has settled or the move timed out. A non-finite delta throws std::invalid_argument.
@@ -74,22 +78,30 @@ class Robot {
   void set_goal_by(const Vec3& delta_mm) { set_goal(state().tip_mm + delta_mm); }
 
   // Lets `dt_s` seconds of robot time pass (simulation: steps the world; hardware: sleeps).
-  virtual void advance(double dt_s) = 0;
+  // A non-finite dt_s throws std::invalid_argument before the backend sees it; dt_s <= 0 lets
+  // no time pass (the backend is not called).
+  void advance(double dt_s);
 
   // Moves to the home pose (the start pose of every episode). Blocks like move_by.
-  virtual MoveResult home() = 0;
+  MoveResult home() { return do_home(); }
 
   // Stops all motion at once and drops any streamed goal. Safe to call at any time, any number
   // of times, including on a faulted robot.
-  virtual void stop() = 0;
+  void stop() { do_stop(); }
 
   // Optional capability: the simulated scene (visual shapes, camera mount, target ball). nullptr
   // on hardware. Vision backends that render or project need it.
   virtual SimScene* scene() { return nullptr; }
 
  protected:
+  // What each backend implements, called only through the public methods above, with their
+  // arguments already checked.
+  virtual RobotState do_state() = 0;
   virtual MoveResult do_move_by(const Vec3& delta_mm) = 0;
   virtual void do_set_goal(const Vec3& tip_mm) = 0;
+  virtual void do_advance(double dt_s) = 0;
+  virtual MoveResult do_home() = 0;
+  virtual void do_stop() = 0;
 };
 
 }  // namespace calfree

@@ -42,7 +42,7 @@ class FaultyRobot final : public Robot, public SimScene {
     tip_ = goal_ = home_;
   }
 
-  RobotState state() override {
+  RobotState do_state() override {
     gone_check();
     RobotState s;
     s.tip_mm = tip_;
@@ -50,7 +50,7 @@ class FaultyRobot final : public Robot, public SimScene {
     s.time_s = time_;
     return s;
   }
-  void advance(double dt_s) override {
+  void do_advance(double dt_s) override {
     gone_check();
     if (dt_s <= 0) return;
     time_ += dt_s;
@@ -58,13 +58,13 @@ class FaultyRobot final : public Robot, public SimScene {
     const double step = 500 * dt_s;
     if (tip_.allFinite()) tip_ = d.norm() <= step ? goal_ : Vec3(tip_ + d.normalized() * step);
   }
-  MoveResult home() override {
+  MoveResult do_home() override {
     gone_check();
     tip_ = goal_ = home_;
     time_ += 0.5;
     return {MoveStatus::Reached, tip_, home_, 0, ""};
   }
-  void stop() override { goal_ = tip_; }  // safe at any time, even once the device is gone
+  void do_stop() override { goal_ = tip_; }  // safe at any time, even once the device is gone
   SimScene* scene() override { return this; }
 
   // SimScene: the white tip marker and the red ball

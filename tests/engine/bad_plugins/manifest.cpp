@@ -26,10 +26,10 @@ class ThrowingRobot : public calfree::Robot {
 #endif
     throw std::runtime_error("cannot open the arm: boom");
   }
-  calfree::RobotState state() override { return {}; }
-  void advance(double) override {}
-  calfree::MoveResult home() override { return {}; }
-  void stop() override {}
+  calfree::RobotState do_state() override { return {}; }
+  void do_advance(double) override {}
+  calfree::MoveResult do_home() override { return {}; }
+  void do_stop() override {}
 
  protected:
   calfree::MoveResult do_move_by(const calfree::Vec3&) override { return {}; }
@@ -61,8 +61,14 @@ extern "C"
 
 extern "C" __attribute__((visibility("default"))) const calfree::PluginManifest*
 calfree_plugin_manifest() {
-  static const calfree::PluginManifest m{
-      calfree::PluginKind::Robot, BAD_NAME, "0.1.0", "broken on purpose for the loader tests",
-      &ThrowingRobot::schema,     &make,    nullptr, nullptr, nullptr};
+  static const calfree::PluginManifest m{calfree::PluginKind::Robot,
+                                         BAD_NAME,
+                                         "0.1.0",
+                                         "broken on purpose for the loader tests",
+                                         &ThrowingRobot::schema,
+                                         &make,
+                                         nullptr,
+                                         nullptr,
+                                         nullptr};
   return &m;
 }

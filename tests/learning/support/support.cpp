@@ -70,7 +70,7 @@ std::unique_ptr<Learner> make_learner(const std::string& plugin,
   return std::unique_ptr<Learner>(mf.make_learner(params_from(mf.schema(), "learner", overrides)));
 }
 
-RobotState PointRobot::state() {
+RobotState PointRobot::do_state() {
   RobotState s;
   s.tip_mm = tip_;
   return s;

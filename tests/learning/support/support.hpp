@@ -36,10 +36,10 @@ std::unique_ptr<Learner> make_learner(const std::string& plugin,
 class PointRobot final : public Robot {
  public:
   explicit PointRobot(Vec3 tip = Vec3::Zero()) : tip_(tip) {}
-  RobotState state() override;
-  void advance(double) override {}
-  MoveResult home() override { return {}; }
-  void stop() override {}
+  RobotState do_state() override;
+  void do_advance(double) override {}
+  MoveResult do_home() override { return {}; }
+  void do_stop() override {}
   std::vector<Vec3> commands;
 
  protected:

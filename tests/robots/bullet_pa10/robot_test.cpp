@@ -93,6 +93,20 @@ std::string config_error(const std::map<std::string, ParamValue>& p) {
   return "(no error)";
 }
 
+// The SDK's contract reaches the real backend: a NaN time step is refused before Bullet steps,
+// and the robot's clock and pose are untouched.
+TEST(BulletPa10, NonFiniteTimeStepIsRefusedAndLeavesTheRobotAsItWas) {
+  BulletPa10 r(make_params({{"dynamics", std::string("kinematic")}}));
+  Robot& robot = r;
+  const RobotState before = robot.state();
+  EXPECT_THROW(robot.advance(std::nan("")), std::invalid_argument);
+  const RobotState after = robot.state();
+  EXPECT_EQ(after.time_s, before.time_s);
+  EXPECT_EQ(after.tip_mm, before.tip_mm);
+  robot.advance(0.01);
+  EXPECT_GT(robot.state().time_s, before.time_s);
+}
+
 // --- home and scene --------------------------------------------------------------------
 
 TEST(BulletPa10, HomeHasTheToolAlongXAtTheConventionalTip) {

@@ -63,14 +63,14 @@ VisualShape box(const Vec3& centre, const Vec3& size, Eigen::Vector3f rgb, std::
 
 SceneRobot::SceneRobot(Vec3 tip, Vec3 target) : tip_(tip), target_(target) {}
 
-RobotState SceneRobot::state() {
+RobotState SceneRobot::do_state() {
   RobotState s;
   s.tip_mm = tip_;
   s.time_s = time_;
   return s;
 }
 
-MoveResult SceneRobot::home() { return {MoveStatus::Reached, tip_, tip_, 0, ""}; }
+MoveResult SceneRobot::do_home() { return {MoveStatus::Reached, tip_, tip_, 0, ""}; }
 
 MoveResult SceneRobot::do_move_by(const Vec3& d) {
   tip_ += d;

@@ -28,10 +28,10 @@ CameraRig random_rig(Rng& rng);
 class SceneRobot : public Robot, public SimScene {
  public:
   explicit SceneRobot(Vec3 tip = {450, 0, 600}, Vec3 target = {700, 0, 600});
-  RobotState state() override;
-  void advance(double dt_s) override { time_ += dt_s; }
-  MoveResult home() override;
-  void stop() override {}
+  RobotState do_state() override;
+  void do_advance(double dt_s) override { time_ += dt_s; }
+  MoveResult do_home() override;
+  void do_stop() override {}
   SimScene* scene() override { return this; }
 
   std::vector<VisualShape> shapes() const override;
@@ -58,10 +58,10 @@ class SceneRobot : public Robot, public SimScene {
 // Hardware-like: no scene.
 class NoSceneRobot : public Robot {
  public:
-  RobotState state() override { return {}; }
-  void advance(double) override {}
-  MoveResult home() override { return {}; }
-  void stop() override {}
+  RobotState do_state() override { return {}; }
+  void do_advance(double) override {}
+  MoveResult do_home() override { return {}; }
+  void do_stop() override {}
 
  protected:
   MoveResult do_move_by(const Vec3&) override { return {}; }

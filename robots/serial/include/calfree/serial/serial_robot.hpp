@@ -62,11 +62,11 @@ class SerialRobot final : public Robot {
   ~SerialRobot() override;
 
   // Asks the device for its position. On a faulted robot: the last known state, no traffic.
-  RobotState state() override;
+  RobotState do_state() override;
   // Sleeps dt_s while watching the line (fault replies, hang-ups).
-  void advance(double dt_s) override;
-  MoveResult home() override;
-  void stop() override;
+  void do_advance(double dt_s) override;
+  MoveResult do_home() override;
+  void do_stop() override;
 
   const LinkStats& link_stats() const { return stats_; }
   const std::string& device_name() const { return device_name_; }
