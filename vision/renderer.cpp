@@ -225,11 +225,15 @@ void SceneRenderer::render(const SimScene& scene, const CameraModel& camera, Ima
 void SceneRenderer::render(const std::vector<VisualShape>& shapes, const CameraModel& camera,
                            const Pose& mount_in_world, Image& out) {
   render_bgra(shapes, camera, mount_in_world, impl_->bgra);
-  const int w = camera.width, h = camera.height;
-  out.width = w;
-  out.height = h;
-  out.bgr.resize(static_cast<std::size_t>(w) * h * 3);
-  cv::Mat src(h, w, CV_8UC4, impl_->bgra.data()), dst(h, w, CV_8UC3, out.bgr.data());
+  bgra_to_image(impl_->bgra, camera.width, camera.height, out);
+}
+
+void bgra_to_image(const std::vector<std::uint8_t>& bgra, int width, int height, Image& out) {
+  out.width = width;
+  out.height = height;
+  out.bgr.resize(static_cast<std::size_t>(width) * height * 3);
+  const cv::Mat src(height, width, CV_8UC4, const_cast<std::uint8_t*>(bgra.data()));
+  cv::Mat dst(height, width, CV_8UC3, out.bgr.data());
   cv::cvtColor(src, dst, cv::COLOR_BGRA2BGR);
 }
 

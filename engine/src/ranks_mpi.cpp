@@ -102,7 +102,7 @@ class MpiWorld final : public Ranks {
   std::optional<std::pair<int, std::vector<char>>> receive(int wait_us, int max_nap_us) override {
     // MPI's blocking receive spins on its core; this one probes, then sleeps a little
     const auto until = std::chrono::steady_clock::now() + std::chrono::microseconds(wait_us);
-    const auto most = std::chrono::microseconds(std::max(0, max_nap_us));
+    const auto most = std::chrono::microseconds(std::max(1, max_nap_us));
     auto nap = std::min(std::chrono::microseconds(20), most);  // doubling while nothing comes
     for (;;) {
       int flag = 0;
@@ -119,10 +119,6 @@ class MpiWorld final : public Ranks {
         return std::pair{status.MPI_SOURCE, std::move(bytes)};
       }
       if (std::chrono::steady_clock::now() >= until) return std::nullopt;
-      if (nap.count() == 0) {
-        std::this_thread::yield();
-        continue;
-      }
       std::this_thread::sleep_for(nap);
       nap = std::min({2 * nap, most, std::chrono::microseconds(wait_us)});
     }

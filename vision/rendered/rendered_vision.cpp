@@ -3,8 +3,6 @@
 #include <calfree/robot.hpp>
 #include <calfree/vision/geometry.hpp>
 
-#include <opencv2/imgproc.hpp>
-
 #include <optional>
 #include <string>
 
@@ -91,14 +89,8 @@ Observation RenderedVision::observe() {
 
 bool RenderedVision::last_images(std::array<Image, 2>& out) const {
   if (!have_images_) return false;
-  for (int c = 0; c < 2; ++c) {
-    const CameraModel& camera = rig_.cameras[c];
-    cv::Mat frame(camera.height, camera.width, CV_8UC4,
-                  const_cast<std::uint8_t*>(frames_[c].data()));
-    cv::Mat bgr;
-    cv::cvtColor(frame, bgr, cv::COLOR_BGRA2BGR);
-    out[c] = vision::to_image(bgr);
-  }
+  for (int c = 0; c < 2; ++c)
+    vision::bgra_to_image(frames_[c], rig_.cameras[c].width, rig_.cameras[c].height, out[c]);
   return true;
 }
 

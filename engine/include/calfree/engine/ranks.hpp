@@ -62,8 +62,8 @@ class Ranks {
   // Point to point, for rank 0 handing out a batch's episodes as the ranks ask for them: `bytes`
   // to rank `to` (returns once they are sent or buffered), and the next message from any rank,
   // or nullopt when none came within `wait_us`. It polls: between probes it sleeps, from 20 us
-  // doubling up to `max_nap_us`, so a rank whose workers are busy leaves them its cores; 0 only
-  // yields between probes, for a rank with nothing else to do (the answer comes at once).
+  // doubling up to `max_nap_us` (at least 1 us), so a rank whose workers are busy leaves them
+  // its cores.
   virtual void send(int to, const std::vector<char>& bytes) = 0;
   virtual std::optional<std::pair<int, std::vector<char>>> receive(int wait_us, int max_nap_us) = 0;
 

@@ -44,6 +44,9 @@ struct RenderOptions {
   double tessellation_px = 0.1;
 };
 
+// `out` becomes the B G R image of a width x height frame as render_bgra() draws it.
+void bgra_to_image(const std::vector<std::uint8_t>& bgra, int width, int height, Image& out);
+
 class SceneRenderer {
  public:
   // Creates the GL context. Throws BackendError when OSMesa cannot create one.
