@@ -56,7 +56,7 @@ bin="$build/bin"
 
 if ((quick)); then
   gb=(--benchmark_repetitions=1 --benchmark_min_time=0.01)
-  pb=(--episodes 200 --rendered-episodes 3 --reps 1)
+  pb=(--episodes 200 --rendered-episodes 20 --reps 1)
   main_n=(-n 1000); eval_n=(-n 20); track_d=(-d 2)
 else
   gb=(--benchmark_repetitions=5)
@@ -156,16 +156,19 @@ for v in pb["visions"]:
         fig = ", ".join(f"{x['median_episodes_per_s']:.1f} episodes/s on {t_} threads"
                         for t_, x in r.items())
     row(f"pretraining, {name} cameras, {v['episodes']} episodes from empty", fig, cmd)
-# rendered against projected pretraining, 1 thread, in the same pretrain_bench run
-rate = {v["vision"]: {x["threads"]: x for x in v["runs"]} for v in pb["visions"]}
-if 1 in rate.get("projected", {}) and 1 in rate.get("rendered", {}):
-    p1 = rate["projected"][1]["median_episodes_per_s"]
-    r1 = rate["rendered"][1]["median_episodes_per_s"]
-    row("pretraining, rendered / projected cameras, 1 thread, same run",
-        f"{100 * r1 / p1:.2f} % ({r1:.1f} / {p1:.1f} episodes/s); "
-        f"{rate['rendered'][1]['median_cpu_ms_per_episode']:.1f} / "
-        f"{rate['projected'][1]['median_cpu_ms_per_episode']:.2f} ms CPU per episode",
-        f"`pretrain_bench --threads 1,2` (both visions)")
+# rendered against projected pretraining, 1 thread, the same episodes in the same run
+rate = {(v["vision"], v["episodes"]): {x["threads"]: x for x in v["runs"]} for v in pb["visions"]}
+if "rendered_over_projected" in pb:
+    n = pb["rendered_over_projected"]["episodes"]
+    p1, r1 = rate[("projected", n)].get(1), rate[("rendered", n)].get(1)
+    if p1 and r1:
+        row(f"pretraining, rendered / projected cameras, the same {n} episodes from empty, "
+            "1 thread, same run",
+            f"{100 * r1['median_episodes_per_s'] / p1['median_episodes_per_s']:.2f} % "
+            f"({r1['median_episodes_per_s']:.1f} / {p1['median_episodes_per_s']:.1f} "
+            f"episodes/s); {r1['median_cpu_ms_per_episode']:.1f} / "
+            f"{p1['median_cpu_ms_per_episode']:.2f} ms CPU per episode",
+            f"`pretrain_bench --rendered-episodes {n}` (both visions)")
 
 row(f"main-job pretraining, {pt['episodes']} episodes, {pt['threads']} threads",
     f"{pt['wall_s']:.1f} s ({pt['episodes_per_s']:.0f} episodes/s), {pt['cells']} cells; "

@@ -237,6 +237,10 @@ MarkerDetector::MarkerDetector(DetectorConfig config)
     kernel_ = cv::getStructuringElement(cv::MORPH_RECT, {config_.morph_px, config_.morph_px});
 }
 
+bool MarkerDetector::matches(const std::array<std::uint8_t, 3>& bgr) const {
+  return lookup(*table_, bgr.data()) != 0;
+}
+
 CameraView MarkerDetector::detect(const Image& image, const CameraModel* camera) {
   if (image.empty()) return {};
   return detect(as_mat(image), camera);

@@ -3,6 +3,7 @@
 #include <GL/osmesa.h>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
@@ -43,6 +44,7 @@ namespace {
   X(glDepthFunc)            \
   X(glCullFace)             \
   X(glFrontFace)            \
+  X(glScissor)              \
   X(glGetError)
 
 struct Gl {
@@ -238,7 +240,8 @@ void bgra_to_image(const std::vector<std::uint8_t>& bgra, int width, int height,
 }
 
 void SceneRenderer::render_bgra(const std::vector<VisualShape>& shapes, const CameraModel& camera,
-                                const Pose& mount_in_world, std::vector<std::uint8_t>& bgra) {
+                                const Pose& mount_in_world, std::vector<std::uint8_t>& bgra,
+                                const std::vector<PixelBox>* only) {
   const Gl& g = gl();
   const int w = camera.width, h = camera.height;
   bgra.resize(static_cast<std::size_t>(w) * h * 4);
@@ -282,7 +285,12 @@ void SceneRenderer::render_bgra(const std::vector<VisualShape>& shapes, const Ca
   g.glViewport(0, 0, w, h);
   const auto& bg = options_.background;
   g.glClearColor(bg.x(), bg.y(), bg.z(), 1);
+  g.glDisable(GL_SCISSOR_TEST);
   g.glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+  if (only && only->empty()) {
+    g.glFinish();
+    return;
+  }
 
   // Pinhole of CameraModel: principal point at the image centre, focal length f px.
   const double f = camera.focal_px(), n = options_.near_mm;
@@ -300,56 +308,142 @@ void SceneRenderer::render_bgra(const std::vector<VisualShape>& shapes, const Ca
   const float light_at_eye[4] = {0, 0, 0, 1};
   g.glLightfv(GL_LIGHT0, GL_POSITION, light_at_eye);
 
-  // the frustum's side planes in the eye frame (through the eye; unit normals pointing out)
-  const double tx = 0.5 * w / f, ty = 0.5 * h / f;
-  const Vec3 sides[4] = {Vec3(1, 0, tx).normalized(), Vec3(-1, 0, tx).normalized(),
-                         Vec3(0, 1, ty).normalized(), Vec3(0, -1, ty).normalized()};
+  // The side planes of the part of the frustum that a box of pixels sees, in the eye frame
+  // (through the eye; unit normals pointing out): column x is at eye x / -z = (x - w/2) / f,
+  // row y at eye y / -z = (h/2 - y) / f. The whole image's box gives the frustum's own.
+  auto sides_of = [&](const PixelBox& b) {
+    const double right = (b.x1 - 0.5 * w) / f, left = (b.x0 - 0.5 * w) / f;
+    const double top = (0.5 * h - b.y0) / f, bottom = (0.5 * h - b.y1) / f;
+    return std::array<Vec3, 4>{Vec3(1, 0, right).normalized(), Vec3(-1, 0, -left).normalized(),
+                               Vec3(0, 1, top).normalized(), Vec3(0, -1, -bottom).normalized()};
+  };
   auto list_for = [&](std::map<int, unsigned>& lists, int slices, bool sphere) {
     unsigned& l = lists[slices];  // of this thread's context
     if (!l) l = compile(g, sphere ? sphere_mesh(slices) : cylinder_mesh(slices));
     return l;
   };
-  for (const VisualShape& s : shapes) {
-    Eigen::Affine3d m = view * s.pose;
-    // a bounding sphere of the shape, and its round part's radius (sphere, cylinder)
-    const double round = s.kind == VisualShape::Kind::Box ? 0 : std::max(s.size.x(), s.size.y());
-    const double bound = s.kind == VisualShape::Kind::Sphere ? s.size.x()
-                         : s.kind == VisualShape::Kind::Box  ? 0.5 * s.size.norm()
-                                                             : std::hypot(round, 0.5 * s.size.z());
-    // wholly outside the view (behind the near plane, beyond the far one, beside a side): not
-    // drawn, the same image for less
-    const Vec3 c = m.translation();
-    bool outside = c.z() - bound > -n || -c.z() - bound > options_.far_mm;
-    for (const Vec3& side : sides) outside = outside || side.dot(c) > bound;
-    if (outside) continue;
-    // the tessellation follows the shape's size on screen, at its nearest
-    const double depth = std::max(n, -c.z() - bound);
-    // (the markers' outlines are what the detector measures; anything else only occludes)
-    const bool marker = s.role == "tip_marker" || s.role == "target";
-    const double tolerance =
-        marker ? options_.tessellation_px : std::max(options_.tessellation_px, kOtherOutlinePx);
-    const int slices = slices_for(f * round / depth, tolerance, options_.sphere_slices);
-    unsigned list = t.box;
-    switch (s.kind) {
-      case VisualShape::Kind::Sphere:
-        m.scale(Vec3::Constant(s.size.x()));
-        list = list_for(t.spheres, slices, true);
-        break;
-      case VisualShape::Kind::Cylinder:
-        m.scale(Vec3(s.size.x(), s.size.y(), s.size.z()));
-        list = list_for(t.cylinders, slices, false);
-        break;
-      case VisualShape::Kind::Box:
-        m.scale(s.size);
-        break;
+  auto draw = [&](const PixelBox& box) {
+    const std::array<Vec3, 4> sides = sides_of(box);
+    for (const VisualShape& s : shapes) {
+      Eigen::Affine3d m = view * s.pose;
+      // a bounding sphere of the shape, and its round part's radius (sphere, cylinder)
+      const double round = s.kind == VisualShape::Kind::Box ? 0 : std::max(s.size.x(), s.size.y());
+      const double bound = s.kind == VisualShape::Kind::Sphere ? s.size.x()
+                           : s.kind == VisualShape::Kind::Box  ? 0.5 * s.size.norm()
+                                                              : std::hypot(round, 0.5 * s.size.z());
+      // wholly outside the view, or the box (behind the near plane, beyond the far one, beside
+      // a side): not drawn, the same pixels for less
+      const Vec3 c = m.translation();
+      bool outside = c.z() - bound > -n || -c.z() - bound > options_.far_mm;
+      for (const Vec3& side : sides) outside = outside || side.dot(c) > bound;
+      if (outside) continue;
+      // the tessellation follows the shape's size on screen, at its nearest
+      const double depth = std::max(n, -c.z() - bound);
+      // (the markers' outlines are what the detector measures; anything else only occludes)
+      const bool marker = s.role == "tip_marker" || s.role == "target";
+      const double tolerance =
+          marker ? options_.tessellation_px : std::max(options_.tessellation_px, kOtherOutlinePx);
+      const int slices = slices_for(f * round / depth, tolerance, options_.sphere_slices);
+      unsigned list = t.box;
+      switch (s.kind) {
+        case VisualShape::Kind::Sphere:
+          m.scale(Vec3::Constant(s.size.x()));
+          list = list_for(t.spheres, slices, true);
+          break;
+        case VisualShape::Kind::Cylinder:
+          m.scale(Vec3(s.size.x(), s.size.y(), s.size.z()));
+          list = list_for(t.cylinders, slices, false);
+          break;
+        case VisualShape::Kind::Box:
+          m.scale(s.size);
+          break;
+      }
+      g.glLoadMatrixd(m.matrix().data());
+      g.glColor3f(s.rgb.x(), s.rgb.y(), s.rgb.z());
+      g.glCallList(list);
     }
-    g.glLoadMatrixd(m.matrix().data());
-    g.glColor3f(s.rgb.x(), s.rgb.y(), s.rgb.z());
-    g.glCallList(list);
+  };
+  if (!only) {
+    draw({0, 0, w, h});
+  } else {
+    // boxes that overlap are drawn as their union, once; GL's window rows count from the bottom
+    std::vector<PixelBox> boxes = *only;
+    for (bool merged = true; merged;) {
+      merged = false;
+      for (std::size_t i = 0; i < boxes.size() && !merged; ++i)
+        for (std::size_t j = i + 1; j < boxes.size() && !merged; ++j) {
+          PixelBox& a = boxes[i];
+          const PixelBox& b = boxes[j];
+          if (a.x0 >= b.x1 || b.x0 >= a.x1 || a.y0 >= b.y1 || b.y0 >= a.y1) continue;
+          a = {std::min(a.x0, b.x0), std::min(a.y0, b.y0), std::max(a.x1, b.x1),
+               std::max(a.y1, b.y1)};
+          boxes.erase(boxes.begin() + static_cast<std::ptrdiff_t>(j));
+          merged = true;
+        }
+    }
+    g.glEnable(GL_SCISSOR_TEST);
+    for (const PixelBox& b : boxes) {
+      const int x0 = std::clamp(b.x0, 0, w), x1 = std::clamp(b.x1, 0, w);
+      const int y0 = std::clamp(b.y0, 0, h), y1 = std::clamp(b.y1, 0, h);
+      if (x1 <= x0 || y1 <= y0) continue;
+      g.glScissor(x0, h - y1, x1 - x0, y1 - y0);
+      draw({x0, y0, x1, y1});
+    }
+    g.glDisable(GL_SCISSOR_TEST);
   }
   g.glFinish();  // the pixels land in the buffer here
   const unsigned err = g.glGetError();
   if (err != GL_NO_ERROR) throw BackendError("OSMesa: GL error " + std::to_string(err));
+}
+
+std::optional<PixelBox> SceneRenderer::screen_box(const VisualShape& s, const CameraModel& camera,
+                                                  const Pose& mount_in_world) const {
+  const int w = camera.width, h = camera.height;
+  const PixelBox whole{0, 0, w, h};
+  // the shape's bounding sphere in the camera frame (z forward, y down), as the culling uses
+  const double round = s.kind == VisualShape::Kind::Box ? 0 : std::max(s.size.x(), s.size.y());
+  const double r = s.kind == VisualShape::Kind::Sphere ? s.size.x()
+                   : s.kind == VisualShape::Kind::Box  ? 0.5 * s.size.norm()
+                                                       : std::hypot(round, 0.5 * s.size.z());
+  const Vec3 c = (mount_in_world * camera.mount).inverse() * s.pose.translation();
+  if (c.z() + r <= options_.near_mm || c.z() - r > options_.far_mm) return std::nullopt;
+  if (c.z() - r <= options_.near_mm) return whole;
+  // over the cube around the sphere, x / z is largest at the cube's largest x and, where that
+  // is positive, its smallest z (and so on): a box that holds the sphere's silhouette
+  const double f = camera.focal_px(), zn = c.z() - r, zf = c.z() + r;
+  auto lo = [&](double a) { return f * (a - r) / (a - r < 0 ? zn : zf); };
+  auto hi = [&](double a) { return f * (a + r) / (a + r > 0 ? zn : zf); };
+  PixelBox b;
+  b.x0 = static_cast<int>(std::floor(lo(c.x()) + 0.5 * w)) - 2;
+  b.x1 = static_cast<int>(std::ceil(hi(c.x()) + 0.5 * w)) + 2;
+  b.y0 = static_cast<int>(std::floor(lo(c.y()) + 0.5 * h)) - 2;
+  b.y1 = static_cast<int>(std::ceil(hi(c.y()) + 0.5 * h)) + 2;
+  b.x0 = std::max(b.x0, 0), b.y0 = std::max(b.y0, 0);
+  b.x1 = std::min(b.x1, w), b.y1 = std::min(b.y1, h);
+  if (b.x1 <= b.x0 || b.y1 <= b.y0) return std::nullopt;
+  return b;
+}
+
+std::vector<std::array<std::uint8_t, 3>> SceneRenderer::lit_bgr(const Eigen::Vector3f& rgb) const {
+  std::vector<std::array<std::uint8_t, 3>> out;
+  const double lo = std::clamp(static_cast<double>(options_.ambient), 0.0, 1.0);
+  // steps finer than one 8-bit level of the brightest channel
+  constexpr int kSteps = 512;
+  for (int k = 0; k <= kSteps; ++k) {
+    const double light = lo + (1.0 - lo) * k / kSteps;
+    const int b = static_cast<int>(std::lround(255.0 * std::clamp(rgb.z() * light, 0.0, 1.0)));
+    const int g = static_cast<int>(std::lround(255.0 * std::clamp(rgb.y() * light, 0.0, 1.0)));
+    const int r = static_cast<int>(std::lround(255.0 * std::clamp(rgb.x() * light, 0.0, 1.0)));
+    for (int db = -1; db <= 1; ++db)
+      for (int dg = -1; dg <= 1; ++dg)
+        for (int dr = -1; dr <= 1; ++dr)
+          out.push_back({static_cast<std::uint8_t>(std::clamp(b + db, 0, 255)),
+                         static_cast<std::uint8_t>(std::clamp(g + dg, 0, 255)),
+                         static_cast<std::uint8_t>(std::clamp(r + dr, 0, 255))});
+  }
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
 }
 
 }  // namespace calfree::vision

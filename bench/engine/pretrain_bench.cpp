@@ -16,6 +16,10 @@
 // machine from a program that does not scale: 2 threads that get two cores use about 2.
 //   projected: pretrain.vision = projected (the default; no rendering)
 //   rendered:  --set pretrain.vision=rendered (both cameras rendered with OSMesa and detected)
+// With both visions, projected also runs the rendered runs' episodes (the same first
+// --rendered-episodes episodes from empty, so the same mix of cold and database episodes), and
+// "rendered / projected" compares those: episodes from empty are dearer than later ones, so
+// 1500 projected episodes against a few rendered ones would flatter projected.
 #include <calfree/engine/runs.hpp>
 #include <calfree/engine/setup.hpp>
 #include <calfree/learning/database_tools.hpp>
@@ -69,7 +73,7 @@ struct Run {
 
 int main(int argc, char** argv) {
   CLI::App app{"calfree pretraining throughput: 1 and 2 threads, alternately, in one run"};
-  std::int64_t episodes = 1500, rendered_episodes = 40;
+  std::int64_t episodes = 1500, rendered_episodes = 200;
   int reps = 3;
   std::vector<int> threads = {1, 2};
   std::vector<std::string> visions = {"projected", "rendered"}, sets;
@@ -104,11 +108,20 @@ int main(int argc, char** argv) {
   out["reps"] = reps;
   int status = 0;
   try {
+    // (vision, episodes) of each set of runs
+    std::vector<std::pair<std::string, std::int64_t>> jobs;
+    const bool both = std::count(visions.begin(), visions.end(), "projected") &&
+                      std::count(visions.begin(), visions.end(), "rendered");
     for (const std::string& vision : visions) {
+      jobs.emplace_back(vision, vision == "rendered" ? rendered_episodes : episodes);
+      if (vision == "projected" && both && episodes != rendered_episodes)
+        jobs.emplace_back(vision, rendered_episodes);
+    }
+    std::map<std::pair<std::string, std::int64_t>, std::map<int, double>> medians;
+    for (const auto& [vision, n] : jobs) {
       std::vector<std::string> s = sets;
       s.push_back("pretrain.vision=" + vision);
       const auto setup = engine::Setup::load(config, s);
-      const std::int64_t n = vision == "rendered" ? rendered_episodes : episodes;
       std::map<int, std::vector<Run>> runs;
       std::map<int, std::string> cells;  // first database of each thread count
       bool identical = true;
@@ -156,6 +169,7 @@ int main(int argc, char** argv) {
         j["threads"] = t;
         j["episodes_per_s"] = eps;
         j["median_episodes_per_s"] = median(eps);
+        medians[{vision, n}][t] = median(eps);
         j["median_cpu_ms_per_episode"] = median(cpu);
         j["median_cores_used"] = median(cores);
         j["cells"] = runs[t].front().cells;
@@ -171,6 +185,14 @@ int main(int argc, char** argv) {
       }
       if (!identical) status = 1;
       out["visions"].push_back(v);
+    }
+    if (both) {
+      nlohmann::json r;
+      r["episodes"] = rendered_episodes;
+      for (int t : threads)
+        r["ratio"][std::to_string(t)] = medians[{"rendered", rendered_episodes}][t] /
+                                        medians[{"projected", rendered_episodes}][t];
+      out["rendered_over_projected"] = r;
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "pretrain_bench: %s\n", e.what());
@@ -204,6 +226,14 @@ int main(int argc, char** argv) {
     std::printf("%-10s databases of every run identical: %s\n",
                 v["vision"].get<std::string>().c_str(),
                 v["databases_identical"].get<bool>() ? "yes" : "NO");
+  }
+  if (out.contains("rendered_over_projected")) {
+    const auto& r = out["rendered_over_projected"];
+    std::printf("rendered / projected, the same %lld episodes from empty:",
+                static_cast<long long>(r["episodes"].get<std::int64_t>()));
+    for (const auto& [t, x] : r["ratio"].items())
+      std::printf(" %s thread%s %.2f %%", t.c_str(), t == "1" ? "" : "s", 100 * x.get<double>());
+    std::printf("\n");
   }
   return status;
 }

@@ -3,6 +3,6 @@
 # own GL context).
 add_executable(vision_bench vision_bench.cpp)
 target_link_libraries(vision_bench PRIVATE calfree_rendered_impl calfree_projected_impl
-                      calfree_captured_impl
+                      calfree_captured_impl calfree_bullet_pa10_impl
                       benchmark::benchmark Threads::Threads)
 calfree_warnings(vision_bench)

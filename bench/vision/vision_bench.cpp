@@ -22,6 +22,7 @@
 #include <unistd.h>
 #include <filesystem>
 
+#include "bullet_pa10.hpp"
 #include "captured_vision.hpp"
 #include "projected_vision.hpp"
 #include "rendered_vision.hpp"
@@ -246,6 +247,49 @@ void BM_RenderTwoFramesBgra(benchmark::State& state) {
 }
 BENCHMARK(BM_RenderTwoFramesBgra)->Unit(benchmark::kMillisecond);
 
+// The simulated PA-10's own scene, what pretraining renders (bullet_pa10 at home: arm, tool,
+// table, floor, and the ball in the middle of the target box), through the default rig's
+// cameras; the bench scene above has the tool and the ball alone. Arg 0: whole frames, arg 1:
+// render.markers_only (the boxes around the shapes that can look like a marker).
+Params pa10_params() {
+  Params p("robot");
+  for (const auto& s : bullet_pa10::BulletPa10::schema())
+    if (s.fallback) p.set(s.key, {*s.fallback, "default", ""});
+  return p;
+}
+CameraRig default_rig() {
+  CameraRig r;  // configs/sim.yaml: 320 x 240, 60 deg
+  r.cameras[0].mount = vision::look_at({-150, 100, 80}, {300, 0, 0});
+  r.cameras[1].mount = vision::look_at({-150, -100, 80}, {300, 0, 0});
+  return r;
+}
+
+void BM_RenderPa10TwoFrames(benchmark::State& state) {
+  bullet_pa10::BulletPa10 robot(pa10_params());
+  robot.set_target(Vec3(750, 0, 600));
+  const CameraRig r = default_rig();
+  vision::SceneRenderer renderer;
+  std::array<std::vector<std::uint8_t>, 2> frame;
+  for (auto _ : state) {
+    const std::vector<VisualShape> shapes = robot.shapes();
+    const Pose mount = robot.mount_pose();
+    for (int c = 0; c < 2; ++c) renderer.render_bgra(shapes, r.cameras[c], mount, frame[c]);
+  }
+}
+BENCHMARK(BM_RenderPa10TwoFrames)->Unit(benchmark::kMillisecond);
+
+void BM_RenderedObservePa10(benchmark::State& state) {
+  cv::setNumThreads(1);
+  bullet_pa10::BulletPa10 robot(pa10_params());
+  robot.set_target(Vec3(750, 0, 600));
+  const CameraRig r = default_rig();
+  Params p = defaults(RenderedVision::schema());
+  p.set("render.markers_only", {state.range(0) == 1, "bench", ""});
+  RenderedVision dut(p, {r, robot});
+  for (auto _ : state) benchmark::DoNotOptimize(dut.observe());
+}
+BENCHMARK(BM_RenderedObservePa10)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
 // Prints the table as usual and then each figure against its floor, from the medians when the
 // run has repetitions (else the single runs): detection against the detection floor, rendered
 // observe() against rendering its two frames.
@@ -280,6 +324,10 @@ class RatioReporter : public benchmark::ConsoleReporter {
           "BM_RenderTwoFrames");
     ratio("rendered observe() / the two frames, BGRA as drawn", "BM_RenderedObserve",
           "BM_RenderTwoFramesBgra");
+    ratio("PA-10 scene: observe() / rendering the two frames", "BM_RenderedObservePa10/0",
+          "BM_RenderPa10TwoFrames");
+    ratio("PA-10 scene: observe(), markers_only / the two frames", "BM_RenderedObservePa10/1",
+          "BM_RenderPa10TwoFrames");
   }
 
  private:

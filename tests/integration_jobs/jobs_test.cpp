@@ -88,6 +88,23 @@ TEST(Pretrain, RenderedCamerasSameDatabaseForOneAndTwoThreads) {
   EXPECT_EQ(a, export_csv(two));
 }
 
+// Rendered pretraining on the PA-10's own scene (arm, table, floor) draws only the boxes where
+// a marker-coloured shape may appear (render.markers_only, the default): the episodes, and so
+// the database, are those of drawing the whole frames.
+TEST(Pretrain, RenderedMarkersOnlyGivesTheDatabaseOfWholeFrames) {
+  const auto cfg = config("rendered_boxes.yaml", "bullet_pa10");
+  const auto boxes = db("rendered_boxes.db"), whole = db("rendered_whole.db");
+  for (const auto& [flag, path] : {std::pair{"true", boxes}, std::pair{"false", whole}}) {
+    const auto r = run(kBin + " pretrain -c " + cfg +
+                       " --set vision.plugin=rendered --set vision.render.markers_only=" + flag +
+                       " -n 12 -t 1 --no-report --db " + path);
+    ASSERT_EQ(r.status, 0) << r.err;
+  }
+  const std::string a = export_csv(boxes);
+  EXPECT_GT(std::count(a.begin(), a.end(), '\n'), 20);
+  EXPECT_EQ(a, export_csv(whole));
+}
+
 TEST(Pretrain, InterruptedRunResumesToTheSameDatabase) {
   const auto cfg = config("pa10r.yaml", "bullet_pa10");
   const auto full = db("full.db"), part = db("part.db");

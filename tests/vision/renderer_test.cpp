@@ -7,6 +7,10 @@
 
 #include "support.hpp"
 
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <random>
 #include <thread>
 
 namespace calfree::vision {
@@ -123,6 +127,67 @@ TEST(Renderer, ContextsPerRendererAndThreads) {
   Image moved;
   std::thread([&] { one.render(robot, rig.cameras[0], moved); }).join();
   EXPECT_EQ(moved.bgr, ref[0].bgr);
+}
+
+// What render.markers_only rests on: every pixel a shape covers lies in its screen_box(), and
+// every colour it shows is one of lit_bgr(its colour); and a frame drawn only in some boxes has
+// the whole frame's pixels there and the background elsewhere. Spheres, boxes and cylinders of
+// random sizes, colours and poses, some reaching past the image's edges.
+TEST(Renderer, ScreenBoxesAndLitColoursHoldEveryPixelOfAShape) {
+  Rng rng(episode_seed(2026, 1));
+  std::uniform_real_distribution<double> u(-1, 1), v(0, 1);
+  const CameraModel cam = forward_camera();
+  SceneRenderer dut;
+  const auto bg = dut.options().background;
+  const std::array<std::uint8_t, 3> background{
+      static_cast<std::uint8_t>(std::lround(255 * bg.z())),
+      static_cast<std::uint8_t>(std::lround(255 * bg.y())),
+      static_cast<std::uint8_t>(std::lround(255 * bg.x()))};
+  int drawn = 0;
+  for (int i = 0; i < 60; ++i) {
+    VisualShape s;
+    s.kind = static_cast<VisualShape::Kind>(i % 3);
+    s.size = Vec3(5 + 40 * v(rng), 5 + 40 * v(rng), 5 + 80 * v(rng));
+    if (s.kind == VisualShape::Kind::Sphere) s.size = Vec3::Constant(s.size.x());
+    s.pose = Pose(Eigen::Translation3d(150 + 250 * v(rng), 150 * u(rng), 110 * u(rng)) *
+                  Eigen::AngleAxisd(M_PI * u(rng), Vec3(u(rng), u(rng), u(rng)).normalized()));
+    s.rgb = Eigen::Vector3f(static_cast<float>(v(rng)), static_cast<float>(v(rng)),
+                            static_cast<float>(v(rng)));
+    const std::vector<VisualShape> shapes{s};
+    std::vector<std::uint8_t> frame;
+    dut.render_bgra(shapes, cam, Pose::Identity(), frame);
+    const auto box = dut.screen_box(s, cam, Pose::Identity());
+    const auto lit = dut.lit_bgr(s.rgb);
+    int covered = 0;
+    for (int y = 0; y < cam.height; ++y)
+      for (int x = 0; x < cam.width; ++x) {
+        const std::uint8_t* p = &frame[(static_cast<std::size_t>(y) * cam.width + x) * 4];
+        const std::array<std::uint8_t, 3> bgr{p[0], p[1], p[2]};
+        if (bgr == background) continue;
+        ++covered;
+        ASSERT_TRUE(box && x >= box->x0 && x < box->x1 && y >= box->y0 && y < box->y1)
+            << "shape " << i << ": pixel (" << x << ", " << y << ") outside its box";
+        ASSERT_TRUE(std::binary_search(lit.begin(), lit.end(), bgr))
+            << "shape " << i << ": colour (" << int(p[0]) << ", " << int(p[1]) << ", " << int(p[2])
+            << ") not among its lit shades";
+      }
+    if (covered == 0) continue;
+    ++drawn;
+    // drawn in its box alone: the same pixels in the box, background outside
+    std::vector<std::uint8_t> part;
+    const std::vector<PixelBox> only{{box->x0, box->y0, (box->x0 + box->x1) / 2, box->y1}};
+    dut.render_bgra(shapes, cam, Pose::Identity(), part, &only);
+    for (int y = 0; y < cam.height; ++y)
+      for (int x = 0; x < cam.width; ++x) {
+        const std::size_t k = (static_cast<std::size_t>(y) * cam.width + x) * 4;
+        const bool inside = x >= only[0].x0 && x < only[0].x1 && y >= only[0].y0 && y < only[0].y1;
+        const std::array<std::uint8_t, 3> want =
+            inside ? std::array<std::uint8_t, 3>{frame[k], frame[k + 1], frame[k + 2]} : background;
+        ASSERT_EQ((std::array<std::uint8_t, 3>{part[k], part[k + 1], part[k + 2]}), want)
+            << "shape " << i << ", pixel (" << x << ", " << y << ")";
+      }
+  }
+  EXPECT_GT(drawn, 40);
 }
 
 }  // namespace

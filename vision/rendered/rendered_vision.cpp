@@ -44,6 +44,12 @@ Schema RenderedVision::schema() {
                             "outline stays within this of the true one on screen (the markers; "
                             "other shapes within 1 px, or this if larger)",
                             0.01, 10));
+  s.push_back(param::flag("render.markers_only", true,
+                          "observe() draws only the boxes where a shape that can look like a "
+                          "marker (a lit shade of its colour in the detector's ranges) may "
+                          "appear, the rest being background: the detector's masks, and so "
+                          "every sighting, are those of the whole frame for a fraction of the "
+                          "cost; last_images() draws the whole frames (false: observe() does)"));
   return s;
 }
 
@@ -57,7 +63,18 @@ RenderedVision::RenderedVision(const Params& params, const VisionContext& contex
       robot_(context.robot),
       scene_(need_scene(context.robot)),
       detector_(vision::DetectorConfig::from_params(params, "detector.")),
-      renderer_(render_options(params)) {}
+      renderer_(render_options(params)),
+      markers_only_(params.flag("render.markers_only")),
+      whole_(render_options(params)) {}
+
+bool RenderedVision::marker_like(const Eigen::Vector3f& rgb) {
+  for (const auto& [colour, like] : marker_like_)
+    if (colour == rgb) return like;
+  bool like = false;
+  for (const auto& bgr : renderer_.lit_bgr(rgb)) like = like || detector_.matches(bgr);
+  marker_like_.emplace_back(rgb, like);
+  return like;
+}
 
 Observation RenderedVision::observe() {
   const std::vector<VisualShape> shapes = scene_->shapes();
@@ -65,9 +82,16 @@ Observation RenderedVision::observe() {
   Observation obs;
   obs.time_s = robot_.state().time_s;
   std::optional<std::array<vision::MarkerSphere, 2>> markers;  // only when one is not found
+  std::vector<vision::PixelBox> boxes;
   for (int c = 0; c < 2; ++c) {
     const CameraModel& camera = rig_.cameras[c];
-    renderer_.render_bgra(shapes, camera, mount, frames_[c]);
+    if (markers_only_) {
+      boxes.clear();
+      for (const VisualShape& s : shapes)
+        if (marker_like(s.rgb))
+          if (const auto box = renderer_.screen_box(s, camera, mount)) boxes.push_back(*box);
+    }
+    renderer_.render_bgra(shapes, camera, mount, frames_[c], markers_only_ ? &boxes : nullptr);
     obs.cameras[c] =
         detector_.detect(cv::Mat(camera.height, camera.width, CV_8UC4, frames_[c].data()), &camera);
     // a marker not found: the scene's geometry says why where it can (as `projected` would,
@@ -84,13 +108,19 @@ Observation RenderedVision::observe() {
     }
   }
   have_images_ = true;
+  if (markers_only_) shapes_ = shapes, mount_ = mount;
   return obs;
 }
 
 bool RenderedVision::last_images(std::array<Image, 2>& out) const {
   if (!have_images_) return false;
-  for (int c = 0; c < 2; ++c)
-    vision::bgra_to_image(frames_[c], rig_.cameras[c].width, rig_.cameras[c].height, out[c]);
+  for (int c = 0; c < 2; ++c) {
+    const CameraModel& camera = rig_.cameras[c];
+    // observe() drew only the marker boxes: the whole frame of the same scene, drawn now
+    if (markers_only_) whole_.render_bgra(shapes_, camera, mount_, whole_frames_[c]);
+    vision::bgra_to_image(markers_only_ ? whole_frames_[c] : frames_[c], camera.width,
+                          camera.height, out[c]);
+  }
   return true;
 }
 

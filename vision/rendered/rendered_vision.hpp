@@ -16,6 +16,12 @@
 //   render.sphere_slices (integer, 48): sphere and cylinder tessellation at most
 //   render.tessellation_px (number, 0.1 px): per frame, the fewest slices whose outline stays
 //     within this of the true one on screen (the markers; other shapes within 1 px)
+//   render.markers_only (flag, true): observe() draws only the pixels where a shape that can
+//     look like a marker (some lit shade of its colour lies in the detector's tip or target
+//     range: the markers, a white link) may appear, the boxes around those shapes; the rest of
+//     the frame is the background. The detector's masks, and so every sighting, are then
+//     exactly those of the whole frame, for a fraction of the fill (tests/vision/rendered).
+//     last_images() draws the whole frames of the same instant. false: observe() draws them.
 #pragma once
 
 #include <calfree/params.hpp>
@@ -25,6 +31,8 @@
 #include <calfree/vision/renderer.hpp>
 
 #include <array>
+#include <utility>
+#include <vector>
 
 namespace calfree {
 
@@ -45,9 +53,19 @@ class RenderedVision final : public Vision {
   SimScene* scene_;
   vision::MarkerDetector detector_;
   vision::SceneRenderer renderer_;
+  // Whether some lit shade of `rgb` lies in the detector's ranges (cached per colour).
+  bool marker_like(const Eigen::Vector3f& rgb);
+
+  bool markers_only_ = true;
   // each camera's last frame as GL drew it (B G R A); last_images() converts on request
   std::array<std::vector<std::uint8_t>, 2> frames_;
   bool have_images_ = false;
+  // markers_only: the scene of the last observe(), which last_images() draws whole
+  std::vector<VisualShape> shapes_;
+  Pose mount_ = Pose::Identity();
+  mutable vision::SceneRenderer whole_;
+  mutable std::array<std::vector<std::uint8_t>, 2> whole_frames_;
+  std::vector<std::pair<Eigen::Vector3f, bool>> marker_like_;
 };
 
 }  // namespace calfree

@@ -46,6 +46,7 @@
 
 #include <opencv2/core.hpp>
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -92,6 +93,10 @@ class MarkerDetector {
   // One marker, for tests and tools.
   MarkerSighting find(const cv::Mat& bgr, const ColourRange& range,
                       const CameraModel* camera = nullptr);
+
+  // Whether a pixel of this colour (B, G, R) lies in the tip's or the target's range: exactly
+  // the masks' test.
+  bool matches(const std::array<std::uint8_t, 3>& bgr) const;
 
   const DetectorConfig& config() const { return config_; }
 

@@ -27,7 +27,10 @@
 #include <calfree/scene.hpp>
 #include <calfree/vision.hpp>
 
+#include <array>
+#include <cstdint>
 #include <memory>
+#include <optional>
 #include <vector>
 
 namespace calfree::vision {
@@ -42,6 +45,11 @@ struct RenderOptions {
   // stays within this of the true one on screen, px, for the markers (roles tip_marker and
   // target); other shapes, which only occlude, within 1 px (or this, if larger)
   double tessellation_px = 0.1;
+};
+
+// A rectangle of pixels: columns [x0, x1), rows [y0, y1), row 0 the top one.
+struct PixelBox {
+  int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
 };
 
 // `out` becomes the B G R image of a width x height frame as render_bgra() draws it.
@@ -66,8 +74,24 @@ class SceneRenderer {
   // the format GL draws in: no conversion. The detector reads it as it is. Switching between
   // buffers makes the context current again (a few microseconds), so one buffer per camera
   // costs little.
+  // With `only`, only the pixels inside those boxes are drawn, each exactly as in the whole
+  // frame (GL's scissor test drops fragments, it does not move them); every other pixel is the
+  // background colour, and an empty list draws nothing but the background. Fill is most of a
+  // frame's cost (the floor alone is a quarter of it), so a few small boxes cost far less.
   void render_bgra(const std::vector<VisualShape>& shapes, const CameraModel& camera,
-                   const Pose& mount_in_world, std::vector<std::uint8_t>& bgra);
+                   const Pose& mount_in_world, std::vector<std::uint8_t>& bgra,
+                   const std::vector<PixelBox>* only = nullptr);
+
+  // A box that holds every pixel `shape` can cover in `camera`'s image (its bounding sphere's,
+  // 2 px wider on each side, within the image): nullopt when it is wholly outside the view,
+  // the whole image when it reaches the near plane.
+  std::optional<PixelBox> screen_box(const VisualShape& shape, const CameraModel& camera,
+                                     const Pose& mount_in_world) const;
+  // Every B G R pixel value a shape of colour `rgb` can take under this renderer's lighting:
+  // no specular and no clamping, so a lit pixel is rgb times a factor from `ambient` (lit
+  // edge-on) to 1 (facing the camera's light), rounded to 8 bits; the values 1 away in each
+  // channel are included for rounding in the interpolation.
+  std::vector<std::array<std::uint8_t, 3>> lit_bgr(const Eigen::Vector3f& rgb) const;
 
   const RenderOptions& options() const { return options_; }
 
