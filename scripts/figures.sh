@@ -60,7 +60,7 @@ if ((quick)); then
   main_n=(-n 1000); eval_n=(-n 20); track_d=(-d 2)
 else
   gb=(--benchmark_repetitions=5)
-  pb=(--episodes 1500 --rendered-episodes 150 --reps 3)
+  pb=(--episodes 1500 --rendered-episodes 1500 --reps 3)
   main_n=(); eval_n=(); track_d=()
 fi
 

@@ -10,7 +10,9 @@
 #include <cstring>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <string>
+#include <utility>
 
 namespace calfree::vision {
 namespace {
@@ -190,6 +192,11 @@ struct ThreadGl {
   unsigned box = 0;    // the box's display list (0: GL state not set up yet)
   // display lists of spheres and cylinders by slices, compiled on first use
   std::map<int, unsigned> spheres, cylinders;
+  // By image size: the boxes the last frame of that size was drawn in, nullopt after a whole
+  // frame. OSMesa (Gallium) renders into a buffer of its own per format and size, shared by
+  // every user buffer of that size, and copies it out at glFinish: what a boxed frame must
+  // clear is what this context drew last at that size, whatever buffer that went to.
+  std::map<std::pair<int, int>, std::optional<std::vector<PixelBox>>> boxed;
   ~ThreadGl() {
     if (!ctx || g_exiting.load()) return;
     OSMesaMakeCurrent(nullptr, nullptr, 0, 0, 0);
@@ -240,8 +247,45 @@ void bgra_to_image(const std::vector<std::uint8_t>& bgra, int width, int height,
 }
 
 void SceneRenderer::render_bgra(const std::vector<VisualShape>& shapes, const CameraModel& camera,
-                                const Pose& mount_in_world, std::vector<std::uint8_t>& bgra,
-                                const std::vector<PixelBox>* only) {
+                                const Pose& mount_in_world, std::vector<std::uint8_t>& bgra) {
+  draw(shapes, camera, mount_in_world, bgra, nullptr, nullptr);
+}
+
+void SceneRenderer::render_bgra(const std::vector<VisualShape>& shapes, const CameraModel& camera,
+                                const Pose& mount_in_world, BoxedFrame& frame,
+                                const std::vector<PixelBox>& boxes) {
+  const int w = camera.width, h = camera.height;
+  // within the image, and the boxes that overlap merged into one (drawn once)
+  std::vector<PixelBox> merged;
+  for (const PixelBox& b : boxes) {
+    const PixelBox c{std::clamp(b.x0, 0, w), std::clamp(b.y0, 0, h), std::clamp(b.x1, 0, w),
+                     std::clamp(b.y1, 0, h)};
+    if (c.x1 > c.x0 && c.y1 > c.y0) merged.push_back(c);
+  }
+  for (bool again = true; again;) {
+    again = false;
+    for (std::size_t i = 0; i < merged.size() && !again; ++i)
+      for (std::size_t j = i + 1; j < merged.size() && !again; ++j) {
+        PixelBox& a = merged[i];
+        const PixelBox& b = merged[j];
+        if (a.x0 >= b.x1 || b.x0 >= a.x1 || a.y0 >= b.y1 || b.y0 >= a.y1) continue;
+        a = {std::min(a.x0, b.x0), std::min(a.y0, b.y0), std::max(a.x1, b.x1),
+             std::max(a.y1, b.y1)};
+        merged.erase(merged.begin() + static_cast<std::ptrdiff_t>(j));
+        again = true;
+      }
+  }
+  const bool clean = frame.clean && frame.width == w && frame.height == h;
+  frame.clean = false;  // until drawn
+  draw(shapes, camera, mount_in_world, frame.bgra, &merged, clean ? &frame.drawn : nullptr);
+  frame.drawn = std::move(merged);
+  frame.width = w, frame.height = h;
+  frame.clean = true;
+}
+
+void SceneRenderer::draw(const std::vector<VisualShape>& shapes, const CameraModel& camera,
+                         const Pose& mount_in_world, std::vector<std::uint8_t>& bgra,
+                         const std::vector<PixelBox>* boxes, const std::vector<PixelBox>* stale) {
   const Gl& g = gl();
   const int w = camera.width, h = camera.height;
   bgra.resize(static_cast<std::size_t>(w) * h * 4);
@@ -285,12 +329,26 @@ void SceneRenderer::render_bgra(const std::vector<VisualShape>& shapes, const Ca
   g.glViewport(0, 0, w, h);
   const auto& bg = options_.background;
   g.glClearColor(bg.x(), bg.y(), bg.z(), 1);
-  g.glDisable(GL_SCISSOR_TEST);
-  g.glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
-  if (only && only->empty()) {
-    g.glFinish();
-    return;
+  // GL's window rows count from the bottom
+  auto scissor = [&](const PixelBox& b) { g.glScissor(b.x0, h - b.y1, b.x1 - b.x0, b.y1 - b.y0); };
+  // what the last frame of this size in this context drew, and what this buffer's last frame
+  // drew (either may be what the pixels hold, depending on how OSMesa keeps its buffers)
+  std::optional<std::vector<PixelBox>>& last = t.boxed[{w, h}];
+  if (!stale || !last) {
+    g.glDisable(GL_SCISSOR_TEST);
+    g.glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+  } else {
+    // all but those boxes is the background already: clear them, and the boxes to be drawn
+    g.glEnable(GL_SCISSOR_TEST);
+    for (const std::vector<PixelBox>* list :
+         {static_cast<const std::vector<PixelBox>*>(&*last), stale, boxes})
+      for (const PixelBox& b : *list) {
+        scissor(b);
+        g.glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+      }
+    g.glDisable(GL_SCISSOR_TEST);
   }
+  last = boxes ? std::optional<std::vector<PixelBox>>(*boxes) : std::nullopt;
 
   // Pinhole of CameraModel: principal point at the image centre, focal length f px.
   const double f = camera.focal_px(), n = options_.near_mm;
@@ -322,7 +380,7 @@ void SceneRenderer::render_bgra(const std::vector<VisualShape>& shapes, const Ca
     if (!l) l = compile(g, sphere ? sphere_mesh(slices) : cylinder_mesh(slices));
     return l;
   };
-  auto draw = [&](const PixelBox& box) {
+  auto draw_in = [&](const PixelBox& box) {
     const std::array<Vec3, 4> sides = sides_of(box);
     for (const VisualShape& s : shapes) {
       Eigen::Affine3d m = view * s.pose;
@@ -363,31 +421,13 @@ void SceneRenderer::render_bgra(const std::vector<VisualShape>& shapes, const Ca
       g.glCallList(list);
     }
   };
-  if (!only) {
-    draw({0, 0, w, h});
+  if (!boxes) {
+    draw_in({0, 0, w, h});
   } else {
-    // boxes that overlap are drawn as their union, once; GL's window rows count from the bottom
-    std::vector<PixelBox> boxes = *only;
-    for (bool merged = true; merged;) {
-      merged = false;
-      for (std::size_t i = 0; i < boxes.size() && !merged; ++i)
-        for (std::size_t j = i + 1; j < boxes.size() && !merged; ++j) {
-          PixelBox& a = boxes[i];
-          const PixelBox& b = boxes[j];
-          if (a.x0 >= b.x1 || b.x0 >= a.x1 || a.y0 >= b.y1 || b.y0 >= a.y1) continue;
-          a = {std::min(a.x0, b.x0), std::min(a.y0, b.y0), std::max(a.x1, b.x1),
-               std::max(a.y1, b.y1)};
-          boxes.erase(boxes.begin() + static_cast<std::ptrdiff_t>(j));
-          merged = true;
-        }
-    }
     g.glEnable(GL_SCISSOR_TEST);
-    for (const PixelBox& b : boxes) {
-      const int x0 = std::clamp(b.x0, 0, w), x1 = std::clamp(b.x1, 0, w);
-      const int y0 = std::clamp(b.y0, 0, h), y1 = std::clamp(b.y1, 0, h);
-      if (x1 <= x0 || y1 <= y0) continue;
-      g.glScissor(x0, h - y1, x1 - x0, y1 - y0);
-      draw({x0, y0, x1, y1});
+    for (const PixelBox& b : *boxes) {
+      scissor(b);
+      draw_in(b);
     }
     g.glDisable(GL_SCISSOR_TEST);
   }

@@ -73,7 +73,7 @@ struct Run {
 
 int main(int argc, char** argv) {
   CLI::App app{"calfree pretraining throughput: 1 and 2 threads, alternately, in one run"};
-  std::int64_t episodes = 1500, rendered_episodes = 200;
+  std::int64_t episodes = 1500, rendered_episodes = 1500;
   int reps = 3;
   std::vector<int> threads = {1, 2};
   std::vector<std::string> visions = {"projected", "rendered"}, sets;

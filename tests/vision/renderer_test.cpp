@@ -174,9 +174,14 @@ TEST(Renderer, ScreenBoxesAndLitColoursHoldEveryPixelOfAShape) {
     if (covered == 0) continue;
     ++drawn;
     // drawn in its box alone: the same pixels in the box, background outside
-    std::vector<std::uint8_t> part;
-    const std::vector<PixelBox> only{{box->x0, box->y0, (box->x0 + box->x1) / 2, box->y1}};
-    dut.render_bgra(shapes, cam, Pose::Identity(), part, &only);
+    // (the frame drawn in the other half of the box first: clearing those pixels is the next
+    // frame's part)
+    BoxedFrame boxed;
+    const int mid = (box->x0 + box->x1) / 2;
+    dut.render_bgra(shapes, cam, Pose::Identity(), boxed, {{mid, box->y0, box->x1, box->y1}});
+    const std::vector<PixelBox> only{{box->x0, box->y0, mid, box->y1}};
+    dut.render_bgra(shapes, cam, Pose::Identity(), boxed, only);
+    const std::vector<std::uint8_t>& part = boxed.bgra;
     for (int y = 0; y < cam.height; ++y)
       for (int x = 0; x < cam.width; ++x) {
         const std::size_t k = (static_cast<std::size_t>(y) * cam.width + x) * 4;

@@ -91,9 +91,12 @@ Observation RenderedVision::observe() {
         if (marker_like(s.rgb))
           if (const auto box = renderer_.screen_box(s, camera, mount)) boxes.push_back(*box);
     }
-    renderer_.render_bgra(shapes, camera, mount, frames_[c], markers_only_ ? &boxes : nullptr);
-    obs.cameras[c] =
-        detector_.detect(cv::Mat(camera.height, camera.width, CV_8UC4, frames_[c].data()), &camera);
+    if (markers_only_)
+      renderer_.render_bgra(shapes, camera, mount, frames_[c], boxes);
+    else
+      renderer_.render_bgra(shapes, camera, mount, frames_[c].bgra);
+    obs.cameras[c] = detector_.detect(
+        cv::Mat(camera.height, camera.width, CV_8UC4, frames_[c].bgra.data()), &camera);
     // a marker not found: the scene's geometry says why where it can (as `projected` would,
     // with its default min_visible), else the detector's own reason stays
     MarkerSighting* found[2] = {&obs.cameras[c].tip, &obs.cameras[c].target};
@@ -118,7 +121,7 @@ bool RenderedVision::last_images(std::array<Image, 2>& out) const {
     const CameraModel& camera = rig_.cameras[c];
     // observe() drew only the marker boxes: the whole frame of the same scene, drawn now
     if (markers_only_) whole_.render_bgra(shapes_, camera, mount_, whole_frames_[c]);
-    vision::bgra_to_image(markers_only_ ? whole_frames_[c] : frames_[c], camera.width,
+    vision::bgra_to_image(markers_only_ ? whole_frames_[c] : frames_[c].bgra, camera.width,
                           camera.height, out[c]);
   }
   return true;

@@ -58,7 +58,7 @@ class RenderedVision final : public Vision {
 
   bool markers_only_ = true;
   // each camera's last frame as GL drew it (B G R A); last_images() converts on request
-  std::array<std::vector<std::uint8_t>, 2> frames_;
+  std::array<vision::BoxedFrame, 2> frames_;
   bool have_images_ = false;
   // markers_only: the scene of the last observe(), which last_images() draws whole
   std::vector<VisualShape> shapes_;

@@ -52,6 +52,15 @@ struct PixelBox {
   int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
 };
 
+// A frame that render_bgra() draws in boxes, again and again: it keeps the boxes it drew last,
+// so the next frame clears those and not the whole buffer.
+struct BoxedFrame {
+  std::vector<std::uint8_t> bgra;  // width x height pixels of 4 bytes, B G R A, top row first
+  int width = 0, height = 0;
+  std::vector<PixelBox> drawn;  // the last frame's boxes (within the image, merged)
+  bool clean = false;           // every pixel outside `drawn` is the background
+};
+
 // `out` becomes the B G R image of a width x height frame as render_bgra() draws it.
 void bgra_to_image(const std::vector<std::uint8_t>& bgra, int width, int height, Image& out);
 
@@ -74,13 +83,17 @@ class SceneRenderer {
   // the format GL draws in: no conversion. The detector reads it as it is. Switching between
   // buffers makes the context current again (a few microseconds), so one buffer per camera
   // costs little.
-  // With `only`, only the pixels inside those boxes are drawn, each exactly as in the whole
-  // frame (GL's scissor test drops fragments, it does not move them); every other pixel is the
-  // background colour, and an empty list draws nothing but the background. Fill is most of a
-  // frame's cost (the floor alone is a quarter of it), so a few small boxes cost far less.
   void render_bgra(const std::vector<VisualShape>& shapes, const CameraModel& camera,
-                   const Pose& mount_in_world, std::vector<std::uint8_t>& bgra,
-                   const std::vector<PixelBox>* only = nullptr);
+                   const Pose& mount_in_world, std::vector<std::uint8_t>& bgra);
+  // Same, but only the pixels inside `boxes` are drawn, each exactly as in the whole frame (GL's
+  // scissor test drops fragments, it does not move them), and every other pixel of
+  // `frame.bgra` is the background colour; no boxes draw nothing but the background. Fill and
+  // clearing are most of a frame's cost (the PA-10's floor alone is a quarter of it), so a few
+  // small boxes cost far less; and a frame drawn in boxes before is cleared only in its old
+  // boxes, as long as nothing else wrote to it.
+  void render_bgra(const std::vector<VisualShape>& shapes, const CameraModel& camera,
+                   const Pose& mount_in_world, BoxedFrame& frame,
+                   const std::vector<PixelBox>& boxes);
 
   // A box that holds every pixel `shape` can cover in `camera`'s image (its bounding sphere's,
   // 2 px wider on each side, within the image): nullopt when it is wholly outside the view,
@@ -99,6 +112,12 @@ class SceneRenderer {
   static void configure_process();
 
  private:
+  // Draws into `bgra`: the whole frame, or (with `boxes`) only inside those boxes (within the
+  // image, not overlapping), clearing the whole buffer, or with `stale` only those boxes and
+  // `boxes` (the rest being the background already).
+  void draw(const std::vector<VisualShape>& shapes, const CameraModel& camera,
+            const Pose& mount_in_world, std::vector<std::uint8_t>& bgra,
+            const std::vector<PixelBox>* boxes, const std::vector<PixelBox>* stale);
   struct Impl;
   RenderOptions options_;
   std::unique_ptr<Impl> impl_;
