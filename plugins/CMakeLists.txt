@@ -1,6 +1,7 @@
 # The plugin SDK: the public headers of the three plugin kinds and the library behind them
 # (parameters, camera model and grid, the episode Environment, the in-memory Database).
 add_library(calfree_sdk SHARED
+  sdk/number_text.cpp
   sdk/params.cpp
   sdk/plugin.cpp
   sdk/robot.cpp

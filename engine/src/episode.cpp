@@ -123,6 +123,9 @@ EpisodeRun run_episode(const Setup& setup, Session& session, const Database& db,
       const std::string fault = robot.state().fault;
       if (!fault.empty()) run.robot_fault = "robot fault: " + fault;
     }
+  } catch (const PluginFault& e) {
+    // a state() the SDK refused (a NaN tip): the episode fails, the next one homes the robot
+    if (!run.failed) fail(run, e.what());
   } catch (const std::exception& e) {
     // stop() and state() promise not to throw; a robot that does cannot be trusted any further
     if (!run.failed) fail(run, e.what());

@@ -1,7 +1,8 @@
 #include <calfree/params.hpp>
 
+#include "number_text.hpp"
+
 #include <filesystem>
-#include <sstream>
 
 namespace calfree {
 
@@ -61,14 +62,7 @@ ParamSpec required(ParamSpec spec) {
 }
 }  // namespace param
 
-namespace {
-std::string number_text(double v) {
-  std::ostringstream os;
-  os.precision(15);
-  os << v;
-  return os.str();
-}
-}  // namespace
+using sdk::number_text;
 
 std::string to_yaml(const ParamValue& value) {
   struct Visitor {

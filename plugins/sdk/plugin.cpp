@@ -33,6 +33,11 @@ const char* to_string(PluginKind kind) {
   return "unknown";
 }
 
+PluginFault::PluginFault(PluginKind kind, const std::string& problem)
+    : std::runtime_error(std::string(to_string(kind)) + " plugin " + problem),
+      kind_(kind),
+      problem_(problem) {}
+
 std::string abi_mismatch(const PluginAbi& got) {
   constexpr PluginAbi want = plugin_abi();
   if (got.magic != want.magic)

@@ -2,9 +2,13 @@
 #include <calfree/plugin.hpp>
 #include <calfree/robot.hpp>
 
+#include "number_text.hpp"
+
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <string_view>
+#include <utility>
 
 namespace calfree {
 
@@ -40,11 +44,51 @@ const char* to_string(Pattern pattern) {
   return "?";
 }
 
-// The public methods check their input once, for every backend (Drake's NVI habit).
+namespace {
+
+[[noreturn]] void robot_fault(const std::string& problem) {
+  throw PluginFault(PluginKind::Robot, problem);
+}
+
+bool known(MoveStatus status) { return std::string_view(to_string(status)) != "?"; }
+
+// What every move (move_by, home) must report: a status MoveStatus names and finite positions.
+MoveResult checked(MoveResult r, const char* method) {
+  if (!known(r.status))
+    robot_fault("returned move status " + std::to_string(static_cast<int>(r.status)) + " from " +
+                method + ", which no MoveStatus names");
+  for (const auto& [what, v] :
+       {std::pair{"tip position", &r.tip_mm}, std::pair{"commanded position", &r.commanded_mm}})
+    if (!v->allFinite())
+      robot_fault(std::string("returned the ") + what + " " + sdk::vector_text(*v) + " mm from " +
+                  method + ", not finite");
+  return r;
+}
+
+}  // namespace
+
+// The public methods check their input and the backend's results once, for every backend
+// (Drake's NVI habit).
+RobotState Robot::state() {
+  RobotState s = do_state();
+  if (!s.tip_mm.allFinite())
+    robot_fault("returned the tip position " + sdk::vector_text(s.tip_mm) +
+                " mm from state(), not finite");
+  for (std::size_t i = 0; i < s.joints.size(); ++i)
+    if (!std::isfinite(s.joints[i]))
+      robot_fault("returned joint " + std::to_string(i) + " at " + sdk::number_text(s.joints[i]) +
+                  " from state(), not finite");
+  if (!std::isfinite(s.time_s))
+    robot_fault("returned the time " + sdk::number_text(s.time_s) + " s from state(), not finite");
+  return s;
+}
+
 MoveResult Robot::move_by(const Vec3& delta_mm) {
   if (!delta_mm.allFinite()) throw std::invalid_argument("move_by: delta is not finite");
-  return do_move_by(delta_mm);
+  return checked(do_move_by(delta_mm), "move_by()");
 }
+
+MoveResult Robot::home() { return checked(do_home(), "home()"); }
 
 void Robot::set_goal(const Vec3& tip_mm) {
   if (!tip_mm.allFinite()) throw std::invalid_argument("set_goal: goal is not finite");

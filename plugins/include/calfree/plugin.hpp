@@ -50,9 +50,6 @@ inline constexpr std::uint32_t kAbiVersion = 7;
 // PluginAbi::magic: the symbol is calfree's handshake ("CFAB")
 inline constexpr std::uint32_t kAbiMagic = 0x42414643;
 
-enum class PluginKind : std::uint32_t { Robot = 1, Vision = 2, Learner = 3 };
-const char* to_string(PluginKind kind);
-
 // The handshake, as the plugin was compiled: fixed-width integers and characters only, no
 // pointer, so it means the same to any compiler and standard library, and it can be read from the
 // file without running anything in it. magic, abi_version and size open it in every ABI version,

@@ -15,8 +15,14 @@
 // and state() as the learner asks, then stop(); `calfree track` set_goal() and advance() once
 // per control period. Units: tip mm in the base frame (z up), joints rad (prismatic axes mm),
 // time s. Errors: a move the arm cannot make is a MoveStatus, never an exception; a failed
-// device (lost line, dead controller) throws BackendError, which ends the job; state() and
-// stop() do not throw.
+// device (lost line, dead controller) throws BackendError, which ends the job; a backend's
+// state() and stop() do not throw.
+//
+// Enforced (the public methods below, for every backend): arguments are finite before a do_*
+// method sees them (std::invalid_argument otherwise); what the backend reports is finite (the
+// tip, every joint and the time of state(); the tip and commanded positions of move_by() and
+// home()) and its status one MoveStatus names, else the public method throws PluginFault
+// (types.hpp), which fails the episode but not the job.
 #pragma once
 
 #include <calfree/types.hpp>
@@ -60,15 +66,17 @@ class Robot {
   virtual ~Robot() = default;
 
   // The public methods are the contract the engine relies on: each checks its arguments once,
-  // for every backend, and calls the backend's protected do_* method. (What a backend reports
-  // is checked by the engine per episode: a robot reporting nonsense fails that episode.)
+  // for every backend, calls the backend's protected do_* method and checks what it returns:
+  // a backend reporting nonsense (a NaN, a status no enumerator names) throws PluginFault.
 
-  // Current state. Non-blocking.
-  RobotState state() { return do_state(); }
+  // Current state. Non-blocking. Throws PluginFault when the tip, a joint or the time is not
+  // finite.
+  RobotState state();
 
   // Moves the tip by `delta_mm` in the base frame, tool orientation held as at home. Blocks until
   // the arm has settled or the move timed out. A non-finite delta throws std::invalid_argument.
-  // Never throws for a move the arm cannot make: the status says why.
+  // Never throws for a move the arm cannot make: the status says why. Throws PluginFault when
+  // the backend's result has a non-finite position or an unknown status.
   MoveResult move_by(const Vec3& delta_mm);
 
   // Streaming goal for real-time tracking: replaces the current goal with the absolute tip
@@ -82,8 +90,8 @@ class Robot {
   // no time pass (the backend is not called).
   void advance(double dt_s);
 
-  // Moves to the home pose (the start pose of every episode). Blocks like move_by.
-  MoveResult home() { return do_home(); }
+  // Moves to the home pose (the start pose of every episode). Blocks and is checked like move_by.
+  MoveResult home();
 
   // Stops all motion at once and drops any streamed goal. Safe to call at any time, any number
   // of times, including on a faulted robot.

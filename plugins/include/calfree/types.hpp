@@ -41,4 +41,27 @@ class BackendError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// The three plugin kinds (plugin.hpp).
+enum class PluginKind : std::uint32_t { Robot = 1, Vision = 2, Learner = 3 };
+const char* to_string(PluginKind kind);  // "robot", "vision", "learner"
+
+// Thrown by the SDK's public methods when a plugin breaks its interface's contract: a result
+// that is not finite, a marker reported visible outside its image, a move status no enumerator
+// names, a sample no image can produce. what() is "KIND plugin PROBLEM", e.g. "vision plugin
+// returned the tip of camera A at (nan, nan) px, outside the 320 x 240 image". The engine
+// catches it by type: the episode fails and the job goes on (in `calfree track` a vision
+// plugin's fault makes that cycle a lost view); unlike BackendError it never stops a job. A
+// plugin does not throw it itself.
+class PluginFault : public std::runtime_error {
+ public:
+  PluginFault(PluginKind kind, const std::string& problem);
+  PluginKind kind() const { return kind_; }
+  // What was wrong, without the "KIND plugin " in front.
+  const std::string& problem() const { return problem_; }
+
+ private:
+  PluginKind kind_;
+  std::string problem_;
+};
+
 }  // namespace calfree
