@@ -28,25 +28,6 @@ bool garbage(const EpisodeResult& r, GridSize grid) {
   return !r.deviation_mm.allFinite();
 }
 
-// The vision plugin as the episode sees it: a marker reported visible must sit at a finite pixel
-// position inside its image; a plugin that says otherwise has failed (and its numbers would turn
-// into keys and J).
-class CheckedVision final : public Vision {
- public:
-  CheckedVision(Vision& inner, const CameraRig& rig) : inner_(inner), rig_(rig) {}
-  Observation observe() override {
-    Observation obs = inner_.observe();
-    if (const std::string why = implausible_marker(obs, rig_); !why.empty())
-      throw std::runtime_error(why);
-    return obs;
-  }
-  bool last_images(std::array<Image, 2>& out) const override { return inner_.last_images(out); }
-
- private:
-  Vision& inner_;
-  const CameraRig& rig_;
-};
-
 void fail(EpisodeRun& run, const std::string& why) {
   run.failed = true;
   run.result.success = false;
@@ -55,22 +36,6 @@ void fail(EpisodeRun& run, const std::string& why) {
 }
 
 }  // namespace
-
-std::string implausible_marker(const Observation& obs, const CameraRig& rig) {
-  for (int c = 0; c < 2; ++c) {
-    const CameraModel& cam = rig.cameras[c];
-    const CameraView& v = obs.cameras[c];
-    for (const auto* m : {&v.tip, &v.target}) {
-      if (!m->visible) continue;
-      if (!m->px.allFinite() || !cam.in_image(m->px, 0.0))
-        return fmt::format(
-            "vision plugin returned the {} of camera {} at ({}, {}) px, outside the {} x {} "
-            "image",
-            m == &v.tip ? "tip" : "target", "AB"[c], m -> px.x(), m->px.y(), cam.width, cam.height);
-    }
-  }
-  return "";
-}
 
 PlaceTarget fixed_target(const std::optional<Vec3>& target) {
   return [target](Robot&) { return target; };
@@ -87,8 +52,9 @@ EpisodeRun run_episode(const Setup& setup, Session& session, const Database& db,
                        const PlaceTarget& place) {
   EpisodeRun run;
   Robot& robot = *session.robot;
-  CheckedVision vision(*session.vision, setup.rig());
-  Environment env(robot, vision, setup.rig(), make_limits(setup.params("episode")),
+  // the SDK checks what the robot and the vision return (robot.hpp, vision.hpp): a NaN or a
+  // marker outside its image is a PluginFault, which fails this episode
+  Environment env(robot, *session.vision, setup.rig(), make_limits(setup.params("episode")),
                   session.truth.get());
   try {
     const MoveResult home = robot.home();
@@ -113,8 +79,8 @@ EpisodeRun run_episode(const Setup& setup, Session& session, const Database& db,
     fail(run, e.what());
     run.robot_fault = std::string("device failure: ") + e.what();
   } catch (const std::exception& e) {
-    // anything else a plugin throws (a simulated plugin's bug, a refused non-finite move) ends
-    // this episode only
+    // anything else a plugin throws (a simulated plugin's bug, a refused non-finite move, a
+    // PluginFault: a result the SDK refused) ends this episode only
     fail(run, e.what());
   }
   try {

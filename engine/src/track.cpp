@@ -22,6 +22,9 @@
 namespace calfree::engine {
 namespace {
 
+// lost_why's entry for the cycles whose observation the SDK refused (a PluginFault of the vision)
+constexpr const char* kVisionFault = "a vision plugin fault (an observation the SDK refused)";
+
 // on_miss: spsa. The learner's one-sided SPSA iteration (learning/spsa.hpp), run without
 // blocking: from w with J(w), stream the goal w + c s; once the arm is there (or the settle time
 // is over) take J(w + c s) and stream w + dw, dw = -alpha (J(w + c s) - J(w)) / c s; once the arm
@@ -144,7 +147,7 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
   const double none = std::numeric_limits<double>::quiet_NaN();
   std::array<double, 2> first_frame{none, none}, last_frame{none, none};
   std::array<std::int64_t, 2> new_frames{0, 0};
-  std::int64_t hits = 0, looked = 0, garbage_cycles = 0, counted = 0, lost_cycles = 0;
+  std::int64_t hits = 0, looked = 0, faulty_views = 0, counted = 0, lost_cycles = 0;
   for (std::int64_t k = 0; k < cycles; ++k) {
     const double t = static_cast<double>(k) * period;
     const RobotState now = robot.state();
@@ -155,7 +158,17 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
     if (now.time_s - t0 >= duration - 0.5 * period) break;
     if (scene) scene->set_target(path.at(t, period));
     const auto c0 = std::chrono::steady_clock::now();
-    const Observation obs = session.vision->observe();
+    // a vision plugin's observation the SDK refused (a marker at a non-finite pixel or outside
+    // its image) is a lost view for the cycle: nothing of it becomes a key
+    Observation obs;
+    bool faulty_view = false;
+    try {
+      obs = session.vision->observe();
+    } catch (const PluginFault& e) {
+      if (e.kind() != PluginKind::Vision) throw;
+      faulty_view = true;
+      if (faulty_views++ == 0) spdlog::warn("track: {}", e.what());
+    }
     for (std::size_t c = 0; c < 2; ++c) {
       const double f = obs.frame_time_s[c];
       if (!std::isfinite(f) || f == last_frame[c]) continue;
@@ -180,11 +193,7 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
                                 : sample.time_s;
     sample.tip_mm = state.tip_mm;
     sample.J = std::numeric_limits<double>::quiet_NaN();
-    // a plugin's garbage (a marker at a non-finite pixel or outside its image) counts as a lost
-    // view for the cycle: it must not become a key
-    const std::string implausible = implausible_marker(obs, setup.rig());
-    if (!implausible.empty() && garbage_cycles++ == 0) spdlog::warn("track: {}", implausible);
-    if (obs.complete() && implausible.empty()) {
+    if (obs.complete()) {
       recovery.seen();
       sample.J = obs.J();
       ++looked;
@@ -242,8 +251,10 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
       ++counted;
       if (sample.lookup == 'l') {
         ++lost_cycles;
-        if (obs.complete()) ++s.lost_why["a marker at an implausible pixel"];
-        for (const std::string& why : unseen_markers(obs, true)) ++s.lost_why[why];
+        if (faulty_view)
+          ++s.lost_why[kVisionFault];
+        else
+          for (const std::string& why : unseen_markers(obs, true)) ++s.lost_why[why];
       }
     }
     s.samples.push_back(sample);

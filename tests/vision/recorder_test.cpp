@@ -36,7 +36,10 @@ std::array<Image, 2> frames(int i) {
 
 class NoImages : public Vision {
  public:
-  Observation observe() override { return {}; }
+  NoImages() : Vision(CameraRig{}) {}
+
+ protected:
+  Observation do_observe() override { return {}; }
 };
 
 TEST(Recorder, PngSequences) {

@@ -150,7 +150,8 @@ void CapturedVision::validate(const Params& params) {
 }
 
 CapturedVision::CapturedVision(const Params& params, const VisionContext& context)
-    : rig_(context.rig),
+    : Vision(context.rig),
+      rig_(context.rig),
       detector_(vision::DetectorConfig::from_params(params, "detector.")),
       reopen_attempts_(static_cast<int>(params.integer("reopen_attempts"))),
       reopen_delay_s_(params.number("reopen_delay_s")),
@@ -282,7 +283,7 @@ void CapturedVision::read_continuously(Source& s) {
   s.arrived.notify_all();
 }
 
-Observation CapturedVision::observe() {
+Observation CapturedVision::do_observe() {
   // threaded sources: from each, a fresh frame that arrived after this call began (the scene as
   // it is now, after whatever move came before), then the newest of each
   const double asked = now_s();

@@ -66,8 +66,10 @@ class CapturedVision final : public Vision {
   CapturedVision(const Params& params, const VisionContext& context);
   ~CapturedVision() override;
 
-  Observation observe() override;
   bool last_images(std::array<Image, 2>& out) const override;
+
+ protected:
+  Observation do_observe() override;
 
  private:
   struct Source;

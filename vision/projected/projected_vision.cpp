@@ -18,7 +18,8 @@ Schema ProjectedVision::schema() {
 }
 
 ProjectedVision::ProjectedVision(const Params& params, const VisionContext& context)
-    : rig_(context.rig),
+    : Vision(context.rig),
+      rig_(context.rig),
       robot_(context.robot),
       scene_(context.robot.scene()),
       occlusion_(params.flag("occlusion")),
@@ -28,7 +29,7 @@ ProjectedVision::ProjectedVision(const Params& params, const VisionContext& cont
     throw ConfigError("vision 'projected' needs a simulated robot; this robot has no scene");
 }
 
-Observation ProjectedVision::observe() {
+Observation ProjectedVision::do_observe() {
   shapes_ = scene_->shapes();
   const Pose mount = scene_->mount_pose();
   // marker spheres: from the shapes (for their radii); the scene's own centres win

@@ -32,7 +32,8 @@ class ProjectedVision final : public Vision {
   // Throws ConfigError when the robot has no simulated scene.
   ProjectedVision(const Params& params, const VisionContext& context);
 
-  Observation observe() override;
+ protected:
+  Observation do_observe() override;
 
  private:
   CameraRig rig_;

@@ -59,7 +59,8 @@ void RenderedVision::validate(const Params& params) {
 }
 
 RenderedVision::RenderedVision(const Params& params, const VisionContext& context)
-    : rig_(context.rig),
+    : Vision(context.rig),
+      rig_(context.rig),
       robot_(context.robot),
       scene_(need_scene(context.robot)),
       detector_(vision::DetectorConfig::from_params(params, "detector.")),
@@ -76,7 +77,7 @@ bool RenderedVision::marker_like(const Eigen::Vector3f& rgb) {
   return like;
 }
 
-Observation RenderedVision::observe() {
+Observation RenderedVision::do_observe() {
   const std::vector<VisualShape> shapes = scene_->shapes();
   const Pose mount = scene_->mount_pose();
   Observation obs;

@@ -44,8 +44,10 @@ class RenderedVision final : public Vision {
   // Throws ConfigError when the robot has no simulated scene, BackendError when OSMesa fails.
   RenderedVision(const Params& params, const VisionContext& context);
 
-  Observation observe() override;
   bool last_images(std::array<Image, 2>& out) const override;
+
+ protected:
+  Observation do_observe() override;
 
  private:
   CameraRig rig_;

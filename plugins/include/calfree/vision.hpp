@@ -13,6 +13,14 @@
 // with a reason (MarkerSighting::why), never an exception; BackendError only for a source that
 // fails beyond its retries; the factory throws ConfigError for a rig it cannot serve (`rendered`
 // and `projected` on a robot without a scene).
+//
+// Enforced (Vision::observe() over the backend's do_observe(), for every backend): a marker
+// reported visible sits at a finite pixel inside its camera's image (0 <= u <= width,
+// 0 <= v <= height) with a finite radius_px and area_px >= 0; time_s is finite and each
+// frame_time_s finite or NaN. The image sizes are the rig's: a backend's constructor hands the
+// rig of its VisionContext to the base, Vision(context.rig). An observation that breaks this
+// throws PluginFault (types.hpp): the episode fails, `calfree track` counts the cycle as a lost
+// view; the job goes on.
 #pragma once
 
 #include <calfree/camera.hpp>
@@ -107,14 +115,26 @@ class Vision {
  public:
   virtual ~Vision() = default;
   // Takes one fresh observation (blocks for the frames; captured drains driver buffers so the
-  // frames are new). Throws BackendError when a source fails beyond its retry budget.
-  virtual Observation observe() = 0;
+  // frames are new): the backend's do_observe(), checked (above). Throws BackendError when a
+  // source fails beyond its retry budget, PluginFault when the backend's observation breaks the
+  // contract.
+  Observation observe();
   // The images behind the last observation, for recording and the live view. Backends without
   // images (projected) return false.
   virtual bool last_images(std::array<Image, 2>& out) const {
     (void)out;
     return false;
   }
+
+ protected:
+  // `rig`: the cameras whose images observe() checks sightings against (a backend passes its
+  // VisionContext's rig).
+  explicit Vision(const CameraRig& rig);
+  // What each backend implements, called only through observe().
+  virtual Observation do_observe() = 0;
+
+ private:
+  std::array<CameraModel, 2> cameras_;
 };
 
 }  // namespace calfree

@@ -8,6 +8,7 @@
 //   backend       observe() throws BackendError (the camera is gone): the job stops
 //   nan           the tip of camera A is reported visible at (NaN, NaN) px
 //   out_of_range  the target of camera B is reported visible at (1e6, -1e6) px
+// (the last two the SDK's Vision::observe() refuses with a PluginFault: that episode fails)
 #include <calfree/plugin.hpp>
 
 #include "projected_vision.hpp"
@@ -32,12 +33,14 @@ class FaultyVision final : public Vision {
   }
 
   FaultyVision(const Params& p, const VisionContext& c)
-      : inner_(p, c),
+      : Vision(c.rig),
+        inner_(p, c),
         fail_at_(p.integer("fail_at_observation")),
         every_(p.integer("fail_every")),
         failure_(p.text("failure")) {}
 
-  Observation observe() override {
+ protected:
+  Observation do_observe() override {
     ++count_;
     Observation obs = inner_.observe();
     const bool bad = fail_at_ > 0 && count_ >= fail_at_ &&

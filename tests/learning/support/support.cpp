@@ -84,9 +84,15 @@ MoveResult PointRobot::do_move_by(const Vec3& d) {
   return r;
 }
 
-Observation AnalyticVision::observe() {
+CameraRig AnalyticVision::analytic_rig() {
+  CameraRig rig;
+  for (CameraModel& cam : rig.cameras) cam.width = cam.height = 1000000;
+  return rig;
+}
+
+Observation AnalyticVision::do_observe() {
   const Vec3 tip = robot_.state().tip_mm;
-  const Vec2 centre(160, 120);
+  const Vec2 centre(500000, 500000);
   Observation o;
   for (int i = 0; i < 2; ++i) {
     o.cameras[i].tip = {true, centre, 0};

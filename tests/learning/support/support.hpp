@@ -51,14 +51,23 @@ class PointRobot final : public Robot {
 };
 
 // Camera A sees the target at tip_px + fa(tip), camera B at tip_px + fb(tip), so
-// J = |fa(tip)| + |fb(tip)|. `visible(tip)` false hides the target from camera A.
+// J = |fa(tip)| + |fb(tip)|. `visible(tip)` false hides the target from camera A. Ideal cameras
+// of a 10^6 px square image with the tip at its centre (analytic_rig()), so no offset the tests
+// use leaves the image; keys and J depend on the offsets only.
 class AnalyticVision final : public Vision {
  public:
   using Offset = std::function<Vec2(const Vec3&)>;
   AnalyticVision(Robot& robot, Offset fa, Offset fb,
                  std::function<bool(const Vec3&)> visible = nullptr)
-      : robot_(robot), fa_(std::move(fa)), fb_(std::move(fb)), visible_(std::move(visible)) {}
-  Observation observe() override;
+      : Vision(analytic_rig()),
+        robot_(robot),
+        fa_(std::move(fa)),
+        fb_(std::move(fb)),
+        visible_(std::move(visible)) {}
+  static CameraRig analytic_rig();
+
+ protected:
+  Observation do_observe() override;
 
  private:
   Robot& robot_;

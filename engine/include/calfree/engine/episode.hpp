@@ -45,11 +45,6 @@ EpisodeRun run_episode(const Setup& setup, Session& session, const Database& db,
 // ConfigError when the box has no such point.
 Vec3 sample_target(const Setup& setup, Robot& robot, Rng& rng);
 
-// What is wrong with an observation a vision plugin returned: a marker reported visible at a
-// pixel position that is not finite or outside its image ("" when nothing is). Such numbers
-// would turn into keys and J.
-std::string implausible_marker(const Observation& obs, const CameraRig& rig);
-
 // What keeps the database from reaching every target of the `targets` box in one move: corners
 // of the box beyond the robot section's workspace box (workspace.min_mm / max_mm, where the
 // plugin has them) or, with the robot's home tip position known, farther from it than

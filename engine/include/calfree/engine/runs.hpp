@@ -199,7 +199,8 @@ struct TrackSummary {
   std::int64_t losses = 0, recoveries = 0;
   // Why those cycles lost the ball: per marker, camera and kind of reason (unseen_markers with
   // kinds only, e.g. "target in camera A hidden behind the tip marker"), the cycles it held in;
-  // a cycle missing two markers counts under both.
+  // a cycle missing two markers counts under both, one whose observation the SDK refused (a
+  // vision PluginFault) under "a vision plugin fault (an observation the SDK refused)".
   std::map<std::string, std::int64_t> lost_why;
   double loop_hz = 0;   // control cycles per second of robot time
   double cycle_ms = 0;  // wall-clock compute per cycle (observe, look up, command), median
