@@ -5,6 +5,7 @@ add_library(calfree_sdk SHARED
   sdk/params.cpp
   sdk/plugin.cpp
   sdk/robot.cpp
+  sdk/learner.cpp
   sdk/camera.cpp
   sdk/vision.cpp
   sdk/environment.cpp

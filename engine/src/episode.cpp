@@ -7,26 +7,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <limits>
 #include <stdexcept>
 
 namespace calfree::engine {
 
 namespace {
-
-// A learner's result is kept only when every number in it is finite and every key is one a
-// camera image can produce (|x| <= cols, |y| <= rows: the target at most an image away from the
-// tip); anything else would poison the database.
-bool garbage(const EpisodeResult& r, GridSize grid) {
-  auto in_range = [&](const Key& k) {
-    return std::abs(k.ax) <= grid.cols && std::abs(k.bx) <= grid.cols &&
-           std::abs(k.ay) <= grid.rows && std::abs(k.by) <= grid.rows;
-  };
-  for (const auto& s : r.samples)
-    if (!s.deviation_mm.allFinite() || !std::isfinite(s.final_J) || !in_range(s.key)) return true;
-  return !r.deviation_mm.allFinite();
-}
 
 void fail(EpisodeRun& run, const std::string& why) {
   run.failed = true;
@@ -52,8 +38,8 @@ EpisodeRun run_episode(const Setup& setup, Session& session, const Database& db,
                        const PlaceTarget& place) {
   EpisodeRun run;
   Robot& robot = *session.robot;
-  // the SDK checks what the robot and the vision return (robot.hpp, vision.hpp): a NaN or a
-  // marker outside its image is a PluginFault, which fails this episode
+  // the SDK checks what the plugins return (robot.hpp, vision.hpp, learner.hpp): a NaN, a marker
+  // outside its image or a sample no image gives is a PluginFault, which fails this episode
   Environment env(robot, *session.vision, setup.rig(), make_limits(setup.params("episode")),
                   session.truth.get());
   try {
@@ -69,8 +55,6 @@ EpisodeRun run_episode(const Setup& setup, Session& session, const Database& db,
       run.target = target;
     }
     run.result = session.learner->run(env, db, rng);
-    if (garbage(run.result, setup.rig().grid))
-      fail(run, "learner returned non-finite values or impossible keys; episode discarded");
   } catch (const ConfigError&) {
     throw;  // bad input, not an episode failure
   } catch (const BackendError& e) {

@@ -12,7 +12,9 @@ class BroydenLearner final : public Learner {
   static Schema schema() { return learner_schema(Strategy::Broyden); }
   explicit BroydenLearner(const Params& params)
       : options_(learner_options(params, Strategy::Broyden)) {}
-  EpisodeResult run(Environment& env, const Database& db, Rng& rng) override {
+
+ protected:
+  EpisodeResult do_run(Environment& env, const Database& db, Rng& rng) override {
     return run_episode(Strategy::Broyden, options_, env, db, rng);
   }
 

@@ -68,7 +68,8 @@ class CalibratedOracle final : public Learner {
         max_moves_(static_cast<int>(p.integer("max_iterations"))),
         standoff_mm_(p.number("standoff_mm")) {}
 
-  EpisodeResult run(Environment& env, const Database&, Rng&) override {
+ protected:
+  EpisodeResult do_run(Environment& env, const Database&, Rng&) override {
     SimScene* scene = env.true_scene();
     if (!scene)
       throw ConfigError(

@@ -7,7 +7,7 @@ Schema DatabaseOnlyLearner::schema() { return learner_schema(Strategy::DatabaseO
 DatabaseOnlyLearner::DatabaseOnlyLearner(const Params& params)
     : options_(learner_options(params, Strategy::DatabaseOnly)) {}
 
-EpisodeResult DatabaseOnlyLearner::run(Environment& env, const Database& db, Rng& rng) {
+EpisodeResult DatabaseOnlyLearner::do_run(Environment& env, const Database& db, Rng& rng) {
   return run_episode(Strategy::DatabaseOnly, options_, env, db, rng);
 }
 

@@ -14,8 +14,10 @@ class DatabaseOnlyLearner final : public Learner {
   static Schema schema();
   explicit DatabaseOnlyLearner(const Params& params);
   explicit DatabaseOnlyLearner(const LearnerOptions& options) : options_(options) {}
-  EpisodeResult run(Environment& env, const Database& db, Rng& rng) override;
   const LearnerOptions& options() const { return options_; }
+
+ protected:
+  EpisodeResult do_run(Environment& env, const Database& db, Rng& rng) override;
 
  private:
   LearnerOptions options_;

@@ -7,7 +7,7 @@ Schema NeighbourSpsaLearner::schema() { return learner_schema(Strategy::Neighbou
 NeighbourSpsaLearner::NeighbourSpsaLearner(const Params& params)
     : options_(learner_options(params, Strategy::NeighbourSpsa)) {}
 
-EpisodeResult NeighbourSpsaLearner::run(Environment& env, const Database& db, Rng& rng) {
+EpisodeResult NeighbourSpsaLearner::do_run(Environment& env, const Database& db, Rng& rng) {
   return run_episode(Strategy::NeighbourSpsa, options_, env, db, rng);
 }
 

@@ -15,8 +15,10 @@ class NeighbourSpsaLearner final : public Learner {
   static Schema schema();
   explicit NeighbourSpsaLearner(const Params& params);
   explicit NeighbourSpsaLearner(const LearnerOptions& options) : options_(options) {}
-  EpisodeResult run(Environment& env, const Database& db, Rng& rng) override;
   const LearnerOptions& options() const { return options_; }
+
+ protected:
+  EpisodeResult do_run(Environment& env, const Database& db, Rng& rng) override;
 
  private:
   LearnerOptions options_;

@@ -7,7 +7,7 @@ Schema SpsaLearner::schema() { return learner_schema(Strategy::Spsa); }
 SpsaLearner::SpsaLearner(const Params& params)
     : options_(learner_options(params, Strategy::Spsa)) {}
 
-EpisodeResult SpsaLearner::run(Environment& env, const Database& db, Rng& rng) {
+EpisodeResult SpsaLearner::do_run(Environment& env, const Database& db, Rng& rng) {
   return run_episode(Strategy::Spsa, options_, env, db, rng);
 }
 

@@ -15,8 +15,10 @@ class SpsaLearner final : public Learner {
   static Schema schema();
   explicit SpsaLearner(const Params& params);
   explicit SpsaLearner(const LearnerOptions& options) : options_(options) {}
-  EpisodeResult run(Environment& env, const Database& db, Rng& rng) override;
   const LearnerOptions& options() const { return options_; }
+
+ protected:
+  EpisodeResult do_run(Environment& env, const Database& db, Rng& rng) override;
 
  private:
   LearnerOptions options_;

@@ -1,5 +1,3 @@
-#include <calfree/learner.hpp>
-#include <calfree/plugin.hpp>
 #include <calfree/robot.hpp>
 
 #include "number_text.hpp"
@@ -26,20 +24,6 @@ const char* to_string(MoveStatus status) {
       return "collision";
     case MoveStatus::Fault:
       return "fault";
-  }
-  return "?";
-}
-
-const char* to_string(Pattern pattern) {
-  switch (pattern) {
-    case Pattern::Hit:
-      return "hit";
-    case Pattern::Neighbour:
-      return "neighbour";
-    case Pattern::Cold:
-      return "cold";
-    case Pattern::Miss:
-      return "miss";
   }
   return "?";
 }

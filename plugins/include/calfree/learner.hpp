@@ -12,6 +12,14 @@
 // What the engine calls when: the factory once per session; run() once per episode, from that
 // worker's thread, after the engine has homed the robot and placed the target. run() blocks
 // for the whole episode (it moves the robot). Units: moves mm in the robot base frame, J px.
+//
+// Enforced (Learner::run() over the backend's do_run(), for every learner): the result's
+// pattern is one Pattern names; deviation_mm is finite; final_J, tip_error_mm and first_move's J
+// and tip_error_mm are NaN (unknown) or finite and >= 0; db_moves >= 0 and 0 <= db_moves_limited
+// <= db_moves; every sample has a finite deviation_mm, a finite final_J >= 0, finite offsets_px
+// where has_offsets, and a key an image of the Environment's grid can produce (|ax|, |bx| <=
+// cols, |ay|, |by| <= rows). A result that breaks this throws PluginFault (types.hpp): the engine
+// fails the episode, nothing of it reaches the database, and the job goes on.
 #pragma once
 
 #include <calfree/database.hpp>
@@ -61,9 +69,16 @@ struct EpisodeResult {
 class Learner {
  public:
   virtual ~Learner() = default;
-  // Runs one episode from the current pose. Throws nothing but EpisodeStopped (from env), which
-  // the engine turns into a failed result.
-  virtual EpisodeResult run(Environment& env, const Database& db, Rng& rng) = 0;
+  // Runs one episode from the current pose: the backend's do_run(), its result checked (above).
+  // Throws what env throws (EpisodeStopped; PluginFault or BackendError of the robot or the
+  // vision), which the engine turns into a failed result, and PluginFault for a result that
+  // breaks the contract.
+  EpisodeResult run(Environment& env, const Database& db, Rng& rng);
+
+ protected:
+  // What each learner implements, called only through run(). Throws nothing of its own: let
+  // what env throws pass.
+  virtual EpisodeResult do_run(Environment& env, const Database& db, Rng& rng) = 0;
 };
 
 }  // namespace calfree

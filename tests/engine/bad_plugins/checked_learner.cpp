@@ -27,7 +27,8 @@ class CheckedLearner final : public Learner {
     if (p.flag("construct_fails")) throw std::runtime_error("constructed (check must not)");
   }
 
-  EpisodeResult run(Environment&, const Database&, Rng&) override { return {}; }
+ protected:
+  EpisodeResult do_run(Environment&, const Database&, Rng&) override { return {}; }
 };
 
 }  // namespace
