@@ -16,9 +16,12 @@
 //   };
 //   CALFREE_REGISTER_ROBOT(PointRobot, "point", "1.0.0", "A point whose tip follows commands")
 //
-// Vision classes take (const Params&, const VisionContext&); learner classes take
-// (const Params&). The factory may throw (ConfigError for a bad value, anything else for a
-// failure); the loader reports it with the plugin's file and exits with status 2.
+// Vision classes take (const Params&, const VisionContext&) and hand the context's rig to their
+// base, Vision(context.rig); learner classes take (const Params&). Each kind implements its
+// interface's protected do_* methods; the public ones check arguments and results (the contract
+// in robot.hpp, vision.hpp, learner.hpp). The factory may throw (ConfigError for a bad value,
+// anything else for a failure); the loader reports it with the plugin's file and exits with
+// status 2.
 //
 // `validate`, when the class declares it, checks what the schema cannot: a key against another
 // ("must be below step_mm"), a file a key names. It must build, open and move nothing:
@@ -45,8 +48,10 @@ namespace calfree {
 // not seen, so messages can name the camera, the marker and the reason; 7: the handshake is the C
 // symbol calfree_plugin_abi (PluginAbi), out of the manifest, so it is checked before any C++
 // symbol is needed; PluginManifest::validate; Robot's state, advance, home and stop are public
-// non-virtual methods over protected do_* virtuals (advance checks its argument)
-inline constexpr std::uint32_t kAbiVersion = 7;
+// non-virtual methods over protected do_* virtuals (advance checks its argument); 8: Vision's
+// observe and Learner's run likewise over do_observe / do_run, Vision takes the rig (its image
+// sizes) in its constructor, and the SDK checks every plugin's results (PluginFault, types.hpp)
+inline constexpr std::uint32_t kAbiVersion = 8;
 // PluginAbi::magic: the symbol is calfree's handshake ("CFAB")
 inline constexpr std::uint32_t kAbiMagic = 0x42414643;
 
@@ -107,7 +112,7 @@ constexpr PluginAbi plugin_abi() {
 }
 
 // Why a plugin with handshake `plugin` cannot be loaded into this program, or "" when it can: one
-// phrase for a message that starts with the file, e.g. "ABI version 6, this calfree needs 7:
+// phrase for a message that starts with the file, e.g. "ABI version 7, this calfree needs 8:
 // rebuild the plugin against this SDK".
 std::string abi_mismatch(const PluginAbi& plugin);
 
