@@ -23,6 +23,7 @@ add_library(calfree_engine STATIC
   src/trajectory.cpp
   src/truth.cpp
   src/report.cpp
+  src/conformance.cpp
   "${embedded}")
 add_library(calfree::engine ALIAS calfree_engine)
 target_include_directories(calfree_engine PUBLIC
@@ -49,7 +50,8 @@ add_executable(calfree
   cli/cmd_jobs.cpp
   cli/cmd_twin.cpp
   cli/cmd_db.cpp
-  cli/cmd_reach.cpp)
+  cli/cmd_reach.cpp
+  cli/cmd_conformance.cpp)
 target_link_libraries(calfree PRIVATE calfree::engine calfree_twin CLI11::CLI11 spdlog::spdlog
                       fmt::fmt nlohmann_json::nlohmann_json)
 target_compile_definitions(calfree PRIVATE CALFREE_VERSION="${PROJECT_VERSION}")

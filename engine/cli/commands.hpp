@@ -82,5 +82,6 @@ void add_twin_command(CLI::App& app, Runner& runner);
 void add_db_command(CLI::App& app, Runner& runner);
 void add_reach_command(CLI::App& app, Runner& runner);
 void add_compare_command(CLI::App& app, Runner& runner);
+void add_conformance_command(CLI::App& app, Runner& runner);
 
 }  // namespace calfree::cli

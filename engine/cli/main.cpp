@@ -41,6 +41,7 @@ int main(int argc, char** argv) {
   cli::add_track_command(app, runner);
   cli::add_db_command(app, runner);
   cli::add_twin_command(app, runner);
+  cli::add_conformance_command(app, runner);
 
   try {
     app.parse(argc, argv);
