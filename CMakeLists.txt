@@ -104,7 +104,7 @@ install(EXPORT calfreeTargets NAMESPACE calfree:: DESTINATION ${CMAKE_INSTALL_LI
 configure_package_config_file(cmake/calfreeConfig.cmake.in
   "${PROJECT_BINARY_DIR}/calfreeConfig.cmake"
   INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/calfree
-  PATH_VARS CALFREE_PLUGIN_SUBDIR)
+  PATH_VARS CALFREE_PLUGIN_SUBDIR CMAKE_INSTALL_BINDIR)
 write_basic_package_version_file("${PROJECT_BINARY_DIR}/calfreeConfigVersion.cmake"
   COMPATIBILITY SameMinorVersion)
 install(FILES "${PROJECT_BINARY_DIR}/calfreeConfig.cmake"

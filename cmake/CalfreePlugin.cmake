@@ -49,3 +49,46 @@ function(calfree_add_plugin name)
     install(TARGETS ${target} LIBRARY DESTINATION "${CALFREE_PLUGIN_SUBDIR}")
   endif()
 endfunction()
+
+# calfree_add_conformance_test(NAME [CONFIG file] [SET key=value...] [TEST_NAME name]
+#                              [TIMEOUT s])
+#
+# Adds a CTest test that runs `calfree conformance` (the contract checks of the plugin's kind,
+# docs/plugin-guide.md "Conformance") on the plugin file calfree_add_plugin(NAME ...) builds.
+# CONFIG gives what the plugin needs besides itself (the robot a vision rides on, a port, a
+# scene's rig; default: calfree's embedded sim.yaml), SET overrides its keys as `--set` does.
+# The test is called TEST_NAME (default: calfree.conformance.NAME) and passes when every check
+# passes. Out of tree it runs the installed calfree (CALFREE_EXECUTABLE, from calfreeConfig.cmake);
+# in calfree's own tree the one it builds. Call enable_testing() (or include(CTest)) first.
+function(calfree_add_conformance_test name)
+  cmake_parse_arguments(ARG "" "CONFIG;TEST_NAME;TIMEOUT" "SET" ${ARGN})
+  set(target calfree_plugin_${name})
+  if(NOT TARGET ${target})
+    message(FATAL_ERROR "calfree_add_conformance_test(${name}): no plugin ${name} "
+                        "(calfree_add_plugin(${name} ...) first)")
+  endif()
+  if(TARGET calfree)
+    set(program "$<TARGET_FILE:calfree>")
+  elseif(CALFREE_EXECUTABLE)
+    set(program "${CALFREE_EXECUTABLE}")
+  else()
+    message(FATAL_ERROR "calfree_add_conformance_test(${name}): no calfree program "
+                        "(find_package(calfree) sets CALFREE_EXECUTABLE)")
+  endif()
+  set(args conformance "$<TARGET_FILE:${target}>")
+  if(ARG_CONFIG)
+    get_filename_component(config "${ARG_CONFIG}" ABSOLUTE BASE_DIR "${CMAKE_CURRENT_SOURCE_DIR}")
+    list(APPEND args --config "${config}")
+  endif()
+  foreach(assignment IN LISTS ARG_SET)
+    list(APPEND args --set "${assignment}")
+  endforeach()
+  if(NOT ARG_TEST_NAME)
+    set(ARG_TEST_NAME calfree.conformance.${name})
+  endif()
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 300)
+  endif()
+  add_test(NAME ${ARG_TEST_NAME} COMMAND "${program}" ${args})
+  set_tests_properties(${ARG_TEST_NAME} PROPERTIES TIMEOUT ${ARG_TIMEOUT})
+endfunction()

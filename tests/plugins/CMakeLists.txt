@@ -9,3 +9,18 @@ add_test(NAME Sdk.ExamplePluginBuildsAgainstInstalledSdk
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/example_install_test.sh ${PROJECT_BINARY_DIR}
                  ${PROJECT_SOURCE_DIR} ${CALFREE_TEST_ZDEFS})
 set_tests_properties(Sdk.ExamplePluginBuildsAgainstInstalledSdk PROPERTIES TIMEOUT 600)
+
+# The two examples built in the tree as well (their out-of-tree build against the installed SDK
+# is the test above), each into a folder of its own, off the program's plugin folder, and held
+# to the robot contract as their own CMakeLists hold them (calfree_add_conformance_test).
+foreach(example example:example_point:point_robot example_scene:example_scene:scene_robot)
+  string(REPLACE ":" ";" parts ${example})
+  list(GET parts 0 dir)
+  list(GET parts 1 plugin)
+  list(GET parts 2 source)
+  calfree_add_plugin(${plugin} SOURCES ${PROJECT_SOURCE_DIR}/plugins/${dir}/${source}.cpp
+                     NO_INSTALL)
+  set_target_properties(calfree_plugin_${plugin} PROPERTIES
+    LIBRARY_OUTPUT_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}/examples/${dir}")
+  calfree_add_conformance_test(${plugin} CONFIG ${PROJECT_SOURCE_DIR}/plugins/${dir}/${dir}.yaml)
+endforeach()

@@ -6,7 +6,8 @@
 #    symbol defined nowhere it fails to link ($3: "defs" when calfree_add_plugin links with -z
 #    defs in this build, cmake/CalfreePlugin.cmake says when not);
 #  - plugins/example_scene: builds, loads and pretrains on its scene through projected cameras,
-#    and a few episodes through rendered ones.
+#    and a few episodes through rendered ones;
+#  - both pass their own conformance test (calfree_add_conformance_test, run by ctest).
 set -euo pipefail
 build_dir=$1
 source_dir=$2
@@ -47,6 +48,13 @@ build_example example
 build_example example_scene
 test -f "$work/example/build/calfree-example_point.so"
 test -f "$work/example_scene/build/calfree-example_scene.so"
+# each example's CMakeLists holds it to the robot contract (calfree_add_conformance_test): the
+# installed calfree runs `conformance` on the file just built, which is on no plugin path
+for example in example example_scene; do
+  out=$(ctest --test-dir "$work/$example/build" --output-on-failure 2>&1) ||
+    { echo "$out" >&2; exit 1; }
+  grep -q "100% tests passed, 0 tests failed out of 1" <<< "$out" || { echo "$out" >&2; exit 1; }
+done
 export CALFREE_PLUGIN_PATH=$work/example/build:$work/example_scene/build
 # read it whole first: grep -q stops reading at its match, and under pipefail the writer's
 # SIGPIPE would fail the test whenever the list is longer than a pipe's buffer
@@ -105,5 +113,6 @@ if cmake --build "$work/missing/build" > "$work/missing.log" 2>&1; then
 fi
 grep -q "undefined reference to .calfree_example_defined_nowhere" "$work/missing.log" ||
   { cat "$work/missing.log" >&2; exit 1; }
-echo "SDK headers stand alone; both examples built against the installed SDK: example_point" \
-  "moved, example_scene pretrained (projected and rendered); a missing symbol fails its link"
+echo "SDK headers stand alone; both examples built against the installed SDK and conform:" \
+  "example_point moved, example_scene pretrained (projected and rendered); a missing symbol" \
+  "fails its link"
