@@ -20,3 +20,10 @@ target_link_libraries(calfree_serial_conformance_test PRIVATE calfree_serial_imp
                       GTest::gtest_main)
 calfree_warnings(calfree_serial_conformance_test)
 gtest_discover_tests(calfree_serial_conformance_test DISCOVERY_TIMEOUT 60)
+
+# the serial driver held to the robot contract (calfree conformance) over `calfree twin`
+add_test(NAME calfree.conformance.serial
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/conformance_twin.sh $<TARGET_FILE:calfree>
+                 ${PROJECT_SOURCE_DIR}/configs)
+math(EXPR serial_conformance_timeout "300 * ${CALFREE_TEST_TIME_SCALE}")
+set_tests_properties(calfree.conformance.serial PROPERTIES TIMEOUT ${serial_conformance_timeout})
