@@ -47,7 +47,7 @@ file(WRITE "${bad_root}/not_shared/calfree-text.so" "this is not an ELF file\n")
 
 add_executable(engine_test config_test.cpp loader_test.cpp cli_test.cpp plugin_fault_test.cpp
                            ball_filter_test.cpp bad_input_test.cpp truth_test.cpp
-                           recovery_test.cpp)
+                           recovery_test.cpp conformance_test.cpp)
 target_include_directories(engine_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(engine_test PRIVATE calfree::engine GTest::gtest_main GTest::gmock
                       nlohmann_json::nlohmann_json PkgConfig::CPPHTTPLIB)
@@ -115,3 +115,20 @@ gtest_discover_tests(bad_input_doc_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 
 # docs/config.md is generated from the schemas; this fails when the two drift apart
 add_test(NAME Docs.ConfigReferenceMatchesCode
          COMMAND sh -c "$<TARGET_FILE:calfree> reference | diff -u ${PROJECT_SOURCE_DIR}/docs/config.md - && echo 'docs/config.md matches the code'")
+
+# `calfree conformance` on every backend the tree builds (issue 19): each kind's contract checks
+# on the plugin file as calfree_add_conformance_test() runs them for an author's plugin. Robots
+# alone; visions on the simulated PA-10 (sim.yaml) and projected on the mock too; learners on
+# the PA-10 with projected cameras (what pretraining runs). The serial driver's run over
+# `calfree twin` is tests/robots/serial (conformance_twin.sh).
+math(EXPR conformance_timeout "300 * ${CALFREE_TEST_TIME_SCALE}")
+foreach(plugin mock bullet_pa10 projected rendered)
+  calfree_add_conformance_test(${plugin} TIMEOUT ${conformance_timeout})
+endforeach()
+calfree_add_conformance_test(projected SET robot.plugin=mock
+                             TEST_NAME calfree.conformance.projected.mock
+                             TIMEOUT ${conformance_timeout})
+foreach(plugin spsa neighbour_spsa database_only)
+  calfree_add_conformance_test(${plugin} SET vision.plugin=projected
+                               TIMEOUT ${conformance_timeout})
+endforeach()

@@ -47,6 +47,7 @@ class FaultyRobot final : public Robot, public SimScene {
     RobotState s;
     s.tip_mm = tip_;
     s.joints = {tip_.x(), tip_.y(), tip_.z()};
+    s.moving = tip_.allFinite() && (goal_ - tip_).norm() > 1e-9;  // travelling to a streamed goal
     s.time_s = time_;
     return s;
   }
