@@ -3,6 +3,7 @@
 #include <calfree/engine/sections.hpp>
 #include <calfree/environment.hpp>
 #include <calfree/scene.hpp>
+#include <calfree/types.hpp>
 
 #include <fmt/format.h>
 
@@ -250,7 +251,12 @@ std::vector<Check> check_vision(const Setup& setup, Robot& robot, Vision& vision
       placed = "target at " + text(target);
     }
     for (int i = 0; i < observations; ++i) {
-      seen.push_back(vision.observe());
+      try {
+        seen.push_back(vision.observe());
+      } catch (const PluginFault& f) {  // the SDK's own checks refused what the plugin returned
+        robot.stop();
+        return fail(fmt::format("observation {}: {}", i + 1, f.what()));
+      }
       if (scene) mounts.push_back(scene->mount_pose());
       // a little elsewhere for the next one: tip and target move in the images
       robot.move_by(i % 2 ? Vec3(-5, 0, 5) : Vec3(5, 0, -5));

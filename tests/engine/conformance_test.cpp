@@ -72,9 +72,10 @@ TEST_F(ConformanceCommand, VisionWithAVisibleMarkerOutsideTheImageFailsNamingThe
       conformance({kFaultyVision, "--set", "robot.plugin=mock", "--set",
                    "vision.failure=out_of_range", "--set", "vision.fail_at_observation=2"});
   ASSERT_EQ(r.status, 1) << describe(r);
-  EXPECT_THAT(r.out, HasSubstr("FAIL vision.sightings: observation 2: target in camera B "
-                               "visible at (1000000.0, -1000000.0) px, outside the 320 x 240 "
-                               "image"));
+  // the SDK refuses the observation itself (Vision::observe), before the sightings check sees it
+  EXPECT_THAT(r.out, HasSubstr("FAIL vision.observe: observation 2: vision plugin returned the "
+                               "target of camera B at (1000000, -1000000) px, outside the 320 x "
+                               "240 image"));
   EXPECT_THAT(r.out, HasSubstr("pass vision.time"));
 }
 
