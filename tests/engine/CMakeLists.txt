@@ -119,8 +119,9 @@ add_test(NAME Docs.ConfigReferenceMatchesCode
 # `calfree conformance` on every backend the tree builds (issue 19): each kind's contract checks
 # on the plugin file as calfree_add_conformance_test() runs them for an author's plugin. Robots
 # alone; visions on the simulated PA-10 (sim.yaml) and projected on the mock too; learners on
-# the PA-10 with projected cameras (what pretraining runs). The serial driver's run over
-# `calfree twin` is tests/robots/serial (conformance_twin.sh).
+# the PA-10 with projected cameras (what pretraining runs). The serial driver's and the captured
+# cameras' runs over `calfree twin` are in tests/robots/serial and tests/vision/captured
+# (tests/support/conformance_twin.sh).
 math(EXPR conformance_timeout "300 * ${CALFREE_TEST_TIME_SCALE}")
 foreach(plugin mock bullet_pa10 projected rendered)
   calfree_add_conformance_test(${plugin} TIMEOUT ${conformance_timeout})

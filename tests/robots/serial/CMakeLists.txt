@@ -23,7 +23,7 @@ gtest_discover_tests(calfree_serial_conformance_test DISCOVERY_TIMEOUT 60)
 
 # the serial driver held to the robot contract (calfree conformance) over `calfree twin`
 add_test(NAME calfree.conformance.serial
-         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/conformance_twin.sh $<TARGET_FILE:calfree>
-                 ${PROJECT_SOURCE_DIR}/configs)
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/support/conformance_twin.sh $<TARGET_FILE:calfree>
+                 ${PROJECT_SOURCE_DIR}/configs serial)
 math(EXPR serial_conformance_timeout "300 * ${CALFREE_TEST_TIME_SCALE}")
 set_tests_properties(calfree.conformance.serial PROPERTIES TIMEOUT ${serial_conformance_timeout})
