@@ -158,6 +158,17 @@ unsigned compile(const Gl& g, const Mesh& mesh) {
   return list;
 }
 
+// The radius of a shape's round part (sphere, cylinder; 0 for a box), and of a sphere around its
+// pose's origin that holds it: what the culling and the screen boxes bound a shape by.
+double round_radius(const VisualShape& s) {
+  return s.kind == VisualShape::Kind::Box ? 0 : std::max(s.size.x(), s.size.y());
+}
+double bounding_radius(const VisualShape& s) {
+  return s.kind == VisualShape::Kind::Sphere ? s.size.x()
+         : s.kind == VisualShape::Kind::Box  ? 0.5 * s.size.norm()
+                                             : std::hypot(round_radius(s), 0.5 * s.size.z());
+}
+
 // The outline tolerance of shapes other than the markers, px.
 constexpr double kOtherOutlinePx = 1.0;
 
@@ -384,11 +395,7 @@ void SceneRenderer::draw(const std::vector<VisualShape>& shapes, const CameraMod
     const std::array<Vec3, 4> sides = sides_of(box);
     for (const VisualShape& s : shapes) {
       Eigen::Affine3d m = view * s.pose;
-      // a bounding sphere of the shape, and its round part's radius (sphere, cylinder)
-      const double round = s.kind == VisualShape::Kind::Box ? 0 : std::max(s.size.x(), s.size.y());
-      const double bound = s.kind == VisualShape::Kind::Sphere ? s.size.x()
-                           : s.kind == VisualShape::Kind::Box  ? 0.5 * s.size.norm()
-                                                              : std::hypot(round, 0.5 * s.size.z());
+      const double round = round_radius(s), bound = bounding_radius(s);
       // wholly outside the view, or the box (behind the near plane, beyond the far one, beside
       // a side): not drawn, the same pixels for less
       const Vec3 c = m.translation();
@@ -441,10 +448,7 @@ std::optional<PixelBox> SceneRenderer::screen_box(const VisualShape& s, const Ca
   const int w = camera.width, h = camera.height;
   const PixelBox whole{0, 0, w, h};
   // the shape's bounding sphere in the camera frame (z forward, y down), as the culling uses
-  const double round = s.kind == VisualShape::Kind::Box ? 0 : std::max(s.size.x(), s.size.y());
-  const double r = s.kind == VisualShape::Kind::Sphere ? s.size.x()
-                   : s.kind == VisualShape::Kind::Box  ? 0.5 * s.size.norm()
-                                                       : std::hypot(round, 0.5 * s.size.z());
+  const double r = bounding_radius(s);
   const Vec3 c = (mount_in_world * camera.mount).inverse() * s.pose.translation();
   if (c.z() + r <= options_.near_mm || c.z() - r > options_.far_mm) return std::nullopt;
   if (c.z() - r <= options_.near_mm) return whole;

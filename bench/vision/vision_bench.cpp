@@ -82,8 +82,8 @@ CameraRig rig() {
   return r;
 }
 
-Params defaults(const Schema& schema) {
-  Params p("vision");
+Params defaults(const Schema& schema, const std::string& section = "vision") {
+  Params p(section);
   for (const ParamSpec& s : schema)
     if (s.fallback) p.set(s.key, {*s.fallback, "default", ""});
   return p;
@@ -234,16 +234,18 @@ BENCHMARK(BM_RenderTwoFrames)->Unit(benchmark::kMillisecond);
 
 // the same two frames as GL draws them (B G R A), with no conversion to B G R: what rendered
 // observe() renders before it detects, one buffer per camera
-void BM_RenderTwoFramesBgra(benchmark::State& state) {
-  BenchRobot robot;
-  const CameraRig r = rig();
+void render_two_frames_bgra(benchmark::State& state, const SimScene& scene, const CameraRig& r) {
   vision::SceneRenderer renderer;
   std::array<std::vector<std::uint8_t>, 2> frame;
   for (auto _ : state) {
-    const std::vector<VisualShape> shapes = robot.shapes();
-    const Pose mount = robot.mount_pose();
+    const std::vector<VisualShape> shapes = scene.shapes();
+    const Pose mount = scene.mount_pose();
     for (int c = 0; c < 2; ++c) renderer.render_bgra(shapes, r.cameras[c], mount, frame[c]);
   }
+}
+void BM_RenderTwoFramesBgra(benchmark::State& state) {
+  BenchRobot robot;
+  render_two_frames_bgra(state, robot, rig());
 }
 BENCHMARK(BM_RenderTwoFramesBgra)->Unit(benchmark::kMillisecond);
 
@@ -251,12 +253,6 @@ BENCHMARK(BM_RenderTwoFramesBgra)->Unit(benchmark::kMillisecond);
 // table, floor, and the ball in the middle of the target box), through the default rig's
 // cameras; the bench scene above has the tool and the ball alone. Arg 0: whole frames, arg 1:
 // render.markers_only (the boxes around the shapes that can look like a marker).
-Params pa10_params() {
-  Params p("robot");
-  for (const auto& s : bullet_pa10::BulletPa10::schema())
-    if (s.fallback) p.set(s.key, {*s.fallback, "default", ""});
-  return p;
-}
 CameraRig default_rig() {
   CameraRig r;  // configs/sim.yaml: 320 x 240, 60 deg
   r.cameras[0].mount = vision::look_at({-150, 100, 80}, {300, 0, 0});
@@ -265,22 +261,15 @@ CameraRig default_rig() {
 }
 
 void BM_RenderPa10TwoFrames(benchmark::State& state) {
-  bullet_pa10::BulletPa10 robot(pa10_params());
+  bullet_pa10::BulletPa10 robot(defaults(bullet_pa10::BulletPa10::schema(), "robot"));
   robot.set_target(Vec3(750, 0, 600));
-  const CameraRig r = default_rig();
-  vision::SceneRenderer renderer;
-  std::array<std::vector<std::uint8_t>, 2> frame;
-  for (auto _ : state) {
-    const std::vector<VisualShape> shapes = robot.shapes();
-    const Pose mount = robot.mount_pose();
-    for (int c = 0; c < 2; ++c) renderer.render_bgra(shapes, r.cameras[c], mount, frame[c]);
-  }
+  render_two_frames_bgra(state, robot, default_rig());
 }
 BENCHMARK(BM_RenderPa10TwoFrames)->Unit(benchmark::kMillisecond);
 
 void BM_RenderedObservePa10(benchmark::State& state) {
   cv::setNumThreads(1);
-  bullet_pa10::BulletPa10 robot(pa10_params());
+  bullet_pa10::BulletPa10 robot(defaults(bullet_pa10::BulletPa10::schema(), "robot"));
   robot.set_target(Vec3(750, 0, 600));
   const CameraRig r = default_rig();
   Params p = defaults(RenderedVision::schema());
