@@ -9,9 +9,10 @@
 //
 //   class PointRobot : public calfree::Robot {
 //    public:
-//     static calfree::Schema schema();                 // the config keys it accepts
+//     using Parameters = PointParameters;              // its config keys (params.hpp)
 //     static void validate(const calfree::Params& p);  // optional: checks across keys
-//     explicit PointRobot(const calfree::Params& p);   // gets its own validated section
+//     explicit PointRobot(const calfree::Params& p)    // gets its own validated section
+//         : cfg_(calfree::load<Parameters>(p)) {}
 //     ...
 //   };
 //   CALFREE_REGISTER_ROBOT(PointRobot, "point", "1.0.0", "A point whose tip follows commands")
@@ -139,6 +140,21 @@ constexpr ValidateFn validator() {
   else
     return nullptr;
 }
+// The class's schema: schema_of<Class::Parameters>() (its typed parameter struct, params.hpp), or
+// its own static Schema schema() for a class without one.
+using SchemaFn = Schema (*)();
+template <typename Class>
+constexpr SchemaFn schema_fn() {
+  constexpr bool typed = requires { typename Class::Parameters; };
+  constexpr bool own = requires { Class::schema(); };
+  static_assert(typed != own,
+                "a calfree plugin class declares its keys once: either `using Parameters = ...;` "
+                "(a typed parameter struct with fields()) or `static calfree::Schema schema();`");
+  if constexpr (typed)
+    return [] { return schema_of<typename Class::Parameters>(); };
+  else
+    return &Class::schema;
+}
 // Runs the class's validate, if any, before the constructor.
 template <typename Class>
 void validate(const Params& p) {
@@ -158,15 +174,10 @@ void validate(const Params& p) {
       ::calfree::plugin_abi();                                                              \
   extern "C" __attribute__((visibility("default"))) const ::calfree::PluginManifest*        \
   calfree_plugin_manifest() {                                                               \
-    static const ::calfree::PluginManifest manifest{::calfree::PluginKind::Kind,            \
-                                                    name,                                   \
-                                                    ver,                                    \
-                                                    desc,                                   \
-                                                    &Class::schema,                         \
-                                                    robot_f,                                \
-                                                    vision_f,                               \
-                                                    learner_f,                              \
-                                                    ::calfree::detail::validator<Class>()}; \
+    static const ::calfree::PluginManifest manifest{                                        \
+        ::calfree::PluginKind::Kind,           name,    ver,      desc,                     \
+        ::calfree::detail::schema_fn<Class>(), robot_f, vision_f, learner_f,                \
+        ::calfree::detail::validator<Class>()};                                             \
     return &manifest;                                                                       \
   }
 
