@@ -1,11 +1,12 @@
 # learning/: the database's SQLite store (the in-memory table is in the SDK), SPSA, and the
 # learner strategies, each a plugin in a folder of its own (spsa, neighbour_spsa, database_only).
 #
-# calfree_learning: SPSA and the episode logic the three learners share (no SQLite).
+# calfree_learning: SPSA, Broyden, and the keys and episode steps the learners are made of
+# (calfree/learning/reaching.hpp; no SQLite).
 # calfree_database_file: the SQLite store and the db stats/export/merge functions.
 # Both are static PIC libraries so plugins, the engine and the tests link them directly.
 # (The in-memory table, calfree/database.hpp, is part of calfree::sdk: plugins/sdk/database.cpp.)
-add_library(calfree_learning STATIC spsa.cpp broyden.cpp strategy.cpp)
+add_library(calfree_learning STATIC spsa.cpp broyden.cpp reaching.cpp)
 add_library(calfree::learning ALIAS calfree_learning)
 target_include_directories(calfree_learning PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)

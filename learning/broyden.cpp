@@ -38,6 +38,25 @@ std::optional<ImageJacobian> jacobian_from_database(const Database& db, const Vi
   return A;
 }
 
+Fields<BroydenKeys> BroydenKeys::fields() {
+  using P = BroydenKeys;
+  using namespace param;
+  return {
+      one_of("init", &P::init, {{"probe", Init::Probe}, {"database", Init::Database}},
+             "where the Jacobian starts: probe (three exploratory moves) or database (the affine "
+             "model of the start view's cell; probes where there is none)"),
+      field("probe_mm", &P::probe_mm, "mm", "length of each exploratory move", 0.1, 1000),
+      field("trust_mm", &P::trust_mm, "mm",
+            "largest step (the trust radius halves on a step that makes J worse or loses the "
+            "target, and grows back to this)",
+            0.1, 10000),
+      field("damping", &P::damping, "",
+            "Levenberg-Marquardt damping lambda over the mean diagonal of A^T A", 0, 100),
+      field("max_lost", &P::max_lost, "",
+            "steps that lose the target per episode before it gives up", 0, 1e6),
+  };
+}
+
 BroydenResult run_broyden(Environment& env, const BroydenOptions& o,
                           const std::optional<ImageJacobian>& initial) {
   BroydenResult res;

@@ -19,6 +19,66 @@ Vec3 draw_sign_vector(Rng& rng) {
   return s;
 }
 
+Fields<SpsaKeys> SpsaKeys::fields() {
+  using P = SpsaKeys;
+  using namespace param;
+  return {
+      field("c_mm", &P::c_mm, "mm",
+            "perturbation c of eq. (3)-(4) (the paper: c = 30); in units of length_unit_mm when "
+            "that is not 1",
+            1e-3, 1e4),
+      field("alpha", &P::alpha, "mm^2/px",
+            "gain alpha of eq. (3)-(4) (the paper: alpha = 2.0); in length units^2 per J unit "
+            "when length_unit_mm or J_unit_px is not 1",
+            1e-6, 1e6),
+      field("decay", &P::decay, "",
+            "Spall's decaying gains alpha_k = alpha/(k+1+A)^0.602, c_k = c/(k+1)^0.101 (off: the "
+            "paper's constant gains)"),
+      field("decay_A", &P::decay_A, "", "Spall's stability constant A (with spsa.decay)", 0, 1e6),
+      field("max_step_mm", &P::max_step_mm, "mm",
+            "largest update |dw_t| of one iteration; 0 = no limit; in units of length_unit_mm "
+            "when that is not 1",
+            0, 1e5),
+      one_of("on_lost", &P::on_lost,
+             {{"return", SpsaOptions::OnLost::Return}, {"stop", SpsaOptions::OnLost::Stop}},
+             "target lost from a camera during a step: return to the last position where both "
+             "cameras saw it and draw a new perturbation, or stop"),
+      field("max_lost", &P::max_lost, "",
+            "returns after a lost target per episode before it gives up", 0, 1e6),
+  };
+}
+
+namespace {
+constexpr double kArrivedMm = 0.5;  // a streamed goal is reached within this
+}
+
+Vec3 StreamingSpsa::go(Phase phase, const Vec3& goal, double now_s) {
+  phase_ = phase;
+  goal_ = goal;
+  since_s_ = now_s;
+  return goal;
+}
+
+Vec3 StreamingSpsa::do_start(const Vec3& w, double J, double now_s) {
+  s_ = draw_sign_vector(rng_);
+  w_ = w;
+  J_ = J;
+  return go(Phase::Perturbed, w + options_.c_mm * s_, now_s);
+}
+
+std::optional<Vec3> StreamingSpsa::do_step(const Vec3& tip, double J, double now_s) {
+  if (!std::isfinite(J) && phase_ == Phase::Perturbed) return go(Phase::Updated, w_, now_s);
+  if ((tip - goal_).norm() > kArrivedMm && now_s - since_s_ < settle_s_) return std::nullopt;
+  if (phase_ == Phase::Updated) {
+    phase_ = Phase::Idle;
+    return std::nullopt;
+  }
+  Vec3 dw = -options_.alpha * (J - J_) / options_.c_mm * s_;
+  if (options_.max_step_mm > 0 && dw.norm() > options_.max_step_mm)
+    dw *= options_.max_step_mm / dw.norm();
+  return go(Phase::Updated, w_ + dw, now_s);
+}
+
 std::string missing_markers(const View& view) {
   std::string out;
   for (const std::string& m : unseen_markers(view.obs)) out += (out.empty() ? "" : "; ") + m;

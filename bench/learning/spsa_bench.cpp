@@ -9,8 +9,8 @@
 // Every iteration starts at home with the next of 32 targets in the sim.yaml box (untimed).
 //   build/bin/learning_spsa_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only
 #include <calfree/environment.hpp>
+#include <calfree/learning/reaching.hpp>
 #include <calfree/learning/spsa.hpp>
-#include <calfree/learning/strategy.hpp>
 #include <calfree/vision/geometry.hpp>
 
 #include <benchmark/benchmark.h>
@@ -97,7 +97,7 @@ Params defaults(const Schema& schema, const std::string& section) {
 void spsa_iteration(benchmark::State& state, Robot& robot) {
   const CameraRig rig = sim_rig();
   ProjectedVision vision(defaults(ProjectedVision::schema(), "vision"), {rig, robot});
-  SpsaOptions o = default_learner_options().spsa;
+  SpsaOptions o = spsa_options(SpsaKeys{}, EndCondition{}, Refinement{});  // the tuned defaults
   o.max_iterations = 1;
   o.stop_J_px = 0;  // never converged before the iteration
   // targets in the sim.yaml box that both cameras see from home

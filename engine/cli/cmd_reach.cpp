@@ -6,7 +6,8 @@
 //
 // --target places the ball (simulation); without it the arm reaches whatever target the
 // cameras see. The samples the learner returns are added to the database and committed in one
-// transaction (not with --no-learn, and never for database_only, which returns none).
+// transaction (not with --no-learn; a learner that learns nothing returns none, and then no file
+// is created).
 // --json prints exactly {pattern, moves, observations, final_J, success, deviation_mm,
 // tip_error_mm, message} (null for what is unknown; message: why not reached, e.g. "not seen at
 // the start: target in camera A hidden behind the tool (..)"); --trace writes the tip locus and J
@@ -83,28 +84,22 @@ void add_reach_command(CLI::App& app, Runner& runner) {
         auto setup = load_setup(o->config);
         if (!o->trace.empty()) check_output_file(o->trace, "--trace");
         const std::string path = engine::database_path(*setup, o->db_path);
-        const bool learns = !o->no_learn && setup->plugin("learner").name != "database_only";
-
-        // the plugins first: one that cannot start leaves no database file
+        // the plugins first: one that cannot start leaves no database file; an existing file must
+        // fit the config before anything moves
         engine::Session session = setup->make_session();
-        // learning opens (or creates) the file for writing; otherwise an absent file is an
-        // empty table, and an existing one must still fit the config
-        std::optional<DatabaseFile> file;
         Database db(setup->rig().grid);
-        if (learns) {
-          file.emplace(engine::open_database(*setup, path));
-          db = engine::load_database(*setup, *file);
-        } else if (std::filesystem::exists(path)) {
-          db = engine::read_database(*setup, path);
-        }
+        if (std::filesystem::exists(path)) db = engine::read_database(*setup, path);
 
         Rng rng(episode_seed(o->seed, 0));
         const engine::EpisodeRun run =
             engine::run_episode(*setup, session, db, rng, engine::fixed_target(target));
         const EpisodeResult& r = run.result;
 
+        // what the learner returned is learned (a learner that learns nothing, database_only,
+        // returns no samples and leaves no file behind)
         std::size_t stored = 0;
-        if (file && !r.samples.empty()) {
+        if (!o->no_learn && !r.samples.empty()) {
+          DatabaseFile file = engine::open_database(*setup, path);
           // stamp: one past the newest cell, so `updated` keeps counting episodes
           std::int64_t stamp = 0;
           for (const auto& [k, c] : db.sorted()) stamp = std::max(stamp, c.updated);
@@ -116,9 +111,9 @@ void add_reach_command(CLI::App& app, Runner& runner) {
           }
           std::vector<std::pair<Key, Cell>> cells;
           for (const Key& k : changed) cells.emplace_back(k, *db.find(k));
-          const auto done = file->meta("reach_episodes");
-          file->commit_cells(
-              cells, {{"reach_episodes", std::to_string(done ? std::stoll(*done) + 1 : 1)}});
+          const auto done = file.meta("reach_episodes");
+          file.commit_cells(cells,
+                            {{"reach_episodes", std::to_string(done ? std::stoll(*done) + 1 : 1)}});
           stored = r.samples.size();
         }
         if (!o->trace.empty()) write_trace(o->trace, run.trace);
@@ -149,9 +144,11 @@ void add_reach_command(CLI::App& app, Runner& runner) {
             line += fmt::format("; tip {:.1f} mm from the target", r.tip_error_mm);
           log_missing_truth("reach", truth);
           std::printf("%s", line.c_str());
-          if (file)
+          if (stored)
             std::printf("; %s stored in %s", count(static_cast<int>(stored), "sample").c_str(),
                         path.c_str());
+          else if (!o->no_learn)
+            std::printf("; nothing learned");
           if (!r.message.empty()) std::printf(" (%s)", r.message.c_str());
           std::printf("\n");
         }

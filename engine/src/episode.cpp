@@ -34,8 +34,18 @@ PlaceTarget drawn_target(const Setup& setup, Rng& rng) {
   };
 }
 
+DatabaseReacher& database_reacher(const Setup& setup, Session& session, const std::string& what) {
+  if (DatabaseReacher* reacher = session.learner->database_reacher()) return *reacher;
+  throw ConfigError(
+      what +
+      " needs a learner that reaches from the database alone "
+      "(calfree::DatabaseReacher, learner.hpp); learner plugin '" +
+      setup.plugin("learner").name +
+      "' has none: set learner.plugin to one that has (neighbour_spsa, database_only)");
+}
+
 EpisodeRun run_episode(const Setup& setup, Session& session, const Database& db, Rng& rng,
-                       const PlaceTarget& place) {
+                       const PlaceTarget& place, std::optional<int> reach_moves) {
   EpisodeRun run;
   Robot& robot = *session.robot;
   // the SDK checks what the plugins return (robot.hpp, vision.hpp, learner.hpp): a NaN, a marker
@@ -54,7 +64,8 @@ EpisodeRun run_episode(const Setup& setup, Session& session, const Database& db,
       scene->set_target(*target);
       run.target = target;
     }
-    run.result = session.learner->run(env, db, rng);
+    run.result = reach_moves ? database_reacher(setup, session, "eval").reach(env, db, *reach_moves)
+                             : session.learner->run(env, db, rng);
   } catch (const ConfigError&) {
     throw;  // bad input, not an episode failure
   } catch (const BackendError& e) {

@@ -18,6 +18,7 @@
 #include <exception>
 #include <filesystem>
 #include <functional>
+#include <limits>
 #include <mutex>
 #include <set>
 #include <thread>
@@ -121,7 +122,7 @@ struct Override {
 };
 
 // One Session per worker thread, made on first use in that thread, with the vision and learner
-// replaced where an override is given (pretrain.vision; evaluation's database_only).
+// replaced where an override is given (pretrain.vision; compare's methods).
 class SessionPool {
  public:
   SessionPool(const Setup& setup, Override vision, Override learner = {})
@@ -675,7 +676,8 @@ namespace {
 // them in target order.
 std::vector<EpisodeRun> run_held_out(const Setup& setup, tbb::task_arena& arena, SessionPool& pool,
                                      const Database& db, std::int64_t n, std::uint64_t seed,
-                                     const std::function<void(std::int64_t)>& done) {
+                                     const std::function<void(std::int64_t)>& done,
+                                     std::optional<int> reach_moves = std::nullopt) {
   constexpr std::uint64_t kHeldOut = 0x68656c646f7574ULL;  // "heldout"
   std::vector<EpisodeRun> runs(static_cast<std::size_t>(n));
   const std::int64_t chunk = 20;
@@ -683,7 +685,7 @@ std::vector<EpisodeRun> run_held_out(const Setup& setup, tbb::task_arena& arena,
     run_parallel(arena, first, std::min(n, first + chunk), [&](std::int64_t i) {
       Rng rng(episode_seed(seed ^ kHeldOut, static_cast<std::uint64_t>(i)));
       runs[static_cast<std::size_t>(i)] =
-          run_episode(setup, pool.local(), db, rng, drawn_target(setup, rng));
+          run_episode(setup, pool.local(), db, rng, drawn_target(setup, rng), reach_moves);
     });
     done(std::min(n, first + chunk));
   }
@@ -693,17 +695,20 @@ std::vector<EpisodeRun> run_held_out(const Setup& setup, tbb::task_arena& arena,
 }  // namespace
 
 namespace {
-// Where eval's `key` came from: the learner section's key ("learner.stop_J (FILE:LINE:COL)", its
-// plugin's default), or database_only's default where the configured learner has no such key.
-std::string eval_source(const Setup& setup, const Params& eval_learner, const std::string& key) {
-  const std::string& where = eval_learner.entries().at(key).where;
-  const bool section = setup.config().sections().count("learner") > 0;
-  const std::string plugin = section ? "learner plugin '" + setup.plugin("learner").name + "'" : "";
+// Where eval's `key` of the end condition came from: "learner.stop_J (FILE:LINE:COL)", "... (the
+// default of learner plugin 'X')", or "learner plugin 'X' has no stop_J".
+std::string eval_source(const Setup& setup, const std::string& key) {
+  const Params& learner = setup.params("learner");
+  const std::string plugin = "learner plugin '" + setup.plugin("learner").name + "'";
+  if (!learner.has(key)) return plugin + " has no " + key;
+  const std::string where = learner.where(key);
   if (where != "default") return "learner." + key + " (" + where + ")";
-  if (section && setup.params("learner").has(key))
-    return "learner." + key + " (the default of " + plugin + ")";
-  return "database_only's default (" +
-         (section ? plugin + " has no " + key : "no learner section") + ")";
+  return "learner." + key + " (the default of " + plugin + ")";
+}
+// The learner's value of an end-condition key, NaN where it has none.
+double eval_value(const Setup& setup, const std::string& key) {
+  const Params& learner = setup.params("learner");
+  return learner.has(key) ? learner.number(key) : std::numeric_limits<double>::quiet_NaN();
 }
 }  // namespace
 
@@ -712,29 +717,26 @@ EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& 
   const std::int64_t n = options.targets ? *options.targets : p.integer("targets");
   const std::uint64_t seed =
       options.seed ? *options.seed : static_cast<std::uint64_t>(p.integer("seed"));
-  const PluginInfo* db_only = setup.plugins().find("database_only");
-  if (!db_only || db_only->kind != PluginKind::Learner)
-    throw ConfigError("evaluation needs the learner plugin 'database_only', which was not found");
 
   cv::setNumThreads(1);
   tbb::task_arena arena(resolve_threads(setup, options.threads));
-  // the learner's search window and end condition; eval.max_moves database moves per target
-  Params learner = adapt_params(setup, "learner", *db_only);
-  learner.set("db_corrections",
-              Params::Entry{ParamValue{p.integer("max_moves") - 1}, "eval.max_moves", ""});
-  SessionPool pool(setup, {}, {db_only, learner});
+  // the configured learner reaches from the database alone (its DatabaseReacher: its search
+  // window and end condition), eval.max_moves database moves per target
+  SessionPool pool(setup, {});
+  database_reacher(setup, pool.local(), "eval");  // before any episode: one line if it has none
   Progress progress("eval", n, options.quiet);
-  const std::vector<EpisodeRun> runs =
-      run_held_out(setup, arena, pool, db, n, seed, [&](std::int64_t k) { progress.update(k); });
+  const std::vector<EpisodeRun> runs = run_held_out(
+      setup, arena, pool, db, n, seed, [&](std::int64_t k) { progress.update(k); },
+      static_cast<int>(p.integer("max_moves")));
   progress.finish();
 
   EvalSummary s;
   s.n = n;
   s.truth = pool.truth();
-  s.stop_J = learner.number("stop_J");
-  s.stop_ball = learner.number("stop_ball");
-  s.stop_J_from = eval_source(setup, learner, "stop_J");
-  s.stop_ball_from = eval_source(setup, learner, "stop_ball");
+  s.stop_J = eval_value(setup, "stop_J");
+  s.stop_ball = eval_value(setup, "stop_ball");
+  s.stop_J_from = eval_source(setup, "stop_J");
+  s.stop_ball_from = eval_source(setup, "stop_ball");
   const Vec3 lo = setup.params("targets").vec3("min_mm"),
              hi = setup.params("targets").vec3("max_mm");
   const Vec3 mid = 0.5 * (lo + hi);

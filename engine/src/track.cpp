@@ -4,8 +4,6 @@
 #include <calfree/engine/recovery.hpp>
 #include <calfree/engine/runs.hpp>
 #include <calfree/engine/trajectory.hpp>
-#include <calfree/learning/spsa.hpp>
-#include <calfree/learning/strategy.hpp>
 #include <calfree/scene.hpp>
 #include <calfree/vision/live_view.hpp>
 #include <calfree/vision/recorder.hpp>
@@ -25,67 +23,6 @@ namespace {
 // lost_why's entry for the cycles whose observation the SDK refused (a PluginFault of the vision)
 constexpr const char* kVisionFault = "a vision plugin fault (an observation the SDK refused)";
 
-// on_miss: spsa. The learner's one-sided SPSA iteration (learning/spsa.hpp), run without
-// blocking: from w with J(w), stream the goal w + c s; once the arm is there (or the settle time
-// is over) take J(w + c s) and stream w + dw, dw = -alpha (J(w + c s) - J(w)) / c s; once the arm
-// is there, the iteration is over. While one is under way the loop does not consult the
-// database.
-class StreamingSpsa {
- public:
-  StreamingSpsa(const Params& learner, std::uint64_t seed, double settle_s)
-      : rng_(seed), settle_s_(settle_s) {
-    if (!learner.has("spsa.c_mm"))
-      throw ConfigError(
-          "track.on_miss: spsa needs a learner with SPSA gains (plugin spsa or neighbour_spsa); "
-          "this learner has none");
-    // in px and mm, whatever units the learner's keys are in
-    options_ = learner_options(learner, Strategy::Spsa).spsa;
-  }
-
-  bool busy() const { return phase_ != Phase::Idle; }
-
-  // A miss at w with J(w): starts an iteration; returns the goal to stream.
-  Vec3 start(const Vec3& w, double J, double now_s) {
-    s_ = draw_sign_vector(rng_);
-    w_ = w;
-    J_ = J;
-    return go(Phase::Perturbed, w + options_.c_mm * s_, now_s);
-  }
-
-  // Each cycle while busy(): the goal to stream now, or nothing to keep the current one. `J` is
-  // NaN when the view is incomplete: the iteration is abandoned and the arm returns to w.
-  std::optional<Vec3> step(const Vec3& tip, double J, double now_s) {
-    if (!std::isfinite(J) && phase_ == Phase::Perturbed) return go(Phase::Updated, w_, now_s);
-    if ((tip - goal_).norm() > kArrivedMm && now_s - since_s_ < settle_s_) return std::nullopt;
-    if (phase_ == Phase::Updated) {
-      phase_ = Phase::Idle;
-      return std::nullopt;
-    }
-    Vec3 dw = -options_.alpha * (J - J_) / options_.c_mm * s_;
-    if (options_.max_step_mm > 0 && dw.norm() > options_.max_step_mm)
-      dw *= options_.max_step_mm / dw.norm();
-    return go(Phase::Updated, w_ + dw, now_s);
-  }
-
- private:
-  enum class Phase { Idle, Perturbed, Updated };
-  static constexpr double kArrivedMm = 0.5;
-
-  Vec3 go(Phase phase, const Vec3& goal, double now_s) {
-    phase_ = phase;
-    goal_ = goal;
-    since_s_ = now_s;
-    return goal;
-  }
-
-  SpsaOptions options_;
-  Rng rng_;
-  double settle_s_;
-  Phase phase_ = Phase::Idle;
-  Vec3 s_, w_, goal_;
-  double J_ = 0, since_s_ = 0;
-};
-
 }  // namespace
 
 TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& options) {
@@ -99,12 +36,21 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
   double last_reading_s = 0;
   const std::string on_miss = p.text("on_miss");
   const bool neighbour = on_miss == "neighbour";
-  std::optional<StreamingSpsa> spsa;
-  if (on_miss == "spsa")
-    spsa.emplace(setup.params("learner"), static_cast<std::uint64_t>(p.integer("seed")),
-                 p.number("spsa_settle_s"));
   const int window = static_cast<int>(p.integer("search_window"));
   Session session = setup.make_session();
+  // on_miss: spsa, the learner's streaming optimiser (learner.hpp's capability)
+  std::unique_ptr<StreamingOptimiser> spsa;
+  if (on_miss == "spsa") {
+    spsa = session.learner->streaming_optimiser(static_cast<std::uint64_t>(p.integer("seed")),
+                                                p.number("spsa_settle_s"));
+    if (!spsa)
+      throw ConfigError(
+          "track.on_miss: spsa needs a learner with a streaming optimiser (learner "
+          "plugin '" +
+          setup.plugin("learner").name +
+          "' has none; spsa and neighbour_spsa have one): set learner.plugin, or "
+          "track.on_miss: neighbour");
+  }
   Robot& robot = *session.robot;
   SimScene* scene = robot.scene();
   Trajectory path(p);

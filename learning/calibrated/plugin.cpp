@@ -9,9 +9,9 @@
 // a camera, the oracle backs off toward the cameras to twice the standoff. Stops when J meets the
 // end condition or after max_iterations moves. Returns no samples: it teaches the database nothing.
 //
-// Config keys: stop_J [50] px, stop_ball [1], max_iterations [10] moves, standoff_mm [15] mm.
-#include <calfree/learning/spsa.hpp>
-#include <calfree/learning/strategy.hpp>
+// Config keys: stop_J, J_unit_px, stop_ball (EndCondition, learning/reaching.cpp); max_iterations
+// [10] moves, standoff_mm [15] mm (CalibratedParameters below).
+#include <calfree/learning/reaching.hpp>
 #include <calfree/plugin.hpp>
 #include <calfree/scene.hpp>
 
@@ -44,29 +44,27 @@ std::optional<Vec3> triangulate(const CameraRig& rig, const Pose& mount, const V
   return 0.5 * (origin[0] + s * dir[0] + origin[1] + t * dir[1]);
 }
 
+struct CalibratedParameters {
+  EndCondition end;
+  int max_iterations = 10;
+  double standoff_mm = 15;
+  static Fields<CalibratedParameters> fields() {
+    using P = CalibratedParameters;
+    using namespace param;
+    return list<P>(group("", &P::end, EndCondition::fields()),
+                   field("max_iterations", &P::max_iterations, "", "moves per episode", 1, 1e6),
+                   field("standoff_mm", &P::standoff_mm, "mm",
+                         "how far short of the ball's centre the tip is sent, toward the cameras "
+                         "(halved after a move that did not end the episode, doubled after one "
+                         "that lost the view)",
+                         0, 1e4));
+  }
+};
+
 class CalibratedOracle final : public Learner {
  public:
-  static Schema schema() {
-    const LearnerOptions d = default_learner_options();
-    return {
-        param::number("stop_J", d.stop_J_px, "px",
-                      "fixed end condition J < stop_J (where stop_ball is 0)", 0, 1e6),
-        param::number("stop_ball", d.stop_ball, "",
-                      "end condition relative to the ball: J < stop_ball (r_A + r_B); 0: stop_J", 0,
-                      1000),
-        param::integer("max_iterations", 10, "", "moves per episode", 1, 1e6),
-        param::number("standoff_mm", 15, "mm",
-                      "how far short of the ball's centre the tip is sent, toward the cameras "
-                      "(halved after a move that did not end the episode, doubled after one "
-                      "that lost the view)",
-                      0, 1e4),
-    };
-  }
-  explicit CalibratedOracle(const Params& p)
-      : stop_J_(p.number("stop_J")),
-        stop_ball_(p.number("stop_ball")),
-        max_moves_(static_cast<int>(p.integer("max_iterations"))),
-        standoff_mm_(p.number("standoff_mm")) {}
+  using Parameters = CalibratedParameters;
+  explicit CalibratedOracle(const Params& p) : p_(load<Parameters>(p)) {}
 
  protected:
   EpisodeResult do_run(Environment& env, const Database&, Rng&) override {
@@ -75,18 +73,12 @@ class CalibratedOracle final : public Learner {
       throw ConfigError(
           "learner 'calibrated' needs a simulated robot: it stands for a calibrated system and "
           "reads the true cameras, which only a simulation has");
+    const EpisodeScope scope(env);
     EpisodeResult res;
     res.pattern = Pattern::Cold;
-    const int moves0 = env.moves(), observations0 = env.observations();
-    const Vec3 start_tip = env.tip_mm();
-    auto finish = [&] {
-      res.moves = env.moves() - moves0;
-      res.observations = env.observations() - observations0;
-      res.deviation_mm = env.tip_mm() - start_tip;
-      res.final_J = env.last().complete ? env.last().J : std::numeric_limits<double>::quiet_NaN();
-      res.tip_error_mm = env.true_error_mm().value_or(std::numeric_limits<double>::quiet_NaN());
-      return res;
-    };
+    const int moves0 = env.moves(), max_moves_ = p_.max_iterations;
+    const double standoff_mm_ = p_.standoff_mm;
+    auto finish = [&] { return scope.finish(res); };
     const View* v = &env.observe("start");
     double standoff = standoff_mm_;
     Vec3 last_move = Vec3::Zero();
@@ -106,7 +98,7 @@ class CalibratedOracle final : public Learner {
         v = &env.observe("back off");
         continue;
       }
-      if (v->J < stop_threshold(*v, stop_J_, stop_ball_)) {
+      if (p_.end.met(*v)) {
         res.success = true;
         return finish();
       }
@@ -141,9 +133,7 @@ class CalibratedOracle final : public Learner {
   }
 
  private:
-  double stop_J_, stop_ball_;
-  int max_moves_;
-  double standoff_mm_;
+  Parameters p_;
 };
 
 }  // namespace

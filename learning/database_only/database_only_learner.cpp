@@ -2,13 +2,21 @@
 
 namespace calfree {
 
-Schema DatabaseOnlyLearner::schema() { return learner_schema(Strategy::DatabaseOnly); }
+Fields<DatabaseOnlyParameters> DatabaseOnlyParameters::fields() {
+  using P = DatabaseOnlyParameters;
+  using namespace param;
+  return list<P>(group("", &P::end, EndCondition::fields()),
+                 group("", &P::moves, DatabaseMoves::fields()));
+}
 
-DatabaseOnlyLearner::DatabaseOnlyLearner(const Params& params)
-    : options_(learner_options(params, Strategy::DatabaseOnly)) {}
+EpisodeResult DatabaseOnlyLearner::do_run(Environment& env, const Database& db, Rng&) {
+  return reach_from_database(env, db, parameters_.moves, parameters_.end);
+}
 
-EpisodeResult DatabaseOnlyLearner::do_run(Environment& env, const Database& db, Rng& rng) {
-  return run_episode(Strategy::DatabaseOnly, options_, env, db, rng);
+EpisodeResult DatabaseOnlyLearner::do_reach(Environment& env, const Database& db, int max_moves) {
+  DatabaseMoves moves = parameters_.moves;
+  moves.db_corrections = max_moves - 1;
+  return reach_from_database(env, db, moves, parameters_.end);
 }
 
 }  // namespace calfree

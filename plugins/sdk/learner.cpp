@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -80,12 +81,45 @@ void check(const EpisodeResult& r, GridSize grid) {
   for (std::size_t i = 0; i < r.samples.size(); ++i) check(r.samples[i], i, grid);
 }
 
+// A goal a streaming optimiser hands the tracking loop.
+Vec3 checked_goal(const Vec3& goal, const char* method) {
+  if (!goal.allFinite())
+    learner_fault(std::string("StreamingOptimiser::") + method + " returned the goal " +
+                  sdk::vector_text(goal) + " mm, not finite");
+  return goal;
+}
+
 }  // namespace
 
 EpisodeResult Learner::run(Environment& env, const Database& db, Rng& rng) {
   EpisodeResult r = do_run(env, db, rng);
   check(r, env.grid().size());
   return r;
+}
+
+EpisodeResult DatabaseReacher::reach(Environment& env, const Database& db, int max_moves) {
+  if (max_moves < 1)
+    throw std::invalid_argument("DatabaseReacher::reach: max_moves " + std::to_string(max_moves) +
+                                ", needs at least 1");
+  EpisodeResult r = do_reach(env, db, max_moves);
+  check(r, env.grid().size());
+  if (!r.samples.empty())
+    learner_fault("DatabaseReacher::reach returned " + std::to_string(r.samples.size()) +
+                  " samples: reaching from the database learns nothing");
+  if (r.db_moves > max_moves)
+    learner_fault("DatabaseReacher::reach made " + std::to_string(r.db_moves) +
+                  " database moves, more than the " + std::to_string(max_moves) + " asked for");
+  return r;
+}
+
+Vec3 StreamingOptimiser::start(const Vec3& tip_mm, double J, double now_s) {
+  return checked_goal(do_start(tip_mm, J, now_s), "start");
+}
+
+std::optional<Vec3> StreamingOptimiser::step(const Vec3& tip_mm, double J, double now_s) {
+  std::optional<Vec3> goal = do_step(tip_mm, J, now_s);
+  if (goal) checked_goal(*goal, "step");
+  return goal;
 }
 
 }  // namespace calfree

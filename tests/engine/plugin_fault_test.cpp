@@ -14,6 +14,8 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include <filesystem>
 #include <nlohmann/json.hpp>
 
 #include <cmath>
@@ -159,10 +161,10 @@ TEST_P(PluginFault, EndsTheEpisodeOrStopsTheJobCleanly) {
     ASSERT_FALSE(r.timed_out) << describe(r);
     EXPECT_EQ(r.status, 1) << describe(r);
     EXPECT_THAT(r.out, HasSubstr("not reached")) << describe(r);
-    EXPECT_THAT(r.out, HasSubstr("0 samples stored")) << describe(r);
+    EXPECT_THAT(r.out, HasSubstr("; nothing learned")) << describe(r);
     EXPECT_THAT(r.out, HasSubstr(kind.message)) << describe(r);
-    expect_sound_and_finite(db);
-    EXPECT_EQ(calfree::DatabaseFile::open_existing(db).cell_count(), 0);
+    // nothing learned: no database file is made
+    EXPECT_FALSE(std::filesystem::exists(db)) << describe(r);
   } else {
     // track: a database from a healthy run (same cameras, so the same fingerprint), then the
     // faulty plugin a few cycles into a 2 s run

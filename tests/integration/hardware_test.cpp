@@ -419,7 +419,7 @@ TEST_P(HardwareFault, EndsCleanly) {
   const json after = db_stats(dir, db);  // --check: SQLite's integrity check passes
   if (command == "reach") {
     EXPECT_THAT(r.out, HasSubstr("not reached")) << describe(r);
-    EXPECT_THAT(r.out, HasSubstr("0 samples stored")) << describe(r);
+    EXPECT_THAT(r.out, HasSubstr("; nothing learned")) << describe(r);
   }
   if (command == "pretrain") {
     // the episodes before the faulted one are committed, and only those are recorded as done

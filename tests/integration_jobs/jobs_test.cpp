@@ -180,6 +180,32 @@ TEST(Eval, ReportsRatesOnHeldOutTargets) {
                                "default of learner plugin 'neighbour_spsa'))\n"));
 }
 
+// eval rates a database by the configured learner's own DatabaseReacher (learner.hpp), never
+// by a plugin it names: neighbour_spsa and database_only reach alike from the same keys, and a
+// learner without the capability is refused in one line before anything moves.
+TEST(Eval, RatesByTheLearnersDatabaseReacher) {
+  const auto cfg = config("eval_reacher.yaml", "mock");
+  const auto p = db("eval_reacher.db");
+  ASSERT_EQ(run(kBin + " pretrain -c " + cfg + " -n 400 --no-report --db " + p).status, 0);
+  auto eval = [&](const std::string& learner) {
+    return run(kBin + " eval -c " + cfg + " --json -n 40 --set learner.plugin=" + learner +
+               " --db " + p);
+  };
+  const auto n = eval("neighbour_spsa"), d = eval("database_only");
+  ASSERT_EQ(n.status, 0) << n.err;
+  ASSERT_EQ(d.status, 0) << d.err;
+  const auto jn = nlohmann::json::parse(n.out), jd = nlohmann::json::parse(d.out);
+  for (const char* key : {"hit_rate", "neighbour_rate", "miss_rate", "first_move", "final"})
+    EXPECT_EQ(jn[key], jd[key]) << key;
+  EXPECT_GT(jn["hit_rate"].get<double>() + jn["neighbour_rate"].get<double>(), 0.5);
+  const auto s = eval("spsa");
+  EXPECT_EQ(s.status, 2);
+  EXPECT_THAT(s.err, HasSubstr("eval needs a learner that reaches from the database alone "
+                               "(calfree::DatabaseReacher, learner.hpp); learner plugin 'spsa' "
+                               "has none"));
+  EXPECT_EQ(s.out, "");
+}
+
 // calfree compare (issue 17): every method on the same held-out targets, the database unchanged;
 // the JSON the issue names, the figure, and the peers' standing (the paper's gains reach
 // nothing in px and mm; Broyden and the calibrated oracle reach; the database in one move).
@@ -376,7 +402,8 @@ TEST(Track, SpsaOnMissNeedsALearnerWithGains) {
                      " --set learner.plugin=database_only --set track.on_miss=spsa -d 1 --db " +
                      db("track_spsa_dbonly.db"));
   EXPECT_EQ(r.status, 2);
-  EXPECT_THAT(r.err, HasSubstr("on_miss: spsa needs a learner with SPSA gains"));
+  EXPECT_THAT(r.err, HasSubstr("on_miss: spsa needs a learner with a streaming optimiser (learner "
+                               "plugin 'database_only' has none"));
 }
 
 TEST(Database, ForeignFileIsRefusedAndKept) {

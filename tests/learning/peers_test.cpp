@@ -2,7 +2,7 @@
 // vision; the real plugins): Broyden visual servoing from probes and from the database, the
 // Jacobian the database implies, and the calibrated oracle.
 #include <calfree/learning/broyden.hpp>
-#include <calfree/learning/strategy.hpp>
+#include <calfree/learning/reaching.hpp>
 
 #include "support.hpp"
 

@@ -1,7 +1,7 @@
 // The three learner strategies on the mock robot with the projected vision (both loaded as the
 // real plugins), on the learner test rig: each movement pattern reached on purpose and
 // classified right, the samples each returns, the real-time mode, and learning over episodes.
-#include <calfree/learning/strategy.hpp>
+#include <calfree/learning/reaching.hpp>
 
 #include "database_only_learner.hpp"
 #include "neighbour_spsa_learner.hpp"
@@ -55,8 +55,8 @@ class StrategyTest : public ::testing::Test {
   }
   // A database holding the deviation a cold episode learned for `target`.
   Database learned(const Vec3& target, Vec3* deviation = nullptr) {
-    LearnerOptions o = default_learner_options();
-    o.learn_visited = false;  // the paper's one sample per episode
+    SpsaLearner::Parameters o;
+    o.refine.learn_visited = false;  // the paper's one sample per episode
     SpsaLearner cold(o);
     const EpisodeResult r = run(cold, Database{}, target);
     EXPECT_TRUE(r.success) << r.message;
@@ -93,42 +93,43 @@ TEST_F(StrategyTest, PluginsLoadWithTheirSchemas) {
     EXPECT_NE(test::make_learner(name), nullptr);
   }
   // keys reach the options
-  const Params p = test::params_from(NeighbourSpsaLearner::schema(), "learner",
+  const Params p = test::params_from(schema_of<NeighbourSpsaLearner::Parameters>(), "learner",
                                      {{"stop_J", 12.5},
                                       {"search_window", std::int64_t{3}},
                                       {"spsa.on_lost", std::string("stop")},
                                       {"spsa.decay", true},
                                       {"learn_visited", true}});
-  const LearnerOptions o = NeighbourSpsaLearner(p).options();
-  EXPECT_EQ(o.stop_J_px, 12.5);
-  EXPECT_EQ(o.spsa.stop_J_px, 12.5);
-  EXPECT_EQ(o.search_window, 3);
+  const NeighbourSpsaLearner::Parameters o = NeighbourSpsaLearner(p).parameters();
+  EXPECT_EQ(o.end.stop_J_px(), 12.5);
+  EXPECT_EQ(o.spsa_options().stop_J_px, 12.5);
+  EXPECT_EQ(o.moves.search_window, 3);
   EXPECT_EQ(o.spsa.on_lost, SpsaOptions::OnLost::Stop);
   EXPECT_TRUE(o.spsa.decay);
-  EXPECT_TRUE(o.learn_visited);
+  EXPECT_TRUE(o.refine.learn_visited);
 }
 
 // The paper's numbers in its own units (configs/paper.yaml): the learner works in px and mm, so
 // stop_J, c, alpha and max_step are converted once, here.
 TEST_F(StrategyTest, KeysInThePapersUnitsBecomePxAndMm) {
-  const Params p = test::params_from(NeighbourSpsaLearner::schema(), "learner",
+  const Params p = test::params_from(schema_of<NeighbourSpsaLearner::Parameters>(), "learner",
                                      {{"J_unit_px", 0.16},
                                       {"length_unit_mm", 0.5},
                                       {"stop_J", 500.0},
                                       {"spsa.c_mm", 30.0},
                                       {"spsa.alpha", 2.0},
                                       {"spsa.max_step_mm", 40.0}});
-  const LearnerOptions o = NeighbourSpsaLearner(p).options();
-  EXPECT_DOUBLE_EQ(o.stop_J_px, 80.0);       // 500 units of 0.16 px
-  EXPECT_DOUBLE_EQ(o.spsa.stop_J_px, 80.0);  // the SPSA's end condition is the same
-  EXPECT_DOUBLE_EQ(o.spsa.c_mm, 15.0);       // 30 units of 0.5 mm
-  EXPECT_DOUBLE_EQ(o.spsa.max_step_mm, 20.0);
+  const NeighbourSpsaLearner::Parameters p_ = NeighbourSpsaLearner(p).parameters();
+  const SpsaOptions o = p_.spsa_options();
+  EXPECT_DOUBLE_EQ(p_.end.stop_J_px(), 80.0);  // 500 units of 0.16 px
+  EXPECT_DOUBLE_EQ(o.stop_J_px, 80.0);         // the SPSA's end condition is the same
+  EXPECT_DOUBLE_EQ(o.c_mm, 15.0);              // 30 units of 0.5 mm
+  EXPECT_DOUBLE_EQ(o.max_step_mm, 20.0);
   // dw = -alpha dJ / c s in units is -alpha L^2 / J_px * dJ[px] / c[mm] s in mm
-  EXPECT_DOUBLE_EQ(o.spsa.alpha, 2.0 * 0.5 * 0.5 / 0.16);
+  EXPECT_DOUBLE_EQ(o.alpha, 2.0 * 0.5 * 0.5 / 0.16);
   // database_only has no SPSA, but its end condition is in the same units
-  const Params d = test::params_from(DatabaseOnlyLearner::schema(), "learner",
+  const Params d = test::params_from(schema_of<DatabaseOnlyLearner::Parameters>(), "learner",
                                      {{"J_unit_px", 0.16}, {"stop_J", 500.0}});
-  EXPECT_DOUBLE_EQ(DatabaseOnlyLearner(d).options().stop_J_px, 80.0);
+  EXPECT_DOUBLE_EQ(DatabaseOnlyLearner(d).parameters().end.stop_J_px(), 80.0);
 }
 
 TEST_F(StrategyTest, ColdWhenTheDatabaseIsEmpty) {

@@ -1,9 +1,13 @@
 // The Learner contract the SDK enforces for every learner: run() hands on the result only when
 // its numbers are finite where the engine needs them (NaN where it allows "unknown"), its counts
 // add up, and every sample is one the database can take: finite numbers and a key an image of
-// the Environment's grid can produce.
+// the Environment's grid can produce. The capabilities likewise: a DatabaseReacher learns nothing
+// and keeps to its moves, a StreamingOptimiser hands the loop only finite goals.
 #include <gtest/gtest.h>
 #include <calfree/learner.hpp>
+
+#include <optional>
+#include <stdexcept>
 
 #include "plugin_fault.hpp"
 
@@ -141,6 +145,70 @@ TEST(LearnerContract, ASampleTheDatabaseCannotTakeIsAPluginFault) {
   EXPECT_EQ(h.fault(),
             "learner plugin returned sample 0 with the key (0, 99, 0, 0), which no image of a 13 x "
             "20 grid gives");
+}
+
+// A learner with both capabilities, each returning what the test sets.
+class Capable final : public Learner, public DatabaseReacher, public StreamingOptimiser {
+ public:
+  EpisodeResult reached;
+  Vec3 goal = Vec3(1, 2, 3);
+  bool streams = true;
+
+ protected:
+  EpisodeResult do_run(Environment&, const Database&, Rng&) override { return {}; }
+  EpisodeResult do_reach(Environment&, const Database&, int) override { return reached; }
+  DatabaseReacher* do_database_reacher() override { return this; }
+  bool do_busy() const override { return true; }
+  Vec3 do_start(const Vec3&, double, double) override { return goal; }
+  std::optional<Vec3> do_step(const Vec3&, double, double) override {
+    return streams ? std::optional<Vec3>(goal) : std::nullopt;
+  }
+};
+
+TEST(LearnerContract, ALearnerHasNoCapabilityUnlessItHandsItOut) {
+  Scripted plain;
+  EXPECT_EQ(plain.database_reacher(), nullptr);
+  EXPECT_EQ(plain.streaming_optimiser(1, 0.3), nullptr);
+  Capable capable;
+  EXPECT_EQ(capable.database_reacher(), static_cast<DatabaseReacher*>(&capable));
+}
+
+TEST(LearnerContract, ReachingFromTheDatabaseLearnsNothingAndKeepsToItsMoves) {
+  Harness h;
+  Capable c;
+  auto fault = [&](int max_moves) {
+    return plugin_fault(PluginKind::Learner, [&] { c.reach(h.env, h.db, max_moves); });
+  };
+  c.reached.pattern = Pattern::Hit;
+  c.reached.db_moves = 2;
+  EXPECT_EQ(fault(2), "");
+  EXPECT_EQ(fault(1),
+            "learner plugin DatabaseReacher::reach made 2 database moves, more than the 1 asked "
+            "for");
+  c.reached.samples.push_back(Sample{Key{}, Vec3::Zero(), 1, Vec4::Zero(), true});
+  EXPECT_EQ(fault(4),
+            "learner plugin DatabaseReacher::reach returned 1 samples: reaching from the database "
+            "learns nothing");
+  c.reached.samples.clear();
+  c.reached.final_J = -1;  // the result is checked like run()'s
+  EXPECT_NE(fault(4), "");
+  EXPECT_THROW(c.reach(h.env, h.db, 0), std::invalid_argument);
+}
+
+TEST(LearnerContract, AStreamingOptimiserHandsOnlyFiniteGoals) {
+  Capable c;
+  EXPECT_EQ(c.start(Vec3::Zero(), 10, 0), Vec3(1, 2, 3));
+  EXPECT_EQ(c.step(Vec3::Zero(), kNaN, 0.01), Vec3(1, 2, 3));  // NaN J in: an incomplete view
+  c.streams = false;
+  EXPECT_EQ(c.step(Vec3::Zero(), 10, 0.02), std::nullopt);
+  c.streams = true;
+  c.goal = Vec3(0, kNaN, 0);
+  EXPECT_EQ(plugin_fault(PluginKind::Learner, [&] { c.start(Vec3::Zero(), 10, 0); }),
+            "learner plugin StreamingOptimiser::start returned the goal (0, nan, 0) mm, not "
+            "finite");
+  c.goal = Vec3(kInf, 0, 0);
+  EXPECT_EQ(plugin_fault(PluginKind::Learner, [&] { c.step(Vec3::Zero(), 10, 0); }),
+            "learner plugin StreamingOptimiser::step returned the goal (inf, 0, 0) mm, not finite");
 }
 
 }  // namespace

@@ -51,8 +51,9 @@ namespace calfree {
 // symbol is needed; PluginManifest::validate; Robot's state, advance, home and stop are public
 // non-virtual methods over protected do_* virtuals (advance checks its argument); 8: Vision's
 // observe and Learner's run likewise over do_observe / do_run, Vision takes the rig (its image
-// sizes) in its constructor, and the SDK checks every plugin's results (PluginFault, types.hpp)
-inline constexpr std::uint32_t kAbiVersion = 8;
+// sizes) in its constructor, and the SDK checks every plugin's results (PluginFault, types.hpp);
+// 9: Learner's capabilities (database_reacher, streaming_optimiser: new virtual methods)
+inline constexpr std::uint32_t kAbiVersion = 9;
 // PluginAbi::magic: the symbol is calfree's handshake ("CFAB")
 inline constexpr std::uint32_t kAbiMagic = 0x42414643;
 

@@ -35,10 +35,15 @@ PlaceTarget fixed_target(const std::optional<Vec3>& target);
 PlaceTarget drawn_target(const Setup& setup, Rng& rng);
 
 // Runs one episode with `session`'s learner: homes the robot once, places the ball, lets the
-// learner run. Never throws for what happens inside the episode (placing the ball included),
-// only ConfigError for bad input.
+// learner run (Learner::run), or with `reach_moves` reach from the database alone in at most that
+// many moves (its DatabaseReacher, which the learner must have: eval). Never throws for what
+// happens inside the episode (placing the ball included), only ConfigError for bad input.
 EpisodeRun run_episode(const Setup& setup, Session& session, const Database& db, Rng& rng,
-                       const PlaceTarget& place);
+                       const PlaceTarget& place, std::optional<int> reach_moves = std::nullopt);
+
+// The session's learner's DatabaseReacher; ConfigError naming the learner plugin and the fix
+// where it has none (`what` names the command that needs it: "eval").
+DatabaseReacher& database_reacher(const Setup& setup, Session& session, const std::string& what);
 
 // Draws a target uniformly from the `targets` box that both cameras see from the home pose (the
 // ball fully inside both images). Needs a simulated robot; the robot must be at home. Throws
@@ -93,9 +98,9 @@ struct RigReport {
 RigReport explain_rig(const Setup& setup, SimScene& scene, const Vec3& home_tip, int grid = 7);
 
 // Parameters for plugin `plugin` in place of the one the config's `section` names: the keys the
-// two share (same name and type) are copied, the rest are the plugin's defaults. Evaluation
-// runs database_only with the search window and stop_J of whatever learner the config names;
-// pretraining may run the projected vision in place of the rendered one.
+// two share (same name and type) are copied, the rest are the plugin's defaults. Pretraining may
+// run the projected vision in place of the rendered one; compare runs each method with the
+// learner section's shared keys.
 Params adapt_params(const Setup& setup, const std::string& section, const PluginInfo& plugin);
 
 }  // namespace calfree::engine

@@ -21,6 +21,7 @@
 #include <calfree/database.hpp>
 #include <calfree/environment.hpp>
 #include <calfree/learning/spsa.hpp>
+#include <calfree/params.hpp>
 
 #include <optional>
 #include <string>
@@ -37,6 +38,17 @@ struct BroydenOptions {
   double trust_mm = 40;                // largest step, mm
   double damping = 0.05;               // lambda over the mean diagonal of A^T A
   int max_lost = 20;                   // steps that lose the target before it gives up
+};
+
+// The learner keys broyden.* (learners broyden and neighbour_spsa with optimiser: broyden), in
+// the units of the learner's length_unit_mm (reaching.hpp's broyden_options() gives mm).
+struct BroydenKeys {
+  enum class Init { Probe, Database } init = Init::Probe;
+  double probe_mm = BroydenOptions{}.probe_mm;
+  double trust_mm = BroydenOptions{}.trust_mm;
+  double damping = BroydenOptions{}.damping;
+  int max_lost = BroydenOptions{}.max_lost;
+  static Fields<BroydenKeys> fields();
 };
 
 struct BroydenResult {

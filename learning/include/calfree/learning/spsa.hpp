@@ -13,8 +13,8 @@
 // Units: the tip moves in mm and J is in px, so c is in mm and alpha in mm^2/px: the gradient
 // estimate (J+ - J)/c is px/mm and alpha times it is a step in mm. The paper gives c = 30,
 // alpha = 2.0 and J < 500 in its arm's and image processor's units; the learner keys
-// J_unit_px and length_unit_mm state those units and learner_options() converts them to the
-// px and mm of these options (configs/paper.yaml, docs/paper.md).
+// J_unit_px and length_unit_mm state those units and spsa_options() (reaching.hpp) converts them to
+// the px and mm of these options (configs/paper.yaml, docs/paper.md).
 //
 // Options beyond the paper, each off unless set:
 // - decay: Spall's gains a_k = alpha / (k + 1 + A)^0.602 and c_k = c / (k + 1)^0.101, k the
@@ -27,20 +27,23 @@
 #pragma once
 
 #include <calfree/environment.hpp>
+#include <calfree/learner.hpp>
+#include <calfree/params.hpp>
 #include <calfree/types.hpp>
 
+#include <cstdint>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
 namespace calfree {
 
 // The fixed end condition every learner defaults to (learner.stop_J): J < 50 px. One
-// definition: SpsaOptions, BroydenOptions, LearnerOptions and the learners' schemas take it.
+// definition: SpsaOptions, BroydenOptions and EndCondition (reaching.hpp) take it.
 inline constexpr double kDefaultStopJPx = 50;
 
-// Defaults here are the paper's gains; the learners' tuned defaults are in
-// default_learner_options() (strategy.hpp).
+// Defaults here are the paper's gains; the learners' tuned defaults are SpsaKeys' (below).
 struct SpsaOptions {
   double c_mm = 30;                    // perturbation c, mm
   double alpha = 2.0;                  // gain alpha, mm^2/px
@@ -52,6 +55,20 @@ struct SpsaOptions {
   double max_step_mm = 0;    // largest update |dw_t|, mm; 0: no limit
   enum class OnLost { Return, Stop } on_lost = OnLost::Return;
   int max_lost = 40;  // lost-target returns per run before it gives up
+};
+
+// The learner keys spsa.* (learners spsa and neighbour_spsa), in the units of the learner's
+// length_unit_mm and J_unit_px (reaching.hpp's spsa_options() gives the SpsaOptions in mm and px).
+// The defaults are tuned for the simulated arms (reaching.hpp says on which rig and how).
+struct SpsaKeys {
+  double c_mm = 7;
+  double alpha = 200;
+  bool decay = false;
+  double decay_A = 10;
+  double max_step_mm = 30;
+  SpsaOptions::OnLost on_lost = SpsaOptions::OnLost::Return;
+  int max_lost = 40;
+  static Fields<SpsaKeys> fields();
 };
 
 // Spall's exponents.
@@ -94,6 +111,34 @@ struct SpsaResult {
 // env: budget spent, robot fault). A target lost with on_lost = stop, or more than max_lost
 // times, ends the run unconverged with a message.
 SpsaResult run_spsa(Environment& env, Rng& rng, const SpsaOptions& options);
+
+// The one-sided SPSA iteration above, stepped one control cycle at a time for the tracking loop
+// (the learners' StreamingOptimiser): from w with J(w), stream the goal w + c s; once the arm is
+// there (or settle_s is over) take J(w + c s) and stream w + dw, dw = -alpha (J(w + c s) - J(w))
+// / c s, shortened to max_step_mm; once the arm is there the iteration is over. A view lost
+// during the perturbation abandons the iteration and streams w again. Only c_mm, alpha and
+// max_step_mm of the options are used.
+class StreamingSpsa final : public StreamingOptimiser {
+ public:
+  StreamingSpsa(const SpsaOptions& options, std::uint64_t seed, double settle_s)
+      : options_(options), rng_(seed), settle_s_(settle_s) {}
+
+ protected:
+  bool do_busy() const override { return phase_ != Phase::Idle; }
+  Vec3 do_start(const Vec3& tip_mm, double J, double now_s) override;
+  std::optional<Vec3> do_step(const Vec3& tip_mm, double J, double now_s) override;
+
+ private:
+  enum class Phase { Idle, Perturbed, Updated };
+  Vec3 go(Phase phase, const Vec3& goal, double now_s);
+
+  SpsaOptions options_;
+  Rng rng_;
+  double settle_s_;
+  Phase phase_ = Phase::Idle;
+  Vec3 s_ = Vec3::Zero(), w_ = Vec3::Zero(), goal_ = Vec3::Zero();
+  double J_ = 0, since_s_ = 0;
+};
 
 // What `view` does not see and why, for messages: unseen_markers() joined by "; ", e.g. "target
 // in camera A hidden behind the tool (22 % of it in view)"; empty if complete.
