@@ -24,32 +24,6 @@ namespace {
 // why a marker is not found when no blob of its colour is there (MarkerSighting::why)
 constexpr const char* kNoBlob = "not detected (no blob of its colour in the image)";
 
-void range_schema(Schema& s, const std::string& p, const char* what, const ColourRange& d) {
-  const std::string m = std::string(what) + " marker: ";
-  s.push_back(param::number(p + "hue_deg", d.hue_deg, "deg", m + "centre of the hue band", 0, 360));
-  s.push_back(param::number(p + "hue_tol_deg", d.hue_tol_deg, "deg",
-                            m + "half width of the hue band (180: any hue)", 0, 180));
-  s.push_back(param::number(p + "sat_min", d.sat_min, "", m + "lowest saturation, 0..1", 0, 1));
-  s.push_back(param::number(p + "sat_max", d.sat_max, "", m + "highest saturation, 0..1", 0, 1));
-  s.push_back(
-      param::number(p + "val_min", d.val_min, "", m + "lowest value (brightness), 0..1", 0, 1));
-  s.push_back(
-      param::number(p + "val_max", d.val_max, "", m + "highest value (brightness), 0..1", 0, 1));
-}
-
-ColourRange read_range(const Params& p, const std::string& pre) {
-  ColourRange r;
-  r.hue_deg = p.number(pre + "hue_deg");
-  r.hue_tol_deg = p.number(pre + "hue_tol_deg");
-  r.sat_min = p.number(pre + "sat_min");
-  r.sat_max = p.number(pre + "sat_max");
-  r.val_min = p.number(pre + "val_min");
-  r.val_max = p.number(pre + "val_max");
-  if (r.sat_min > r.sat_max) p.fail(pre + "sat_min", "is above " + pre + "sat_max");
-  if (r.val_min > r.val_max) p.fail(pre + "val_min", "is above " + pre + "val_max");
-  return r;
-}
-
 // mask = pixels of `hsv` (OpenCV's 8-bit HSV: H = deg / 2, S and V 0..255) within `r`
 void threshold(const cv::Mat& hsv, const ColourRange& r, cv::Mat& mask, cv::Mat& scratch) {
   const double s0 = r.sat_min * 255, s1 = r.sat_max * 255;
@@ -184,36 +158,47 @@ void sparse_hits(const ColourTable& table, const cv::Mat& bgr, int k, cv::Rect h
 
 }  // namespace
 
-Schema DetectorConfig::schema(const std::string& prefix) {
-  const DetectorConfig d;
-  Schema s;
-  range_schema(s, prefix + "tip.", "white tip", d.tip);
-  range_schema(s, prefix + "target.", "red target", d.target);
-  s.push_back(param::integer(prefix + "morph_px", d.morph_px, "px",
-                             "side of the opening/closing kernel that cleans noise (0 or 1: off)",
-                             0, 31));
-  s.push_back(param::number(prefix + "min_area_px", d.min_area_px, "px",
-                            "smallest blob taken for a marker; smaller means not visible", 1));
-  s.push_back(param::flag(prefix + "reject_border", d.reject_border,
-                          "a blob touching the image border is cut off: not visible, unless "
-                          "centre: sphere finds its centre, inside the image, from the rest "
-                          "of its outline"));
-  s.push_back(param::text(prefix + "centre", "sphere",
-                          "marker position: sphere (silhouette fit, robust to partial occlusion) "
-                          "or centroid (mean of the blob's pixels)",
-                          {"sphere", "centroid"}));
-  return s;
+Fields<ColourRange> ColourRange::fields(const std::string& what) {
+  using R = ColourRange;
+  using namespace param;
+  const std::string m = what + " marker: ";
+  return {
+      field("hue_deg", &R::hue_deg, "deg", m + "centre of the hue band", 0, 360),
+      field("hue_tol_deg", &R::hue_tol_deg, "deg", m + "half width of the hue band (180: any hue)",
+            0, 180),
+      field("sat_min", &R::sat_min, "", m + "lowest saturation, 0..1", 0, 1),
+      field("sat_max", &R::sat_max, "", m + "highest saturation, 0..1", 0, 1),
+      field("val_min", &R::val_min, "", m + "lowest value (brightness), 0..1", 0, 1),
+      field("val_max", &R::val_max, "", m + "highest value (brightness), 0..1", 0, 1),
+  };
 }
 
-DetectorConfig DetectorConfig::from_params(const Params& p, const std::string& prefix) {
-  DetectorConfig c;
-  c.tip = read_range(p, prefix + "tip.");
-  c.target = read_range(p, prefix + "target.");
-  c.morph_px = static_cast<int>(p.integer(prefix + "morph_px"));
-  c.min_area_px = p.number(prefix + "min_area_px");
-  c.reject_border = p.flag(prefix + "reject_border");
-  c.centre = p.text(prefix + "centre") == "centroid" ? Centre::Centroid : Centre::Sphere;
-  return c;
+void ColourRange::check(const Params& p, const std::string& prefix) const {
+  if (sat_min > sat_max) p.fail(prefix + "sat_min", "is above " + prefix + "sat_max");
+  if (val_min > val_max) p.fail(prefix + "val_min", "is above " + prefix + "val_max");
+}
+
+Fields<DetectorConfig> DetectorConfig::fields() {
+  using D = DetectorConfig;
+  using namespace param;
+  return list<D>(
+      group("tip.", &D::tip, ColourRange::fields("white tip")),
+      group("target.", &D::target, ColourRange::fields("red target")),
+      field("morph_px", &D::morph_px, "px",
+            "side of the opening/closing kernel that cleans noise (0 or 1: off)", 0, 31),
+      field("min_area_px", &D::min_area_px, "px",
+            "smallest blob taken for a marker; smaller means not visible", 1),
+      field("reject_border", &D::reject_border, "",
+            "a blob touching the image border is cut off: not visible, unless centre: sphere "
+            "finds its centre, inside the image, from the rest of its outline"),
+      one_of("centre", &D::centre, {{"sphere", Centre::Sphere}, {"centroid", Centre::Centroid}},
+             "marker position: sphere (silhouette fit, robust to partial occlusion) or centroid "
+             "(mean of the blob's pixels)"));
+}
+
+void DetectorConfig::check(const Params& p, const std::string& prefix) const {
+  tip.check(p, prefix + "tip.");
+  target.check(p, prefix + "target.");
 }
 
 cv::Mat as_mat(const Image& image) {

@@ -96,7 +96,8 @@ Params defaults(const Schema& schema, const std::string& section) {
 
 void spsa_iteration(benchmark::State& state, Robot& robot) {
   const CameraRig rig = sim_rig();
-  ProjectedVision vision(defaults(ProjectedVision::schema(), "vision"), {rig, robot});
+  ProjectedVision vision(defaults(calfree::schema_of<ProjectedVision::Parameters>(), "vision"),
+                         {rig, robot});
   SpsaOptions o = default_learner_options().spsa;
   o.max_iterations = 1;
   o.stop_J_px = 0;  // never converged before the iteration

@@ -93,7 +93,7 @@ void BM_RenderedObserve(benchmark::State& state) {
   cv::setNumThreads(1);
   BenchRobot robot;
   const CameraRig r = rig();
-  RenderedVision dut(defaults(RenderedVision::schema()), {r, robot});
+  RenderedVision dut(defaults(calfree::schema_of<RenderedVision::Parameters>()), {r, robot});
   for (auto _ : state) benchmark::DoNotOptimize(dut.observe());
 }
 BENCHMARK(BM_RenderedObserve)->Unit(benchmark::kMillisecond);
@@ -101,7 +101,7 @@ BENCHMARK(BM_RenderedObserve)->Unit(benchmark::kMillisecond);
 void BM_ProjectedObserve(benchmark::State& state) {
   BenchRobot robot;
   const CameraRig r = rig();
-  ProjectedVision dut(defaults(ProjectedVision::schema()), {r, robot});
+  ProjectedVision dut(defaults(calfree::schema_of<ProjectedVision::Parameters>()), {r, robot});
   for (auto _ : state) benchmark::DoNotOptimize(dut.observe());
 }
 BENCHMARK(BM_ProjectedObserve)->Unit(benchmark::kMicrosecond);
@@ -119,7 +119,7 @@ void BM_CapturedObserve(benchmark::State& state) {
   const auto format = state.range(0) ? vision::RecordFormat::Video : vision::RecordFormat::Png;
   std::vector<std::string> sources;
   {
-    RenderedVision cams(defaults(RenderedVision::schema()), {r, robot});
+    RenderedVision cams(defaults(calfree::schema_of<RenderedVision::Parameters>()), {r, robot});
     vision::Recorder rec(dir, format, 25);
     for (int i = 0; i < kFrames; ++i) {
       robot.set_target(Vec3(700, 60 - 3.0 * i, 650));  // the ball moves: frames differ
@@ -128,7 +128,7 @@ void BM_CapturedObserve(benchmark::State& state) {
     }
     sources = {rec.source(0), rec.source(1)};
   }
-  Params p = defaults(CapturedVision::schema());
+  Params p = defaults(calfree::schema_of<CapturedVision::Parameters>());
   p.set("sources", {sources, "bench", ""});
   p.set("drain", {std::string("never"), "bench", ""});
   auto dut = std::make_unique<CapturedVision>(p, VisionContext{r, robot});
@@ -272,7 +272,7 @@ void BM_RenderedObservePa10(benchmark::State& state) {
   bullet_pa10::BulletPa10 robot(defaults(bullet_pa10::BulletPa10::schema(), "robot"));
   robot.set_target(Vec3(750, 0, 600));
   const CameraRig r = default_rig();
-  Params p = defaults(RenderedVision::schema());
+  Params p = defaults(calfree::schema_of<RenderedVision::Parameters>());
   p.set("render.markers_only", {state.range(0) == 1, "bench", ""});
   RenderedVision dut(p, {r, robot});
   for (auto _ : state) benchmark::DoNotOptimize(dut.observe());

@@ -194,16 +194,24 @@ TEST(Detector, PartialOcclusionKeepsTheCentreWithSphereFit) {
   EXPECT_GT((plain.target.px - target).norm(), 2.0) << "the centroid is biased by the bar";
 }
 
+// A section holding the detector's keys under `detector.`, as rendered and captured do.
+struct WithDetector {
+  DetectorConfig detector;
+  static Fields<WithDetector> fields() {
+    return param::group("detector.", &WithDetector::detector, DetectorConfig::fields());
+  }
+};
+
 TEST(Detector, ConfigFromParamsAndErrors) {
-  const Schema schema = DetectorConfig::schema("detector.");
-  const DetectorConfig d = DetectorConfig::from_params(test::make_params(schema, "vision"));
+  const Schema schema = schema_of<WithDetector>();
+  const DetectorConfig d = load<WithDetector>(test::make_params(schema, "vision")).detector;
   EXPECT_EQ(d.target.hue_tol_deg, DetectorConfig{}.target.hue_tol_deg);
   EXPECT_EQ(d.morph_px, 3);
   EXPECT_EQ(d.centre, DetectorConfig::Centre::Sphere);
   const auto bad = test::make_params(
       schema, "vision", {{"detector.target.sat_min", 0.9}, {"detector.target.sat_max", 0.5}});
   try {
-    DetectorConfig::from_params(bad);
+    load<WithDetector>(bad).detector.check(bad);
     FAIL() << "no error";
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("vision.detector.target.sat_min: is above"),

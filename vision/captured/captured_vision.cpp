@@ -79,38 +79,37 @@ struct CapturedVision::Source {
   }
 };
 
-Schema CapturedVision::schema() {
-  Schema s = {
-      param::texts("sources", {"0", "1"},
-                   "camera A's and camera B's source: device index, http:// MJPEG URL, image "
-                   "sequence pattern (frames/a_%06d.png) or video file"),
-      param::integer("reopen_attempts", 3, "",
-                     "reopenings of a dropped live source before the run fails", 0, 1000),
-      param::number("reopen_delay_s", 0.5, "s", "wait before each reopening", 0, 60),
-      param::number("timeout_s", 5, "s", "longest wait to open a URL or for one frame (FFmpeg)",
-                    0.01, 600),
-      param::text("reader", "thread",
-                  "thread: each live source (device, URL) is read on its own thread and an "
-                  "observation takes the newest frame of each; inline: read when observing "
-                  "(files and image sequences always are)",
-                  {"thread", "inline"}),
-      param::text("drain", "auto",
-                  "reading inline: drop frames the driver buffered before each observation "
-                  "(auto: devices and URLs, not files or image sequences)",
-                  {"auto", "always", "never"}),
-      param::number("drain_wait_s", 0.004, "s", "a grab slower than this delivered a new frame", 0,
-                    10),
-      param::integer("drain_max_frames", 30, "", "most frames dropped per observation", 0, 10000),
-  };
-  for (auto& spec : vision::DetectorConfig::schema("detector.")) s.push_back(std::move(spec));
-  return s;
+Fields<CapturedParameters> CapturedParameters::fields() {
+  using P = CapturedParameters;
+  using namespace param;
+  return list<P>(
+      field("sources", &P::sources, "",
+            "camera A's and camera B's source: device index, http:// MJPEG URL, image "
+            "sequence pattern (frames/a_%06d.png) or video file"),
+      field("reopen_attempts", &P::reopen_attempts, "",
+            "reopenings of a dropped live source before the run fails", 0, 1000),
+      field("reopen_delay_s", &P::reopen_delay_s, "s", "wait before each reopening", 0, 60),
+      field("timeout_s", &P::timeout_s, "s", "longest wait to open a URL or for one frame (FFmpeg)",
+            0.01, 600),
+      one_of("reader", &P::reader, {{"thread", P::Reader::Thread}, {"inline", P::Reader::Inline}},
+             "thread: each live source (device, URL) is read on its own thread and an "
+             "observation takes the newest frame of each; inline: read when observing "
+             "(files and image sequences always are)"),
+      one_of("drain", &P::drain,
+             {{"auto", P::Drain::Auto}, {"always", P::Drain::Always}, {"never", P::Drain::Never}},
+             "reading inline: drop frames the driver buffered before each observation "
+             "(auto: devices and URLs, not files or image sequences)"),
+      field("drain_wait_s", &P::drain_wait_s, "s", "a grab slower than this delivered a new frame",
+            0, 10),
+      field("drain_max_frames", &P::drain_max_frames, "", "most frames dropped per observation", 0,
+            10000),
+      group("detector.", &P::detector, vision::DetectorConfig::fields()));
 }
 
 std::array<std::unique_ptr<CapturedVision::Source>, 2> CapturedVision::parse_sources(
-    const Params& params) {
-  const std::string& drain = params.text("drain");
+    const Params& params, const Parameters& cfg) {
   std::array<std::unique_ptr<Source>, 2> sources;
-  const auto& specs = params.texts("sources");
+  const auto& specs = cfg.sources;
   if (specs.size() != 2)
     params.fail("sources", "needs exactly 2 sources (camera A, camera B), got " +
                                std::to_string(specs.size()));
@@ -138,33 +137,31 @@ std::array<std::unique_ptr<CapturedVision::Source>, 2> CapturedVision::parse_sou
     s->location = s->spec;
     if (!s->live() && !base.empty() && std::filesystem::path(s->spec).is_relative())
       s->location = (std::filesystem::path(base) / s->spec).lexically_normal().string();
-    s->drain = drain == "always" || (drain == "auto" && s->live());
+    s->drain = cfg.drain == Parameters::Drain::Always ||
+               (cfg.drain == Parameters::Drain::Auto && s->live());
     sources[c] = std::move(s);
   }
   return sources;
 }
 
-void CapturedVision::validate(const Params& params) {
-  vision::DetectorConfig::from_params(params, "detector.");
-  parse_sources(params);
+namespace {
+// load<Parameters>, then the detector's checks across keys
+CapturedParameters checked(const Params& params) {
+  const auto c = load<CapturedParameters>(params);
+  c.detector.check(params);
+  return c;
 }
+}  // namespace
+
+void CapturedVision::validate(const Params& params) { parse_sources(params, checked(params)); }
 
 CapturedVision::CapturedVision(const Params& params, const VisionContext& context)
-    : Vision(context.rig),
-      rig_(context.rig),
-      detector_(vision::DetectorConfig::from_params(params, "detector.")),
-      reopen_attempts_(static_cast<int>(params.integer("reopen_attempts"))),
-      reopen_delay_s_(params.number("reopen_delay_s")),
-      timeout_s_(params.number("timeout_s")),
-      drain_wait_s_(params.number("drain_wait_s")),
-      drain_max_frames_(static_cast<int>(params.integer("drain_max_frames"))),
-      drain_(params.text("drain")),
-      threaded_(params.text("reader") == "thread") {
-  sources_ = parse_sources(params);
+    : Vision(context.rig), rig_(context.rig), cfg_(checked(params)), detector_(cfg_.detector) {
+  sources_ = parse_sources(params, cfg_);
   start_ = Clock::now();
   for (auto& s : sources_) open(*s);
   for (auto& s : sources_)
-    if (threaded_ && s->live())
+    if (cfg_.reader == Parameters::Reader::Thread && s->live())
       s->reader = std::thread([this, p = s.get()] { read_continuously(*p); });
 }
 
@@ -184,7 +181,7 @@ void CapturedVision::fail(const Source& s, const std::string& what) const {
 
 void CapturedVision::open(Source& s) {
   s.cap.release();
-  const int ms = static_cast<int>(timeout_s_ * 1000);
+  const int ms = static_cast<int>(cfg_.timeout_s * 1000);
   const CameraModel& cam = rig_.cameras[s.camera];
   bool ok = false;
   switch (s.kind) {
@@ -223,16 +220,16 @@ bool CapturedVision::grab(Source& s) {
   for (int i = 0;; ++i) {
     const auto t = Clock::now();
     if (!s.cap.grab()) return false;
-    if (seconds_since(t) >= drain_wait_s_ || i >= drain_max_frames_ ||
-        seconds_since(t0) >= timeout_s_)
+    if (seconds_since(t) >= cfg_.drain_wait_s || i >= cfg_.drain_max_frames ||
+        seconds_since(t0) >= cfg_.timeout_s)
       return true;
   }
 }
 
 bool CapturedVision::read_reopening(Source& s, cv::Mat& frame) {
   bool ok = grab(s) && s.cap.retrieve(frame) && !frame.empty();
-  for (int attempt = 1; !ok && s.live() && attempt <= reopen_attempts_ && !s.stop; ++attempt) {
-    std::this_thread::sleep_for(std::chrono::duration<double>(reopen_delay_s_));
+  for (int attempt = 1; !ok && s.live() && attempt <= cfg_.reopen_attempts && !s.stop; ++attempt) {
+    std::this_thread::sleep_for(std::chrono::duration<double>(cfg_.reopen_delay_s));
     try {
       open(s);
     } catch (const BackendError&) {
@@ -260,12 +257,12 @@ void CapturedVision::read_continuously(Source& s) {
       cv::Mat frame;  // a new buffer each time: the observation may still hold the last one
       const auto t = Clock::now();
       if (!read_reopening(s, frame)) {
-        if (!s.stop) error = lost_source_text(s.read, reopen_attempts_);
+        if (!s.stop) error = lost_source_text(s.read, cfg_.reopen_attempts);
         break;
       }
       // a frame that came back at once was buffered (sent before we asked): an observation
       // after a move must not take it, it may show the arm before the move
-      const bool fresh = seconds_since(t) >= drain_wait_s_;
+      const bool fresh = seconds_since(t) >= cfg_.drain_wait_s;
       error = bad_frame(s, frame);
       if (!error.empty()) break;
       const std::lock_guard lock(s.m);
@@ -291,10 +288,10 @@ Observation CapturedVision::do_observe() {
     Source& s = *sp;
     if (!s.reader.joinable()) continue;
     std::unique_lock lock(s.m);
-    const auto deadline = Clock::now() + std::chrono::duration<double>(timeout_s_);
+    const auto deadline = Clock::now() + std::chrono::duration<double>(cfg_.timeout_s);
     if (!s.arrived.wait_until(lock, deadline,
                               [&] { return s.latest_time_s >= asked || !s.error.empty(); }))
-      fail(s, "no new frame within timeout_s (" + std::to_string(timeout_s_) + " s) after " +
+      fail(s, "no new frame within timeout_s (" + std::to_string(cfg_.timeout_s) + " s) after " +
                   std::to_string(s.read));
     if (!s.error.empty()) fail(s, s.error);
   }
@@ -311,7 +308,7 @@ Observation CapturedVision::do_observe() {
     if (!read_reopening(s, s.frame)) {
       if (!s.live())
         fail(s, "no more frames after " + std::to_string(s.frames) + " (end of the recording)");
-      fail(s, lost_source_text(s.frames, reopen_attempts_));
+      fail(s, lost_source_text(s.frames, cfg_.reopen_attempts));
     }
     if (const std::string bad = bad_frame(s, s.frame); !bad.empty()) fail(s, bad);
     s.frame_time_s = now_s();

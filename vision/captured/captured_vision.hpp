@@ -28,18 +28,10 @@
 // sources were opened.
 //
 // Config keys of `vision: {plugin: captured, ...}` (the cameras come from the `cameras` section):
-//   sources (["0", "1"]): camera A's and camera B's source, as above
-//   reopen_attempts (integer, 3): reopenings of a dropped live source before the run fails
-//   reopen_delay_s (number, 0.5 s): wait before each reopening
-//   timeout_s (number, 5 s): longest wait to open a URL or for one frame (FFmpeg sources;
-//     V4L2 devices use the driver's own wait)
-//   reader (thread | inline, thread): how live sources are read, as above
-//   drain (auto | always | never, auto): drop buffered frames when reading inline; auto =
-//     devices and URLs only
-//   drain_wait_s (number, 0.004 s): a grab (or a reader's read) slower than this delivered a new
-//     frame
-//   drain_max_frames (integer, 30): most frames dropped per observation
-//   detector.* : marker thresholds and cleanup (vision/detector.hpp)
+// the members of CapturedParameters below, each key the member's name (detector.* the
+// DetectorConfig's, vision/detector.hpp), its default the member's initializer; their units,
+// ranges and docs are CapturedParameters::fields() (captured_vision.cpp), from which the schema
+// and docs/config.md come.
 #pragma once
 
 #include <calfree/params.hpp>
@@ -55,9 +47,22 @@
 
 namespace calfree {
 
+struct CapturedParameters {
+  std::vector<std::string> sources{"0", "1"};  // camera A's and camera B's source, as above
+  int reopen_attempts = 3;                     // of a dropped live source before the run fails
+  double reopen_delay_s = 0.5;                 // s, wait before each reopening
+  double timeout_s = 5;                        // s, longest wait to open a URL or for one frame
+  enum class Reader { Thread, Inline } reader = Reader::Thread;  // how live sources are read
+  enum class Drain { Auto, Always, Never } drain = Drain::Auto;  // reading inline, auto: live
+  double drain_wait_s = 0.004;  // s, a grab (or a reader's read) slower delivered a new frame
+  int drain_max_frames = 30;    // most frames dropped per observation
+  vision::DetectorConfig detector;
+  static Fields<CapturedParameters> fields();
+};
+
 class CapturedVision final : public Vision {
  public:
-  static Schema schema();
+  using Parameters = CapturedParameters;
   // The detector's colour bands and `sources` (two, each a device, URL, file or image sequence
   // with one %d); opens nothing (calfree check).
   static void validate(const Params& params);
@@ -74,7 +79,8 @@ class CapturedVision final : public Vision {
  private:
   struct Source;
   // Both sources, checked, not opened.
-  static std::array<std::unique_ptr<Source>, 2> parse_sources(const Params& params);
+  static std::array<std::unique_ptr<Source>, 2> parse_sources(const Params& params,
+                                                              const Parameters& cfg);
   void open(Source& s);
   bool grab(Source& s);
   // A frame of `s`, reopening a dropped live source (reopen_attempts); false when it gave up.
@@ -86,13 +92,9 @@ class CapturedVision final : public Vision {
   double now_s() const;
 
   CameraRig rig_;
+  Parameters cfg_;
   vision::MarkerDetector detector_;
   std::array<std::unique_ptr<Source>, 2> sources_;
-  int reopen_attempts_;
-  double reopen_delay_s_, timeout_s_, drain_wait_s_;
-  int drain_max_frames_;
-  std::string drain_;
-  bool threaded_;
   std::chrono::steady_clock::time_point start_;
   std::array<Image, 2> images_;
   bool have_images_ = false;

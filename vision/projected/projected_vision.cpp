@@ -7,13 +7,15 @@
 
 namespace calfree {
 
-Schema ProjectedVision::schema() {
+Fields<ProjectedParameters> ProjectedParameters::fields() {
+  using P = ProjectedParameters;
+  using namespace param;
   return {
-      param::flag("occlusion", true, "markers hidden behind other shapes are not visible"),
-      param::number("min_visible", vision::kDefaultMinVisible, "",
-                    "share of a marker (centre and 8 outline points) that must be unhidden", 0, 1),
-      param::number("near_mm", vision::kDefaultNearMm, "mm",
-                    "markers closer to a camera than this are not visible", 0),
+      field("occlusion", &P::occlusion, "", "markers hidden behind other shapes are not visible"),
+      field("min_visible", &P::min_visible, "",
+            "share of a marker (centre and 8 outline points) that must be unhidden", 0, 1),
+      field("near_mm", &P::near_mm, "mm", "markers closer to a camera than this are not visible",
+            0),
   };
 }
 
@@ -22,9 +24,7 @@ ProjectedVision::ProjectedVision(const Params& params, const VisionContext& cont
       rig_(context.rig),
       robot_(context.robot),
       scene_(context.robot.scene()),
-      occlusion_(params.flag("occlusion")),
-      min_visible_(params.number("min_visible")),
-      near_mm_(params.number("near_mm")) {
+      cfg_(load<Parameters>(params)) {
   if (!scene_)
     throw ConfigError("vision 'projected' needs a simulated robot; this robot has no scene");
 }
@@ -41,8 +41,8 @@ Observation ProjectedVision::do_observe() {
     auto sight = [&](const vision::MarkerSphere& m) {
       MarkerSighting s;
       std::optional<vision::SphereImage> img;
-      s.why = vision::why_unseen(cam, mount, shapes_, m.index, m.centre, m.radius, near_mm_,
-                                 occlusion_ ? min_visible_ : 0.0, &img);
+      s.why = vision::why_unseen(cam, mount, shapes_, m.index, m.centre, m.radius, cfg_.near_mm,
+                                 cfg_.occlusion ? cfg_.min_visible : 0.0, &img);
       if (!s.why.empty()) return s;
       s.visible = true;
       s.px = img->centre;

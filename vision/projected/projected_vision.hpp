@@ -14,21 +14,28 @@
 // image past which edge, or hidden behind which shape.
 //
 // Config keys of `vision: {plugin: projected, ...}` (the cameras come from the `cameras`
-// section):
-//   occlusion (bool, true): markers hidden behind other shapes are not visible
-//   min_visible (number, 0.5): share of a marker that must be unhidden to count as visible
-//   near_mm (number, 5 mm): a marker closer to the camera than this is not visible
+// section): the members of ProjectedParameters below, each key the member's name, its default
+// the member's initializer; their units, ranges and docs are ProjectedParameters::fields()
+// (projected_vision.cpp), from which the schema and docs/config.md come.
 #pragma once
 
 #include <calfree/params.hpp>
 #include <calfree/scene.hpp>
 #include <calfree/vision.hpp>
+#include <calfree/vision/geometry.hpp>
 
 namespace calfree {
 
+struct ProjectedParameters {
+  bool occlusion = true;  // markers hidden behind other shapes are not visible
+  double min_visible = vision::kDefaultMinVisible;  // share of a marker that must be unhidden
+  double near_mm = vision::kDefaultNearMm;          // a marker closer to the camera is not visible
+  static Fields<ProjectedParameters> fields();
+};
+
 class ProjectedVision final : public Vision {
  public:
-  static Schema schema();
+  using Parameters = ProjectedParameters;
   // Throws ConfigError when the robot has no simulated scene.
   ProjectedVision(const Params& params, const VisionContext& context);
 
@@ -39,9 +46,7 @@ class ProjectedVision final : public Vision {
   CameraRig rig_;
   Robot& robot_;
   SimScene* scene_;
-  bool occlusion_;
-  double min_visible_;
-  double near_mm_;
+  Parameters cfg_;
   std::vector<VisualShape> shapes_;
 };
 

@@ -10,15 +10,22 @@ namespace calfree {
 
 namespace {
 
-vision::RenderOptions render_options(const Params& p) {
-  vision::RenderOptions o;
-  o.ambient = static_cast<float>(p.number("render.ambient"));
-  const Vec3 bg = p.vec3("render.background_rgb");
+// load<Parameters>, then the checks across keys (or within a vector) the schema cannot state
+RenderedParameters checked(const Params& p) {
+  const auto c = load<RenderedParameters>(p);
+  c.detector.check(p);
+  const Vec3& bg = c.render_background_rgb;
   if ((bg.array() < 0).any() || (bg.array() > 1).any())
     p.fail("render.background_rgb", "each component must be within 0..1");
-  o.background = bg.cast<float>();
-  o.sphere_slices = static_cast<int>(p.integer("render.sphere_slices"));
-  o.tessellation_px = p.number("render.tessellation_px");
+  return c;
+}
+
+vision::RenderOptions render_options(const RenderedParameters& c) {
+  vision::RenderOptions o;
+  o.ambient = static_cast<float>(c.render_ambient);
+  o.background = c.render_background_rgb.cast<float>();
+  o.sphere_slices = c.render_sphere_slices;
+  o.tessellation_px = c.render_tessellation_px;
   return o;
 }
 
@@ -29,44 +36,43 @@ SimScene* need_scene(Robot& robot) {
 }
 }  // namespace
 
-Schema RenderedVision::schema() {
-  Schema s = vision::DetectorConfig::schema("detector.");
-  const vision::RenderOptions d;
-  s.push_back(param::number("render.ambient", d.ambient, "",
-                            "ambient light 0..1; a point light at the camera adds the rest", 0, 1));
-  s.push_back(param::vec3("render.background_rgb", d.background.cast<double>(), "",
-                          "clear colour, RGB 0..1"));
-  s.push_back(param::integer("render.sphere_slices", d.sphere_slices, "",
-                             "tessellation of spheres and cylinders at most (slices around)", 8,
-                             256));
-  s.push_back(param::number("render.tessellation_px", d.tessellation_px, "px",
-                            "each frame, spheres and cylinders get the fewest slices whose "
-                            "outline stays within this of the true one on screen (the markers; "
-                            "other shapes within 1 px, or this if larger)",
-                            0.01, 10));
-  s.push_back(param::flag("render.markers_only", true,
-                          "observe() draws only the boxes where a shape that can look like a "
-                          "marker (a lit shade of its colour in the detector's ranges) may "
-                          "appear, the rest being background: the detector's masks, and so "
-                          "every sighting, are those of the whole frame for a fraction of the "
-                          "cost; last_images() draws the whole frames (false: observe() does)"));
-  return s;
+Fields<RenderedParameters> RenderedParameters::fields() {
+  using P = RenderedParameters;
+  using namespace param;
+  return list<P>(
+      group("detector.", &P::detector, vision::DetectorConfig::fields()),
+      field("render.ambient", &P::render_ambient, "",
+            "ambient light 0..1; a point light at the camera adds the rest", 0, 1),
+      field("render.background_rgb", &P::render_background_rgb, "", "clear colour, RGB 0..1"),
+      field("render.sphere_slices", &P::render_sphere_slices, "",
+            "tessellation of spheres and cylinders at most (slices around)", 8, 256),
+      field("render.tessellation_px", &P::render_tessellation_px, "px",
+            "each frame, spheres and cylinders get the fewest slices whose outline stays within "
+            "this of the true one on screen (the markers; other shapes within 1 px, or this if "
+            "larger)",
+            0.01, 10),
+      field("render.markers_only", &P::render_markers_only, "",
+            "observe() draws only the boxes where a shape that can look like a marker (a lit "
+            "shade of its colour in the detector's ranges) may appear, the rest being "
+            "background: the detector's masks, and so every sighting, are those of the whole "
+            "frame for a fraction of the cost; last_images() draws the whole frames (false: "
+            "observe() does)"));
 }
 
-void RenderedVision::validate(const Params& params) {
-  vision::DetectorConfig::from_params(params, "detector.");
-  render_options(params);
-}
+void RenderedVision::validate(const Params& params) { checked(params); }
 
 RenderedVision::RenderedVision(const Params& params, const VisionContext& context)
+    : RenderedVision(checked(params), context) {}
+
+RenderedVision::RenderedVision(const Parameters& c, const VisionContext& context)
     : Vision(context.rig),
       rig_(context.rig),
       robot_(context.robot),
       scene_(need_scene(context.robot)),
-      detector_(vision::DetectorConfig::from_params(params, "detector.")),
-      renderer_(render_options(params)),
-      markers_only_(params.flag("render.markers_only")),
-      whole_(render_options(params)) {}
+      detector_(c.detector),
+      renderer_(render_options(c)),
+      markers_only_(c.render_markers_only),
+      whole_(render_options(c)) {}
 
 bool RenderedVision::marker_like(const Eigen::Vector3f& rgb) {
   for (const auto& [colour, like] : marker_like_)

@@ -10,18 +10,17 @@
 // detected).
 //
 // Config keys of `vision: {plugin: rendered, ...}` (the cameras come from the `cameras` section):
-//   detector.* : marker thresholds and cleanup (vision/detector.hpp; defaults fit the scene)
-//   render.ambient (number, 0.6): ambient light 0..1; a point light at the camera adds the rest
-//   render.background_rgb ([0.12, 0.12, 0.15]): clear colour, RGB 0..1
-//   render.sphere_slices (integer, 48): sphere and cylinder tessellation at most
-//   render.tessellation_px (number, 0.1 px): per frame, the fewest slices whose outline stays
-//     within this of the true one on screen (the markers; other shapes within 1 px)
-//   render.markers_only (flag, true): observe() draws only the pixels where a shape that can
-//     look like a marker (some lit shade of its colour lies in the detector's tip or target
-//     range: the markers, a white link) may appear, the boxes around those shapes; the rest of
-//     the frame is the background. The detector's masks, and so every sighting, are then
-//     exactly those of the whole frame, for a fraction of the fill (tests/vision/rendered).
-//     last_images() draws the whole frames of the same instant. false: observe() draws them.
+// the members of RenderedParameters below, each key the member's name with `.` for the first `_`
+// (render.ambient is render_ambient; detector.* the DetectorConfig's, vision/detector.hpp), its
+// default the member's initializer; their units, ranges and docs are RenderedParameters::fields()
+// (rendered_vision.cpp), from which the schema and docs/config.md come.
+//
+// render.markers_only: observe() draws only the pixels where a shape that can look like a marker
+// (some lit shade of its colour lies in the detector's tip or target range: the markers, a white
+// link) may appear, the boxes around those shapes; the rest of the frame is the background. The
+// detector's masks, and so every sighting, are then exactly those of the whole frame, for a
+// fraction of the fill (tests/vision/rendered). last_images() draws the whole frames of the same
+// instant. false: observe() draws them.
 #pragma once
 
 #include <calfree/params.hpp>
@@ -36,9 +35,19 @@
 
 namespace calfree {
 
+struct RenderedParameters {
+  vision::DetectorConfig detector;
+  double render_ambient = vision::RenderOptions{}.ambient;                         // 0..1
+  Vec3 render_background_rgb = vision::RenderOptions{}.background.cast<double>();  // RGB 0..1
+  int render_sphere_slices = vision::RenderOptions{}.sphere_slices;
+  double render_tessellation_px = vision::RenderOptions{}.tessellation_px;
+  bool render_markers_only = true;
+  static Fields<RenderedParameters> fields();
+};
+
 class RenderedVision final : public Vision {
  public:
-  static Schema schema();
+  using Parameters = RenderedParameters;
   // The detector's colour bands and the render options; renders nothing (calfree check).
   static void validate(const Params& params);
   // Throws ConfigError when the robot has no simulated scene, BackendError when OSMesa fails.
@@ -50,6 +59,8 @@ class RenderedVision final : public Vision {
   Observation do_observe() override;
 
  private:
+  RenderedVision(const Parameters& c, const VisionContext& context);
+
   CameraRig rig_;
   Robot& robot_;
   SimScene* scene_;

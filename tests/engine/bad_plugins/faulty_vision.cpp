@@ -23,7 +23,7 @@ namespace {
 class FaultyVision final : public Vision {
  public:
   static Schema schema() {
-    Schema s = ProjectedVision::schema();
+    Schema s = calfree::schema_of<ProjectedVision::Parameters>();
     s.push_back(param::integer("fail_at_observation", 0, "",
                                "first observation that misbehaves (0: none)", 0));
     s.push_back(param::integer("fail_every", 0, "", "then every this many (0: only once)", 0));

@@ -33,7 +33,7 @@ namespace fs = std::filesystem;
 
 Params params(std::vector<std::string> sources, std::map<std::string, ParamValue> more = {}) {
   more["sources"] = std::move(sources);
-  return test::make_params(CapturedVision::schema(), "vision", more);
+  return test::make_params(calfree::schema_of<CapturedVision::Parameters>(), "vision", more);
 }
 
 // Runs `make` and returns the BackendError's message ("" if none was thrown).
@@ -137,7 +137,8 @@ TEST(Captured, WrongFrameSizeAndEndOfRecordingAreErrors) {
 TEST(Captured, RecordingsReplay) {
   const CameraRig rig = test::standard_rig();
   test::SceneRobot robot;
-  RenderedVision live(test::make_params(RenderedVision::schema(), "vision"), {rig, robot});
+  RenderedVision live(test::make_params(calfree::schema_of<RenderedVision::Parameters>(), "vision"),
+                      {rig, robot});
   const fs::path dir = fresh_dir("replay");
   vision::Recorder png(dir / "png");
   std::optional<vision::Recorder> avi(std::in_place, dir / "avi", vision::RecordFormat::Video, 10);

@@ -12,7 +12,7 @@ namespace calfree {
 namespace {
 
 Params defaults(std::map<std::string, ParamValue> o = {}) {
-  return test::make_params(ProjectedVision::schema(), "vision", o);
+  return test::make_params(calfree::schema_of<ProjectedVision::Parameters>(), "vision", o);
 }
 
 TEST(Projected, NeedsASimulatedRobot) {

@@ -22,8 +22,12 @@ TEST(Agreement, RenderedMatchesProjectedWithinOnePixel) {
   for (int r = 0; r < kRigs; ++r) {
     const CameraRig rig = test::random_rig(rng);
     test::SceneRobot robot;
-    RenderedVision rendered(test::make_params(RenderedVision::schema(), "vision"), {rig, robot});
-    ProjectedVision projected(test::make_params(ProjectedVision::schema(), "vision"), {rig, robot});
+    RenderedVision rendered(
+        test::make_params(calfree::schema_of<RenderedVision::Parameters>(), "vision"),
+        {rig, robot});
+    ProjectedVision projected(
+        test::make_params(calfree::schema_of<ProjectedVision::Parameters>(), "vision"),
+        {rig, robot});
     for (int i = 0; i < kPosesPerRig; ++i) {
       const Vec3 tip(450 + 200 * u(rng), 150 * u(rng), 600 + 150 * u(rng));
       robot.set_tip(tip);
@@ -53,8 +57,10 @@ TEST(Agreement, HoldsWithDistractors) {
   test::Agreement a;
   const CameraRig rig = test::standard_rig();
   test::SceneRobot robot;
-  RenderedVision rendered(test::make_params(RenderedVision::schema(), "vision"), {rig, robot});
-  ProjectedVision projected(test::make_params(ProjectedVision::schema(), "vision"), {rig, robot});
+  RenderedVision rendered(
+      test::make_params(calfree::schema_of<RenderedVision::Parameters>(), "vision"), {rig, robot});
+  ProjectedVision projected(
+      test::make_params(calfree::schema_of<ProjectedVision::Parameters>(), "vision"), {rig, robot});
   for (int i = 0; i < 60; ++i) {
     const Vec3 tip(450 + 200 * u(rng), 150 * u(rng), 600 + 150 * u(rng));
     robot.set_tip(tip);

@@ -12,7 +12,7 @@ namespace {
 TEST(Rendered, NeedsASimulatedRobot) {
   test::NoSceneRobot robot;
   const CameraRig rig = test::standard_rig();
-  const Params p = test::make_params(RenderedVision::schema(), "vision");
+  const Params p = test::make_params(calfree::schema_of<RenderedVision::Parameters>(), "vision");
   try {
     RenderedVision dut(p, {rig, robot});
     FAIL() << "no error";
@@ -24,7 +24,7 @@ TEST(Rendered, NeedsASimulatedRobot) {
 TEST(Rendered, BadRenderParamsAreConfigErrors) {
   test::SceneRobot robot;
   const CameraRig rig = test::standard_rig();
-  const Params p = test::make_params(RenderedVision::schema(), "vision",
+  const Params p = test::make_params(calfree::schema_of<RenderedVision::Parameters>(), "vision",
                                      {{"render.background_rgb", std::vector<double>{0, 2, 0}}});
   EXPECT_THROW(RenderedVision(p, {rig, robot}), ConfigError);
 }
@@ -33,7 +33,8 @@ TEST(Rendered, ObservesBothMarkersInBothCamerasWithRobotTime) {
   test::SceneRobot robot({450, 0, 600}, {700, 60, 650});
   robot.advance(2.25);
   const CameraRig rig = test::standard_rig();
-  RenderedVision dut(test::make_params(RenderedVision::schema(), "vision"), {rig, robot});
+  RenderedVision dut(test::make_params(calfree::schema_of<RenderedVision::Parameters>(), "vision"),
+                     {rig, robot});
   std::array<Image, 2> images;
   EXPECT_FALSE(dut.last_images(images)) << "nothing observed yet";
   const Observation obs = dut.observe();
@@ -54,7 +55,8 @@ TEST(Rendered, ObservesBothMarkersInBothCamerasWithRobotTime) {
 TEST(Rendered, TargetOutOfViewOrHiddenIsNotVisible) {
   test::SceneRobot robot({450, 0, 600}, {450, 0, 300});  // far below the tip: out of view
   const CameraRig rig = test::standard_rig();
-  RenderedVision dut(test::make_params(RenderedVision::schema(), "vision"), {rig, robot});
+  RenderedVision dut(test::make_params(calfree::schema_of<RenderedVision::Parameters>(), "vision"),
+                     {rig, robot});
   Observation obs = dut.observe();
   EXPECT_TRUE(obs.cameras[0].tip.visible);
   EXPECT_FALSE(obs.cameras[0].target.visible);
@@ -73,10 +75,11 @@ TEST(Rendered, DetectorThresholdsComeFromParams) {
   robot.extra.push_back(test::sphere({700, -60, 560}, 20, {0.1f, 0.8f, 0.1f}, "distractor"));
   const CameraRig rig = test::standard_rig();
   // a green target: the red ball is then ignored and the green one found
-  const Params p =
-      test::make_params(RenderedVision::schema(), "vision", {{"detector.target.hue_deg", 120.0}});
+  const Params p = test::make_params(calfree::schema_of<RenderedVision::Parameters>(), "vision",
+                                     {{"detector.target.hue_deg", 120.0}});
   RenderedVision green(p, {rig, robot});
-  RenderedVision red(test::make_params(RenderedVision::schema(), "vision"), {rig, robot});
+  RenderedVision red(test::make_params(calfree::schema_of<RenderedVision::Parameters>(), "vision"),
+                     {rig, robot});
   const Observation g = green.observe(), r = red.observe();
   ASSERT_TRUE(g.complete() && r.complete());
   EXPECT_GT((g.cameras[0].target.px - r.cameras[0].target.px).norm(), 20);
@@ -95,10 +98,12 @@ TEST(Rendered, MarkersOnlyGivesTheSightingsOfTheWholeFrames) {
   for (int r = 0; r < 6; ++r) {
     const CameraRig rig = test::random_rig(rng);
     test::SceneRobot robot;
-    RenderedVision boxes(test::make_params(RenderedVision::schema(), "vision"), {rig, robot});
-    RenderedVision whole(
-        test::make_params(RenderedVision::schema(), "vision", {{"render.markers_only", false}}),
+    RenderedVision boxes(
+        test::make_params(calfree::schema_of<RenderedVision::Parameters>(), "vision"),
         {rig, robot});
+    RenderedVision whole(test::make_params(calfree::schema_of<RenderedVision::Parameters>(),
+                                           "vision", {{"render.markers_only", false}}),
+                         {rig, robot});
     for (int i = 0; i < 20; ++i) {
       const Vec3 tip(450 + 200 * u(rng), 150 * u(rng), 600 + 150 * u(rng));
       robot.set_tip(tip);

@@ -30,15 +30,12 @@
 // cannot find its centre inside the image from the rest of the outline. A ball that slips
 // part-way past the edge of a narrow view stays in sight that way.
 //
-// Config keys (under `detector.` in the sections of `rendered` and `captured`; defaults fit the
-// simulated scenes and a well-lit real red ball and white marker):
-//   tip.hue_deg (0 deg), tip.hue_tol_deg (180 deg: any hue), tip.sat_min (0), tip.sat_max (0.25),
-//   tip.val_min (0.7), tip.val_max (1)
-//   target.hue_deg (0 deg: red), target.hue_tol_deg (20 deg), target.sat_min (0.5),
-//   target.sat_max (1), target.val_min (0.2), target.val_max (1)
-//   morph_px (3 px: opening/closing kernel side, 0 or 1 = off), min_area_px (12 px),
-//   reject_border (true), centre (sphere | centroid)
-// Saturation and value are fractions 0..1 (OpenCV's 8-bit HSV scaled by 1/255).
+// Config keys (under `detector.` in the sections of `rendered` and `captured`): DetectorConfig's
+// members, its defaults theirs (they fit the simulated scenes and a well-lit real red ball and
+// white marker): tip.* and target.* the ColourRange members (hue_deg, hue_tol_deg deg; sat_min,
+// sat_max, val_min, val_max fractions 0..1, OpenCV's 8-bit HSV scaled by 1/255), morph_px
+// (px: opening/closing kernel side, 0 or 1 = off), min_area_px (px), reject_border, centre
+// (sphere | centroid). Their docs and ranges: fields() in detector.cpp.
 #pragma once
 
 #include <calfree/params.hpp>
@@ -62,6 +59,11 @@ struct ColourRange {
   double hue_tol_deg = 180;
   double sat_min = 0, sat_max = 1;
   double val_min = 0, val_max = 1;
+
+  // The keys, their docs starting "`what` marker: ".
+  static Fields<ColourRange> fields(const std::string& what);
+  // A minimum above its maximum: ConfigError naming the key `prefix`sat_min or val_min.
+  void check(const Params& p, const std::string& prefix) const;
 };
 
 struct DetectorConfig {
@@ -72,10 +74,11 @@ struct DetectorConfig {
   bool reject_border = true;
   enum class Centre { Sphere, Centroid } centre = Centre::Sphere;
 
-  // Schema entries for these keys, each prefixed with `prefix` (e.g. "detector.").
-  static Schema schema(const std::string& prefix = "detector.");
-  // Reads the keys of schema(prefix); a range whose minimum exceeds its maximum is a ConfigError.
-  static DetectorConfig from_params(const Params& p, const std::string& prefix = "detector.");
+  // The keys, for a section's param::group("detector.", ...).
+  static Fields<DetectorConfig> fields();
+  // A colour range whose minimum exceeds its maximum: ConfigError naming the key (under
+  // `prefix`, where the section's group put the keys).
+  void check(const Params& p, const std::string& prefix = "detector.") const;
 };
 
 struct ColourTable;  // detector.cpp
