@@ -132,7 +132,7 @@ void spsa_iteration(benchmark::State& state, Robot& robot) {
 }
 
 void BM_SpsaIteration_Pa10(benchmark::State& state) {
-  Params p = defaults(bullet_pa10::BulletPa10::schema(), "robot");
+  Params p = defaults(calfree::schema_of<bullet_pa10::BulletPa10::Parameters>(), "robot");
   p.set("dynamics", {std::string("kinematic"), "bench", ""});
   bullet_pa10::BulletPa10 robot(p);
   spsa_iteration(state, robot);

@@ -261,7 +261,8 @@ CameraRig default_rig() {
 }
 
 void BM_RenderPa10TwoFrames(benchmark::State& state) {
-  bullet_pa10::BulletPa10 robot(defaults(bullet_pa10::BulletPa10::schema(), "robot"));
+  bullet_pa10::BulletPa10 robot(
+      defaults(calfree::schema_of<bullet_pa10::BulletPa10::Parameters>(), "robot"));
   robot.set_target(Vec3(750, 0, 600));
   render_two_frames_bgra(state, robot, default_rig());
 }
@@ -269,7 +270,8 @@ BENCHMARK(BM_RenderPa10TwoFrames)->Unit(benchmark::kMillisecond);
 
 void BM_RenderedObservePa10(benchmark::State& state) {
   cv::setNumThreads(1);
-  bullet_pa10::BulletPa10 robot(defaults(bullet_pa10::BulletPa10::schema(), "robot"));
+  bullet_pa10::BulletPa10 robot(
+      defaults(calfree::schema_of<bullet_pa10::BulletPa10::Parameters>(), "robot"));
   robot.set_target(Vec3(750, 0, 600));
   const CameraRig r = default_rig();
   Params p = defaults(calfree::schema_of<RenderedVision::Parameters>());

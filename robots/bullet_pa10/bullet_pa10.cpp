@@ -53,8 +53,8 @@ std::vector<std::filesystem::path> model_dirs() {
   return out;
 }
 
-std::string resolve_model(const Params& p) {
-  const std::string& m = p.text("model");
+std::string resolve_model(const Params& p, const BulletPa10Parameters& c) {
+  const std::string& m = c.model;
   if (m.empty()) p.fail("model", "is empty; give a URDF path or one of pa10_7c, pa10_6c");
   const bool is_path = m.find('/') != std::string::npos ||
                        (m.size() > 5 && m.compare(m.size() - 5, 5, ".urdf") == 0);
@@ -71,11 +71,11 @@ std::string resolve_model(const Params& p) {
                       "pa10_6c");
 }
 
-Chain load_chain(const Params& p) {
-  const std::string file = resolve_model(p);
+Chain load_chain(const Params& p, const BulletPa10Parameters& c) {
+  const std::string file = resolve_model(p, c);
   try {
-    return Chain::from_file(file, p.text("tip_link"), p.text("mount_link"),
-                            {p.vec3("tip_offset_mm") / 1000, p.number("marker.radius_mm") / 1000});
+    return Chain::from_file(file, c.tip_link, c.mount_link,
+                            {c.tip_offset_mm / 1000, c.marker_radius_mm / 1000});
   } catch (const ChainError& e) {
     p.fail("model", e.what());
   }
@@ -88,15 +88,14 @@ bool in_box(const Vec3& v, const Vec3& lo, const Vec3& hi) {
 // The home posture (rad) of `home_deg`, or the model's bundled one: one angle per joint, each
 // within its limits, the tip inside the workspace box, whose corners (and the table's) are in
 // order. What needs the collision world (the arm free at home) is the constructor's.
-Eigen::VectorXd home_posture(const Params& p, const Chain& chain) {
-  const Vec3 box_min = p.vec3("workspace.min_mm"), box_max = p.vec3("workspace.max_mm");
+Eigen::VectorXd home_posture(const Params& p, const BulletPa10Parameters& c, const Chain& chain) {
+  const Vec3 &box_min = c.workspace_min_mm, &box_max = c.workspace_max_mm;
   if ((box_min.array() >= box_max.array()).any())
     p.fail("workspace.max_mm", "must be above workspace.min_mm on every axis");
-  if (p.flag("table.enabled") &&
-      (p.vec3("table.min_mm").array() >= p.vec3("table.max_mm").array()).any())
+  if (c.table_enabled && (c.table_min_mm.array() >= c.table_max_mm.array()).any())
     p.fail("table.max_mm", "must be above table.min_mm on every axis");
   const int n = chain.dof();
-  std::vector<double> home_deg = p.numbers("home_deg");
+  std::vector<double> home_deg = c.home_deg;
   if (home_deg.empty()) {
     auto it = bundled_homes().find(chain.name());
     home_deg = it != bundled_homes().end() && static_cast<int>(it->second.size()) == n
@@ -144,131 +143,146 @@ bool has_new(const std::vector<ContactPair>& now, const std::vector<ContactPair>
 
 }  // namespace
 
-Schema BulletPa10::schema() {
+Fields<BulletPa10Parameters> BulletPa10Parameters::fields() {
+  using P = BulletPa10Parameters;
   using namespace param;
-  const double inf = std::numeric_limits<double>::infinity();
   return {
-      text("model", "pa10_7c",
-           "URDF file (relative to this config file) or bundled model: pa10_7c, pa10_6c"),
-      text("tip_link", "tip",
-           "URDF link that carries the tip (the centre of the white marker): its origin + "
-           "tip_offset_mm"),
-      vec3("tip_offset_mm", {0, 0, 0}, "mm",
-           "the tip in tip_link's frame (e.g. a tool's length along a bare flange's axis)"),
-      number("marker.radius_mm", 12, "mm",
-             "radius of the white marker sphere added at the tip when tip_link has no visual "
-             "(one that has is the marker itself)",
-             1, 500),
-      text("mount_link", "camera_mount",
-           "URDF link whose origin is the camera mount frame's origin"),
-      numbers("home_deg", {}, "deg",
-              "joint angles at home; [] = the model's own (pa10_7c, pa10_6c: tip at "
-              "(450, 0, 600) mm, tool along +x; zeros for other URDFs)"),
-      text("dynamics", "full",
-           "full: joint motors through Bullet's dynamics; kinematic: joints set directly (fast)",
-           {"full", "kinematic"}),
-      number("time_step_s", 0.002, "s", "fixed simulation time step", 1e-4, 0.05),
-      number("gravity_m_s2", 9.81, "m/s^2", "gravity along -z", 0, 100),
-      integer("solver_iterations", 30, "", "Bullet constraint solver iterations per step", 1, 1000),
-      number("motor.position_gain", 0.2, "",
-             "joint motor kp: fraction of the position error corrected per step", 0, 1),
-      number("motor.velocity_gain", 1.0, "", "joint motor kd: weight of the velocity error", 0, 10),
-      number("speed_fraction", 0.5, "",
-             "fraction of each joint's velocity limit that trajectories use", 0.01, 1),
-      number("accel_rad_s2", 4, "rad/s^2", "joint acceleration bound of trajectories", 0.01, 1000),
-      number("settle.tip_mm", 0.2, "mm",
-             "a move has settled when the tip is this close to its "
-             "goal",
-             1e-4, 100),
-      number("settle.speed_mm_s", 2, "mm/s", "... and moves slower than this", 1e-4, 1e4),
-      number("settle.timeout_s", 2, "s",
-             "robot time allowed after a trajectory ends to settle; then the move times out", 0,
-             1000),
-      vec3("workspace.min_mm", {400, -350, 330}, "mm", "lower corner of the box the tip stays in"),
-      vec3("workspace.max_mm", {1050, 350, 900}, "mm", "upper corner of the box the tip stays in"),
-      number("path_step_mm", 20, "mm",
-             "moves follow the tip's straight line through IK waypoints this far apart", 0.1, 1e4),
-      number("max_move_mm", 600, "mm",
-             "largest single move_by (600: every point of the default target box from home)", 1e-3,
-             inf),
-      text("out_of_box", "clamp",
-           "a move leaving the box or longer than max_move_mm: clamp (cut to it, status "
-           "clamped) or refuse (not made, status unreachable)",
-           {"clamp", "refuse"}),
-      integer("ik.max_iterations", 100, "",
-              "inverse kinematics iterations before a goal counts as unreachable", 1, 100000),
-      number("ik.tolerance_mm", 0.01, "mm", "IK position residual that counts as solved", 1e-6, 10),
-      number("ik.orientation_tolerance_deg", 0.01, "deg",
-             "IK orientation residual that counts as solved", 1e-6, 10),
-      number("ik.orientation_weight_mm", 200, "mm",
-             "length that one radian of orientation error weighs in IK", 1e-3, 1e5),
-      number("ik.damping_mm", 10, "mm",
-             "largest damped-least-squares damping, reached at a singularity (it grows as the "
-             "smallest singular value falls below 3x this)",
-             0, 1e4),
-      number("ik.posture_gain", 0.2, "",
-             "null-space pull toward the home posture, fraction per IK iteration", 0, 1),
-      number("ik.limit_margin_deg", 1, "deg", "IK solutions stay this far inside the joint limits",
-             0, 90),
-      flag("ik.hold_orientation", true,
-           "hold the tool's home orientation (false: position only, for arms with fewer than 6 "
-           "joints)"),
-      flag("collision.self", true, "detect collisions of the arm with itself (non-adjacent links)"),
-      flag("collision.world", true, "detect collisions of the arm with the table and the floor"),
-      number("collision.step_mm", 10, "mm",
-             "largest motion of any point of the arm between collision checks along a path", 0.1,
-             1000),
-      number("collision.margin_mm", 1, "mm",
-             "Bullet collision margin of the convex shapes (inside their outer size)", 0, 50),
-      number("collision.tolerance_mm", 0, "mm",
-             "penetration deeper than this counts as a collision", 0, 100),
-      flag("table.enabled", true, "put a table (a solid box) under the working region"),
-      vec3("table.min_mm", {350, -600, 0}, "mm", "lower corner of the table"),
-      vec3("table.max_mm", {1150, 600, 250}, "mm", "upper corner of the table (z: its top)"),
-      vec3("target.position_mm", {700, 0, 600}, "mm", "initial centre of the red target ball"),
-      number("target.radius_mm", 20, "mm", "radius of the target ball", 1, 500),
+      field("model", &P::model, "",
+            "URDF file (relative to this config file) or bundled model: pa10_7c, pa10_6c"),
+      field("tip_link", &P::tip_link, "",
+            "URDF link that carries the tip (the centre of the white marker): its origin + "
+            "tip_offset_mm"),
+      field("tip_offset_mm", &P::tip_offset_mm, "mm",
+            "the tip in tip_link's frame (e.g. a tool's length along a bare flange's axis)"),
+      field("marker.radius_mm", &P::marker_radius_mm, "mm",
+            "radius of the white marker sphere added at the tip when tip_link has no visual "
+            "(one that has is the marker itself)",
+            1, 500),
+      field("mount_link", &P::mount_link, "",
+            "URDF link whose origin is the camera mount frame's origin"),
+      field("home_deg", &P::home_deg, "deg",
+            "joint angles at home; [] = the model's own (pa10_7c, pa10_6c: tip at "
+            "(450, 0, 600) mm, tool along +x; zeros for other URDFs)"),
+      one_of("dynamics", &P::dynamics,
+             {{"full", Dynamics::Full}, {"kinematic", Dynamics::Kinematic}},
+             "full: joint motors through Bullet's dynamics; kinematic: joints set directly (fast)"),
+      field("time_step_s", &P::time_step_s, "s", "fixed simulation time step", 1e-4, 0.05),
+      field("gravity_m_s2", &P::gravity_m_s2, "m/s^2", "gravity along -z", 0, 100),
+      field("solver_iterations", &P::solver_iterations, "",
+            "Bullet constraint solver iterations per step", 1, 1000),
+      field("motor.position_gain", &P::motor_position_gain, "",
+            "joint motor kp: fraction of the position error corrected per step", 0, 1),
+      field("motor.velocity_gain", &P::motor_velocity_gain, "",
+            "joint motor kd: weight of the velocity error", 0, 10),
+      field("speed_fraction", &P::speed_fraction, "",
+            "fraction of each joint's velocity limit that trajectories use", 0.01, 1),
+      field("accel_rad_s2", &P::accel_rad_s2, "rad/s^2", "joint acceleration bound of trajectories",
+            0.01, 1000),
+      field("settle.tip_mm", &P::settle_tip_mm, "mm",
+            "a move has settled when the tip is this close to its "
+            "goal",
+            1e-4, 100),
+      field("settle.speed_mm_s", &P::settle_speed_mm_s, "mm/s", "... and moves slower than this",
+            1e-4, 1e4),
+      field("settle.timeout_s", &P::settle_timeout_s, "s",
+            "robot time allowed after a trajectory ends to settle; then the move times out", 0,
+            1000),
+      field("workspace.min_mm", &P::workspace_min_mm, "mm",
+            "lower corner of the box the tip stays in"),
+      field("workspace.max_mm", &P::workspace_max_mm, "mm",
+            "upper corner of the box the tip stays in"),
+      field("path_step_mm", &P::path_step_mm, "mm",
+            "moves follow the tip's straight line through IK waypoints this far apart", 0.1, 1e4),
+      field("max_move_mm", &P::max_move_mm, "mm",
+            "largest single move_by (600: every point of the default target box from home)", 1e-3),
+      one_of("out_of_box", &P::out_of_box,
+             {{"clamp", P::OutOfBox::Clamp}, {"refuse", P::OutOfBox::Refuse}},
+             "a move leaving the box or longer than max_move_mm: clamp (cut to it, status "
+             "clamped) or refuse (not made, status unreachable)"),
+      field("ik.max_iterations", &P::ik_max_iterations, "",
+            "inverse kinematics iterations before a goal counts as unreachable", 1, 100000),
+      field("ik.tolerance_mm", &P::ik_tolerance_mm, "mm",
+            "IK position residual that counts as solved", 1e-6, 10),
+      field("ik.orientation_tolerance_deg", &P::ik_orientation_tolerance_deg, "deg",
+            "IK orientation residual that counts as solved", 1e-6, 10),
+      field("ik.orientation_weight_mm", &P::ik_orientation_weight_mm, "mm",
+            "length that one radian of orientation error weighs in IK", 1e-3, 1e5),
+      field("ik.damping_mm", &P::ik_damping_mm, "mm",
+            "largest damped-least-squares damping, reached at a singularity (it grows as the "
+            "smallest singular value falls below 3x this)",
+            0, 1e4),
+      field("ik.posture_gain", &P::ik_posture_gain, "",
+            "null-space pull toward the home posture, fraction per IK iteration", 0, 1),
+      field("ik.limit_margin_deg", &P::ik_limit_margin_deg, "deg",
+            "IK solutions stay this far inside the joint limits", 0, 90),
+      field("ik.hold_orientation", &P::ik_hold_orientation, "",
+            "hold the tool's home orientation (false: position only, for arms with fewer than 6 "
+            "joints)"),
+      field("collision.self", &P::collision_self, "",
+            "detect collisions of the arm with itself (non-adjacent links)"),
+      field("collision.world", &P::collision_world, "",
+            "detect collisions of the arm with the table and the floor"),
+      field("collision.step_mm", &P::collision_step_mm, "mm",
+            "largest motion of any point of the arm between collision checks along a path", 0.1,
+            1000),
+      field("collision.margin_mm", &P::collision_margin_mm, "mm",
+            "Bullet collision margin of the convex shapes (inside their outer size)", 0, 50),
+      field("collision.tolerance_mm", &P::collision_tolerance_mm, "mm",
+            "penetration deeper than this counts as a collision", 0, 100),
+      field("table.enabled", &P::table_enabled, "",
+            "put a table (a solid box) under the working region"),
+      field("table.min_mm", &P::table_min_mm, "mm", "lower corner of the table"),
+      field("table.max_mm", &P::table_max_mm, "mm", "upper corner of the table (z: its top)"),
+      field("target.position_mm", &P::target_position_mm, "mm",
+            "initial centre of the red target ball"),
+      field("target.radius_mm", &P::target_radius_mm, "mm", "radius of the target ball", 1, 500),
   };
 }
 
-void BulletPa10::validate(const Params& p) { home_posture(p, load_chain(p)); }
+void BulletPa10::validate(const Params& p) {
+  const auto c = load<Parameters>(p);
+  home_posture(p, c, load_chain(p, c));
+}
 
-BulletPa10::BulletPa10(const Params& p)
-    : chain_(load_chain(p)),
-      dynamics_(p.text("dynamics") == "kinematic" ? Dynamics::Kinematic : Dynamics::Full),
-      dt_(p.number("time_step_s")),
-      speed_fraction_(p.number("speed_fraction")),
-      accel_(p.number("accel_rad_s2")),
-      settle_tip_m_(p.number("settle.tip_mm") / 1000),
-      settle_speed_m_s_(p.number("settle.speed_mm_s") / 1000),
-      settle_timeout_s_(p.number("settle.timeout_s")),
-      box_min_mm_(p.vec3("workspace.min_mm")),
-      box_max_mm_(p.vec3("workspace.max_mm")),
-      max_move_mm_(p.number("max_move_mm")),
-      refuse_(p.text("out_of_box") == "refuse"),
-      collision_step_m_(p.number("collision.step_mm") / 1000),
-      path_step_m_(p.number("path_step_mm") / 1000),
-      check_collisions_(p.flag("collision.self") || p.flag("collision.world")),
-      table_(p.flag("table.enabled")),
-      table_min_mm_(p.vec3("table.min_mm")),
-      table_max_mm_(p.vec3("table.max_mm")),
-      target_mm_(p.vec3("target.position_mm")),
-      target_radius_mm_(p.number("target.radius_mm")) {
+BulletPa10::BulletPa10(const Params& p) : BulletPa10(p, load<Parameters>(p)) {}
+
+BulletPa10::BulletPa10(const Params& p, const Parameters& c)
+    : chain_(load_chain(p, c)),
+      dynamics_(c.dynamics),
+      dt_(c.time_step_s),
+      speed_fraction_(c.speed_fraction),
+      accel_(c.accel_rad_s2),
+      settle_tip_m_(c.settle_tip_mm / 1000),
+      settle_speed_m_s_(c.settle_speed_mm_s / 1000),
+      settle_timeout_s_(c.settle_timeout_s),
+      box_min_mm_(c.workspace_min_mm),
+      box_max_mm_(c.workspace_max_mm),
+      max_move_mm_(c.max_move_mm),
+      refuse_(c.out_of_box == Parameters::OutOfBox::Refuse),
+      collision_step_m_(c.collision_step_mm / 1000),
+      path_step_m_(c.path_step_mm / 1000),
+      check_collisions_(c.collision_self || c.collision_world),
+      table_(c.table_enabled),
+      table_min_mm_(c.table_min_mm),
+      table_max_mm_(c.table_max_mm),
+      target_mm_(c.target_position_mm),
+      target_radius_mm_(c.target_radius_mm) {
   const int n = chain_.dof();
-  ik_options_.max_iterations = static_cast<int>(p.integer("ik.max_iterations"));
-  ik_options_.tolerance_m = p.number("ik.tolerance_mm") / 1000;
-  ik_options_.tolerance_rad = p.number("ik.orientation_tolerance_deg") * kDeg;
-  ik_options_.orientation_weight_m = p.number("ik.orientation_weight_mm") / 1000;
-  ik_options_.damping_m = p.number("ik.damping_mm") / 1000;
+  ik_options_.max_iterations = c.ik_max_iterations;
+  ik_options_.tolerance_m = c.ik_tolerance_mm / 1000;
+  ik_options_.tolerance_rad = c.ik_orientation_tolerance_deg * kDeg;
+  ik_options_.orientation_weight_m = c.ik_orientation_weight_mm / 1000;
+  ik_options_.damping_m = c.ik_damping_mm / 1000;
   ik_options_.singular_m = 3 * ik_options_.damping_m;
-  ik_options_.posture_gain = p.number("ik.posture_gain");
-  ik_options_.limit_margin_rad = p.number("ik.limit_margin_deg") * kDeg;
-  ik_options_.hold_orientation = p.flag("ik.hold_orientation");
+  ik_options_.posture_gain = c.ik_posture_gain;
+  ik_options_.limit_margin_rad = c.ik_limit_margin_deg * kDeg;
+  ik_options_.hold_orientation = c.ik_hold_orientation;
   ik_ = std::make_unique<Ik>(chain_, ik_options_);
 
   vmax_.resize(n);
   for (int j = 0; j < n; ++j) vmax_[j] = chain_.joints()[j].velocity;
 
-  q_home_ = home_posture(p, chain_);
+  q_home_ = home_posture(p, c, chain_);
   tip_home_ = chain_.tip_pose(q_home_);
   {
     std::vector<Pose> bodies;
@@ -278,16 +292,16 @@ BulletPa10::BulletPa10(const Params& p)
 
   WorldOptions wo;
   wo.time_step_s = dt_;
-  wo.gravity_m_s2 = p.number("gravity_m_s2");
-  wo.solver_iterations = static_cast<int>(p.integer("solver_iterations"));
-  wo.position_gain = p.number("motor.position_gain");
-  wo.velocity_gain = p.number("motor.velocity_gain");
+  wo.gravity_m_s2 = c.gravity_m_s2;
+  wo.solver_iterations = c.solver_iterations;
+  wo.position_gain = c.motor_position_gain;
+  wo.velocity_gain = c.motor_velocity_gain;
   wo.table = table_;
   wo.table_box = {table_min_mm_ / 1000, table_max_mm_ / 1000};
-  wo.self_collision = p.flag("collision.self");
-  wo.world_collision = p.flag("collision.world");
-  wo.margin_m = p.number("collision.margin_mm") / 1000;
-  wo.tolerance_m = p.number("collision.tolerance_mm") / 1000;
+  wo.self_collision = c.collision_self;
+  wo.world_collision = c.collision_world;
+  wo.margin_m = c.collision_margin_mm / 1000;
+  wo.tolerance_m = c.collision_tolerance_mm / 1000;
   wo.target_radius_m = target_radius_mm_ / 1000;
   checker_ = std::make_unique<CollisionChecker>(chain_, wo);
   if (check_collisions_) {

@@ -22,41 +22,10 @@
 // z < ~490 mm of the working region x 500..950, y -250..250, z 400..800 (0.6 % of it) is
 // unreachable (Unreachable, arm not moved).
 //
-// Config keys of `robot: {plugin: bullet_pa10, ...}` (defaults in brackets; the schema() doc
-// strings are the reference, docs/config.md is generated from them):
-//   model [pa10_7c]            URDF path (relative to the config file) or bundled name
-//                              pa10_7c | pa10_6c (<prefix>/share/calfree/models)
-//   tip_link [tip]             URDF link that carries the tip (the marker centre)
-//   tip_offset_mm [0, 0, 0]    the tip in tip_link's frame, mm
-//   marker.radius_mm [12]      white sphere added at the tip when tip_link has no visual, mm
-//   mount_link [camera_mount]  URDF link whose origin is the camera mount frame origin
-//   home_deg [[]]              joint angles at home, deg; [] = the model's own home
-//                              (pa10_7c: tip (450, 0, 600) mm, tool along +x; zeros otherwise)
-//   dynamics [full]            full | kinematic
-//   time_step_s [0.002]        fixed simulation step, s
-//   gravity_m_s2 [9.81]        gravity along -z, m/s^2
-//   solver_iterations [30]     Bullet constraint solver iterations per step
-//   motor.position_gain [0.2]  joint motor kp (fraction of the position error removed per step)
-//   motor.velocity_gain [1]    joint motor kd
-//   speed_fraction [0.5]       fraction of each joint's velocity limit trajectories use
-//   accel_rad_s2 [4]           joint acceleration bound of trajectories, rad/s^2
-//   settle.tip_mm [0.2]        settled: tip within this of the goal, mm
-//   settle.speed_mm_s [2]      ... and slower than this, mm/s
-//   settle.timeout_s [2]       time allowed after the trajectory's end to settle, s
-//   workspace.min_mm [400, -350, 330], workspace.max_mm [1050, 350, 900]: tip box, mm
-//   path_step_mm [20]          IK waypoints along the tip's straight line this far apart, mm
-//   max_move_mm [600]          largest single move_by, mm (the default target box's far
-//                              corners are 515 mm from home)
-//   out_of_box [clamp]         clamp | refuse: a move leaving the box (or longer than
-//                              max_move_mm) is cut to it (Clamped) or not made (Unreachable)
-//   ik.max_iterations [100], ik.tolerance_mm [0.01], ik.orientation_tolerance_deg [0.01],
-//   ik.orientation_weight_mm [200] (mm one radian weighs), ik.damping_mm [10],
-//   ik.posture_gain [0.2], ik.limit_margin_deg [1], ik.hold_orientation [true]
-//   collision.self [true], collision.world [true], collision.step_mm [10],
-//   collision.margin_mm [1], collision.tolerance_mm [0]
-//   table.enabled [true], table.min_mm [350, -600, 0], table.max_mm [1150, 600, 250]
-//   target.position_mm [700, 0, 600], target.radius_mm [20] (the ball where it starts; the
-//   engine places it from `targets` and moves it along `track.trajectory`)
+// Config keys of `robot: {plugin: bullet_pa10, ...}`: the members of BulletPa10Parameters below,
+// each key the member's name with `.` for the first `_` of a group (settle.tip_mm is
+// settle_tip_mm), its default the member's initializer; their units, ranges and docs are
+// BulletPa10Parameters::fields() (bullet_pa10.cpp), from which the schema and docs/config.md come.
 #pragma once
 
 #include "chain.hpp"
@@ -78,9 +47,58 @@ class PhysicsWorld;
 
 enum class Dynamics { Full, Kinematic };
 
+struct BulletPa10Parameters {
+  // URDF path (relative to the config file) or bundled name: pa10_7c | pa10_6c, found in
+  // <prefix>/share/calfree/models
+  std::string model = "pa10_7c";
+  std::string tip_link = "tip";
+  Vec3 tip_offset_mm{0, 0, 0};
+  double marker_radius_mm = 12;
+  std::string mount_link = "camera_mount";
+  // [] = the model's own home (pa10_7c: tip (450, 0, 600) mm, tool along +x; zeros otherwise)
+  std::vector<double> home_deg;
+  Dynamics dynamics = Dynamics::Full;
+  double time_step_s = 0.002;
+  double gravity_m_s2 = 9.81;
+  int solver_iterations = 30;
+  double motor_position_gain = 0.2;
+  double motor_velocity_gain = 1.0;
+  double speed_fraction = 0.5;
+  double accel_rad_s2 = 4;
+  double settle_tip_mm = 0.2;
+  double settle_speed_mm_s = 2;
+  double settle_timeout_s = 2;
+  Vec3 workspace_min_mm{400, -350, 330};
+  Vec3 workspace_max_mm{1050, 350, 900};
+  double path_step_mm = 20;
+  double max_move_mm = 600;
+  enum class OutOfBox { Clamp, Refuse } out_of_box = OutOfBox::Clamp;
+  int ik_max_iterations = 100;
+  double ik_tolerance_mm = 0.01;
+  double ik_orientation_tolerance_deg = 0.01;
+  double ik_orientation_weight_mm = 200;
+  double ik_damping_mm = 10;
+  double ik_posture_gain = 0.2;
+  double ik_limit_margin_deg = 1;
+  bool ik_hold_orientation = true;
+  bool collision_self = true;
+  bool collision_world = true;
+  double collision_step_mm = 10;
+  double collision_margin_mm = 1;
+  double collision_tolerance_mm = 0;
+  bool table_enabled = true;
+  Vec3 table_min_mm{350, -600, 0};
+  Vec3 table_max_mm{1150, 600, 250};
+  // the ball where it starts; the engine places it from `targets` and moves it along
+  // `track.trajectory`
+  Vec3 target_position_mm{700, 0, 600};
+  double target_radius_mm = 20;
+  static Fields<BulletPa10Parameters> fields();
+};
+
 class BulletPa10 final : public Robot, public SimScene {
  public:
-  static Schema schema();
+  using Parameters = BulletPa10Parameters;
   // The model loads, the boxes' corners are in order, the home posture fits the model and puts
   // the tip in the workspace; builds no world (calfree check). The constructor adds the
   // collision check at home.
@@ -120,6 +138,7 @@ class BulletPa10 final : public Robot, public SimScene {
   void do_set_goal(const Vec3& tip_mm) override;
 
  private:
+  BulletPa10(const Params& p, const Parameters& c);
   MoveResult move_to(const Vec3& goal_m, MoveStatus ok_status, std::string note);
   // Runs a joint path (waypoints from q_): collision check, then the trajectory.
   MoveResult run_path(std::vector<Eigen::VectorXd> path, const Vec3& goal_m, MoveStatus ok_status,

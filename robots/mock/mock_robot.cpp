@@ -19,47 +19,58 @@ bool in_box(const Vec3& p, const Vec3& lo, const Vec3& hi) {
   return (p.array() >= lo.array()).all() && (p.array() <= hi.array()).all();
 }
 
-class MockRobot final : public Robot, public SimScene {
- public:
-  // Config keys of `robot: {plugin: mock, ...}`.
-  static Schema schema() {
+// Config keys of `robot: {plugin: mock, ...}`: one member each, its initializer the default.
+struct MockParameters {
+  Vec3 home_mm{450, 0, 600};
+  Vec3 workspace_min_mm{0, -600, 100};
+  Vec3 workspace_max_mm{1100, 600, 1200};
+  double noise_mm = 0;
+  std::uint64_t seed = 1;
+  double speed_mm_s = 500;
+  double move_time_s = 0.5;
+  Vec3 target_mm{700, 0, 600};
+  double target_radius_mm = 20;
+  double marker_radius_mm = 10;
+  static Fields<MockParameters> fields() {
+    using P = MockParameters;
+    using namespace param;
     return {
-        param::vec3("home_mm", {450, 0, 600}, "mm", "tip position at home, base frame"),
-        param::vec3("workspace.min_mm", {0, -600, 100}, "mm", "lower corner of the tip box"),
-        param::vec3("workspace.max_mm", {1100, 600, 1200}, "mm", "upper corner of the tip box"),
-        param::number("noise_mm", 0.0, "mm", "std. deviation of Gaussian noise on each move", 0,
-                      100),
-        param::integer("seed", 1, "", "seed of the move noise"),
-        param::number("speed_mm_s", 500, "mm/s", "tip speed toward a streamed goal", 1, 1e5),
-        param::number("move_time_s", 0.5, "s", "robot time one move_by takes", 0, 100),
-        param::vec3("target_mm", {700, 0, 600}, "mm", "initial position of the target ball"),
-        param::number("target_radius_mm", 20, "mm", "radius of the red target ball", 1, 500),
-        param::number("marker_radius_mm", 10, "mm", "radius of the white tip marker", 1, 500),
+        field("home_mm", &P::home_mm, "mm", "tip position at home, base frame"),
+        field("workspace.min_mm", &P::workspace_min_mm, "mm", "lower corner of the tip box"),
+        field("workspace.max_mm", &P::workspace_max_mm, "mm", "upper corner of the tip box"),
+        field("noise_mm", &P::noise_mm, "mm", "std. deviation of Gaussian noise on each move", 0,
+              100),
+        field("seed", &P::seed, "", "seed of the move noise", 0, 9e15),
+        field("speed_mm_s", &P::speed_mm_s, "mm/s", "tip speed toward a streamed goal", 1, 1e5),
+        field("move_time_s", &P::move_time_s, "s", "robot time one move_by takes", 0, 100),
+        field("target_mm", &P::target_mm, "mm", "initial position of the target ball"),
+        field("target_radius_mm", &P::target_radius_mm, "mm", "radius of the red target ball", 1,
+              500),
+        field("marker_radius_mm", &P::marker_radius_mm, "mm", "radius of the white tip marker", 1,
+              500),
     };
   }
+};
+
+class MockRobot final : public Robot, public SimScene {
+ public:
+  using Parameters = MockParameters;
 
   // What the schema cannot say: the box's corners in order, home inside it.
   static void validate(const Params& p) {
-    const Vec3 home = p.vec3("home_mm"), lo = p.vec3("workspace.min_mm"),
-               hi = p.vec3("workspace.max_mm");
-    if ((lo.array() >= hi.array()).any())
+    const auto c = load<Parameters>(p);
+    if ((c.workspace_min_mm.array() >= c.workspace_max_mm.array()).any())
       p.fail("workspace.max_mm", "must be above workspace.min_mm on every axis");
-    if (!in_box(home, lo, hi)) p.fail("home_mm", "lies outside the workspace box");
+    if (!in_box(c.home_mm, c.workspace_min_mm, c.workspace_max_mm))
+      p.fail("home_mm", "lies outside the workspace box");
   }
 
   explicit MockRobot(const Params& p)
-      : home_(p.vec3("home_mm")),
-        min_(p.vec3("workspace.min_mm")),
-        max_(p.vec3("workspace.max_mm")),
-        noise_(p.number("noise_mm")),
-        rng_(static_cast<std::uint64_t>(p.integer("seed"))),
-        speed_(p.number("speed_mm_s")),
-        move_time_(p.number("move_time_s")),
-        target_(p.vec3("target_mm")),
-        target_radius_(p.number("target_radius_mm")),
-        marker_radius_(p.number("marker_radius_mm")) {
-    tip_ = goal_ = home_;
-  }
+      : cfg_(load<Parameters>(p)),
+        rng_(cfg_.seed),
+        target_(cfg_.target_mm),
+        tip_(cfg_.home_mm),
+        goal_(cfg_.home_mm) {}
 
   RobotState do_state() override {
     RobotState s;
@@ -74,14 +85,14 @@ class MockRobot final : public Robot, public SimScene {
     if (dt_s <= 0) return;
     time_ += dt_s;
     const Vec3 d = goal_ - tip_;
-    const double step = speed_ * dt_s;
+    const double step = cfg_.speed_mm_s * dt_s;
     tip_ = d.norm() <= step ? goal_ : Vec3(tip_ + d.normalized() * step);
   }
 
   MoveResult do_home() override {
-    tip_ = goal_ = home_;
-    time_ += move_time_;
-    return {MoveStatus::Reached, tip_, home_, 0, ""};
+    tip_ = goal_ = cfg_.home_mm;
+    time_ += cfg_.move_time_s;
+    return {MoveStatus::Reached, tip_, cfg_.home_mm, 0, ""};
   }
 
   void do_stop() override { goal_ = tip_; }
@@ -110,14 +121,14 @@ class MockRobot final : public Robot, public SimScene {
     out.push_back(rod);
     VisualShape marker;
     marker.kind = VisualShape::Kind::Sphere;
-    marker.size = Vec3::Constant(marker_radius_);
+    marker.size = Vec3::Constant(cfg_.marker_radius_mm);
     marker.pose = Pose(Eigen::Translation3d(tip_));
     marker.rgb = {1, 1, 1};
     marker.role = "tip_marker";
     out.push_back(marker);
     VisualShape ball;
     ball.kind = VisualShape::Kind::Sphere;
-    ball.size = Vec3::Constant(target_radius_);
+    ball.size = Vec3::Constant(cfg_.target_radius_mm);
     ball.pose = Pose(Eigen::Translation3d(target_));
     ball.rgb = {0.9f, 0.05f, 0.05f};
     ball.role = "target";
@@ -127,7 +138,7 @@ class MockRobot final : public Robot, public SimScene {
   Pose mount_pose() const override { return Pose(Eigen::Translation3d(tip_)); }
   Vec3 tip_marker() const override { return tip_; }
   Vec3 target() const override { return target_; }
-  double target_radius_mm() const override { return target_radius_; }
+  double target_radius_mm() const override { return cfg_.target_radius_mm; }
   void set_target(const Vec3& p) override { target_ = p; }
 
  protected:
@@ -139,10 +150,10 @@ class MockRobot final : public Robot, public SimScene {
     r.commanded_mm = goal;
     std::normal_distribution<double> n(0.0, 1.0);
     Vec3 noise = Vec3::Zero();
-    if (noise_ > 0)
-      for (int i = 0; i < 3; ++i) noise[i] = n(rng_) * noise_;  // drawn in a fixed order
+    if (cfg_.noise_mm > 0)
+      for (int i = 0; i < 3; ++i) noise[i] = n(rng_) * cfg_.noise_mm;  // drawn in a fixed order
     tip_ = goal_ = clamp(goal + noise);
-    time_ += move_time_;
+    time_ += cfg_.move_time_s;
     r.tip_mm = tip_;
     if (r.status == MoveStatus::Clamped) r.message = "move left the workspace box; clamped";
     return r;
@@ -150,15 +161,13 @@ class MockRobot final : public Robot, public SimScene {
   void do_set_goal(const Vec3& tip_mm) override { goal_ = clamp(tip_mm); }
 
  private:
-  bool inside(const Vec3& p) const { return in_box(p, min_, max_); }
-  Vec3 clamp(const Vec3& p) const { return p.cwiseMax(min_).cwiseMin(max_); }
+  Vec3 clamp(const Vec3& p) const {
+    return p.cwiseMax(cfg_.workspace_min_mm).cwiseMin(cfg_.workspace_max_mm);
+  }
 
-  Vec3 home_, min_, max_;
-  double noise_;
+  Parameters cfg_;
   std::mt19937_64 rng_;
-  double speed_, move_time_;
   Vec3 target_;
-  double target_radius_, marker_radius_;
   Vec3 tip_, goal_;
   double time_ = 0;
 };

@@ -27,19 +27,11 @@ std::string fault_text(const Frame& f) {
   return s;
 }
 
+// load<Options>, then the checks across keys (the schema holds each key's range)
 SerialRobot::Options options_from(const Params& p) {
-  SerialRobot::Options o;
-  o.port = p.text("port");
-  const auto baud = p.integer("baud");
-  if (!SerialPort::valid_baud(static_cast<long>(baud)))
+  const auto o = load<SerialRobot::Options>(p);
+  if (!SerialPort::valid_baud(o.baud))
     p.fail("baud", "not a standard rate (9600, 19200, 38400, 57600, 115200, 230400, ...)");
-  o.baud = static_cast<int>(baud);
-  o.timeout_s = p.number("timeout_s");
-  o.move_timeout_s = p.number("move_timeout_s");
-  o.retries = static_cast<int>(p.integer("retries"));
-  o.garbage_limit_bytes = static_cast<std::size_t>(p.integer("garbage_limit_bytes"));
-  o.workspace_min_mm = p.vec3("workspace.min_mm");
-  o.workspace_max_mm = p.vec3("workspace.max_mm");
   if ((o.workspace_min_mm.array() >= o.workspace_max_mm.array()).any())
     p.fail("workspace.max_mm", "must be above workspace.min_mm on every axis");
   if (o.move_timeout_s < o.timeout_s) p.fail("move_timeout_s", "must be at least timeout_s");
@@ -48,26 +40,26 @@ SerialRobot::Options options_from(const Params& p) {
 
 }  // namespace
 
-Schema SerialRobot::schema() {
+Fields<SerialRobot::Options> SerialRobot::Options::fields() {
+  using O = Options;
+  using namespace param;
   return {
-      param::text("port", "/dev/ttyUSB0",
-                  "serial device of the arm controller (or the twin's --serial-link path)"),
-      param::integer("baud", 115200, "Bd",
-                     "line rate; a standard rate (pseudo-terminals ignore it)", 1200, 4000000),
-      param::number("timeout_s", 0.5, "s",
-                    "wait for a reply to one frame before asking again or resending", 0.001, 60),
-      param::number("move_timeout_s", 30, "s",
-                    "longest a move or home may take until the device reports it done", 0.001,
-                    3600),
-      param::integer("retries", 3, "",
-                     "lost or corrupted replies tolerated per command before the link faults", 0,
-                     100),
-      param::integer("garbage_limit_bytes", 256, "bytes",
-                     "bytes of noise between frames tolerated before the link faults", 1, 1 << 20),
-      param::vec3("workspace.min_mm", {0, -600, 100}, "mm",
-                  "lower corner of the tip box; moves are clamped to it before they are sent"),
-      param::vec3("workspace.max_mm", {1100, 600, 1200}, "mm",
-                  "upper corner of the tip box; moves are clamped to it before they are sent"),
+      field("port", &O::port, "",
+            "serial device of the arm controller (or the twin's --serial-link path)"),
+      field("baud", &O::baud, "Bd", "line rate; a standard rate (pseudo-terminals ignore it)", 1200,
+            4000000),
+      field("timeout_s", &O::timeout_s, "s",
+            "wait for a reply to one frame before asking again or resending", 0.001, 60),
+      field("move_timeout_s", &O::move_timeout_s, "s",
+            "longest a move or home may take until the device reports it done", 0.001, 3600),
+      field("retries", &O::retries, "",
+            "lost or corrupted replies tolerated per command before the link faults", 0, 100),
+      field("garbage_limit_bytes", &O::garbage_limit_bytes, "bytes",
+            "bytes of noise between frames tolerated before the link faults", 1, 1 << 20),
+      field("workspace.min_mm", &O::workspace_min_mm, "mm",
+            "lower corner of the tip box; moves are clamped to it before they are sent"),
+      field("workspace.max_mm", &O::workspace_max_mm, "mm",
+            "upper corner of the tip box; moves are clamped to it before they are sent"),
   };
 }
 

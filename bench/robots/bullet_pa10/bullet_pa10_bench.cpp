@@ -11,7 +11,8 @@ namespace {
 
 Params params(const std::string& dynamics) {
   Params p("robot");
-  for (const auto& s : BulletPa10::schema()) p.set(s.key, {*s.fallback, "default", ""});
+  for (const auto& s : calfree::schema_of<BulletPa10::Parameters>())
+    p.set(s.key, {*s.fallback, "default", ""});
   p.set("dynamics", {dynamics, "bench", ""});
   return p;
 }

@@ -16,7 +16,8 @@ inline std::string data_dir() { return CALFREE_TEST_DATA_DIR; }
 
 inline Params make_params(const std::map<std::string, ParamValue>& overrides = {}) {
   Params p("robot");
-  for (const auto& s : BulletPa10::schema()) p.set(s.key, {*s.fallback, "default", ""});
+  for (const auto& s : calfree::schema_of<BulletPa10::Parameters>())
+    p.set(s.key, {*s.fallback, "default", ""});
   int line = 1;
   for (const auto& [k, v] : overrides)
     p.set(k, {v, "test.yaml:" + std::to_string(++line) + ":3", data_dir()});

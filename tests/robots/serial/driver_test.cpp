@@ -241,7 +241,7 @@ TEST(SerialDriver, DeviceFaultIsReportedAndLatched) {
 TEST(SerialDriver, PluginParamsAndErrors) {
   Twin twin;
   Params p("robot");
-  for (const ParamSpec& s : SerialRobot::schema())
+  for (const ParamSpec& s : schema_of<SerialRobot::Parameters>())
     if (s.fallback) p.set(s.key, {*s.fallback, "default", ""});
   p.set("port", {std::string(twin.link.path()), "--set", ""});
   p.set("timeout_s", {0.1, "--set", ""});

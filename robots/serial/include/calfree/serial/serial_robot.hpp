@@ -1,15 +1,10 @@
 // serial: the hardware robot backend. Drives an arm controller over a serial line with the
 // calfree serial protocol (docs/serial-protocol.md).
 //
-// Config keys of `robot: {plugin: serial, ...}` (defaults in schema()):
-//   port                "/dev/ttyUSB0"  serial device of the arm controller
-//   baud                115200 Bd       line rate (a standard rate; ignored by pseudo-terminals)
-//   timeout_s           0.5 s           wait for a reply to one frame before recovering
-//   move_timeout_s      30 s            longest a move or home may take until the device is done
-//   retries             3               lost or corrupted replies tolerated per command
-//   garbage_limit_bytes 256 bytes       noise between frames tolerated before faulting
-//   workspace.min_mm    [0, -600, 100]  lower corner of the tip box; moves are clamped to it
-//   workspace.max_mm    [1100, 600, 1200]  upper corner of the tip box
+// Config keys of `robot: {plugin: serial, ...}`: the members of SerialRobot::Options below, each
+// key the member's name (workspace.min_mm is workspace_min_mm), its default the member's
+// initializer; their units, ranges and docs are Options::fields() (serial_robot.cpp), from which
+// the schema and docs/config.md come.
 //
 // Faults (no reply within the retry budget, corrupted replies beyond it, garbage, a lost line,
 // a fault reply, a move past move_timeout_s): the driver sends a stop where the line still
@@ -30,15 +25,17 @@ namespace calfree::serial {
 
 class SerialRobot final : public Robot {
  public:
+  // The config keys (the plugin's Parameters), or the options of a driver made in code.
   struct Options {
-    std::string port = "/dev/ttyUSB0";
-    int baud = 115200;
-    double timeout_s = 0.5;
-    double move_timeout_s = 30;
-    int retries = 3;
-    std::size_t garbage_limit_bytes = 256;
-    Vec3 workspace_min_mm{0, -600, 100};
+    std::string port = "/dev/ttyUSB0";      // serial device of the arm controller
+    int baud = 115200;                      // Bd, a standard rate (pseudo-terminals ignore it)
+    double timeout_s = 0.5;                 // s, wait for a reply to one frame
+    double move_timeout_s = 30;             // s, longest a move or home may take
+    int retries = 3;                        // lost or corrupted replies tolerated per command
+    std::size_t garbage_limit_bytes = 256;  // bytes of noise between frames before faulting
+    Vec3 workspace_min_mm{0, -600, 100};    // mm, the tip box; moves are clamped to it
     Vec3 workspace_max_mm{1100, 600, 1200};
+    static Fields<Options> fields();
   };
   // What the link went through; for logs, tests and benchmarks.
   struct LinkStats {
@@ -51,7 +48,7 @@ class SerialRobot final : public Robot {
     std::uint64_t stale_replies = 0;   // replies to earlier commands, ignored
   };
 
-  static Schema schema();
+  using Parameters = Options;
   // The checks across keys (a standard baud rate, the workspace's corners in order,
   // move_timeout_s >= timeout_s); opens nothing.
   static void validate(const Params& p);
