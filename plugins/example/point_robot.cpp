@@ -2,45 +2,56 @@
 // with optional Gaussian noise, inside a box. Copy this folder, rename the class and the plugin
 // name, and replace the bodies with calls to your hardware or simulator.
 //
-// Config keys (`robot: {plugin: example_point, ...}`):
-//   home_mm   [x, y, z] mm, default [450, 0, 600]: tip position at home
-//   noise_mm  mm, default 0: standard deviation of the noise added to every move
-//   seed      default 1: seed of that noise
-//   box_mm    mm, default 800: half-size of the cube around home the tip may move in; above
-//             noise_mm (validate)
+// Config keys (`robot: {plugin: example_point, ...}`): the members of PointParameters below.
 #include <calfree/plugin.hpp>
 
+#include <cstdint>
 #include <optional>
 #include <random>
 
 namespace example {
 
-class PointRobot final : public calfree::Robot {
- public:
-  // The keys this plugin accepts; the engine validates the config against them.
-  static calfree::Schema schema() {
-    namespace param = calfree::param;
+// The plugin's parameters: one member per config key, its initializer the key's default, and
+// one fields() line per key with its name, unit, one-line doc and range. That one list is the
+// schema (the engine validates the user's section against it, `calfree reference` and
+// `calfree plugins --json` print it) and the loading (calfree::load fills the struct), so a key
+// cannot be documented, defaulted or read in two different ways.
+struct PointParameters {
+  calfree::Vec3 home_mm{450, 0, 600};
+  double noise_mm = 0;
+  std::uint64_t seed = 1;
+  double box_mm = 800;
+
+  static calfree::Fields<PointParameters> fields() {
+    using P = PointParameters;
+    using namespace calfree::param;
     return {
-        param::vec3("home_mm", {450, 0, 600}, "mm", "tip position at home"),
-        param::number("noise_mm", 0, "mm", "std. deviation of noise added to every move", 0, 50),
-        param::integer("seed", 1, "", "seed of the noise"),
-        param::number("box_mm", 800, "mm", "half-size of the cube around home the tip stays in", 1,
-                      1e5),
+        field("home_mm", &P::home_mm, "mm", "tip position at home"),
+        field("noise_mm", &P::noise_mm, "mm", "std. deviation of noise added to every move", 0, 50),
+        field("seed", &P::seed, "", "seed of the noise", 0, 9e15),
+        field("box_mm", &P::box_mm, "mm", "half-size of the cube around home the tip stays in", 1,
+              1e5),
     };
   }
+};
 
-  // Checks across keys, which the schema's ranges cannot state. `calfree check` runs it without
+class PointRobot final : public calfree::Robot {
+ public:
+  // The registration macro derives the plugin's schema from this (calfree::schema_of).
+  using Parameters = PointParameters;
+
+  // Checks across keys, which the fields' ranges cannot state. `calfree check` runs it without
   // making the robot, the factory before the constructor; it must open and move nothing.
+  // p.fail names the file, line and column of the key.
   static void validate(const calfree::Params& p) {
-    if (p.number("noise_mm") >= p.number("box_mm")) p.fail("noise_mm", "must be below box_mm");
+    const auto c = calfree::load<Parameters>(p);
+    if (c.noise_mm >= c.box_mm) p.fail("noise_mm", "must be below box_mm");
   }
 
+  // The engine hands over the section validated, defaults filled in; load reads it into the
+  // struct.
   explicit PointRobot(const calfree::Params& p)
-      : home_(p.vec3("home_mm")),
-        noise_(p.number("noise_mm")),
-        box_(p.number("box_mm")),
-        rng_(static_cast<std::uint64_t>(p.integer("seed"))),
-        tip_(home_) {}
+      : cfg_(calfree::load<Parameters>(p)), rng_(cfg_.seed), tip_(cfg_.home_mm) {}
 
   calfree::RobotState do_state() override {
     calfree::RobotState s;
@@ -55,9 +66,9 @@ class PointRobot final : public calfree::Robot {
   }
 
   calfree::MoveResult do_home() override {
-    tip_ = home_;
+    tip_ = cfg_.home_mm;
     goal_.reset();
-    return {calfree::MoveStatus::Reached, tip_, home_, 0, ""};
+    return {calfree::MoveStatus::Reached, tip_, cfg_.home_mm, 0, ""};
   }
 
   void do_stop() override { goal_.reset(); }
@@ -68,9 +79,9 @@ class PointRobot final : public calfree::Robot {
     r.commanded_mm = clamp(tip_ + delta_mm);
     r.status = r.commanded_mm == tip_ + delta_mm ? calfree::MoveStatus::Reached
                                                  : calfree::MoveStatus::Clamped;
-    std::normal_distribution<double> n(0.0, noise_ > 0 ? noise_ : 1.0);
+    std::normal_distribution<double> n(0.0, cfg_.noise_mm > 0 ? cfg_.noise_mm : 1.0);
     calfree::Vec3 noise = calfree::Vec3::Zero();
-    if (noise_ > 0)
+    if (cfg_.noise_mm > 0)
       for (int i = 0; i < 3; ++i) noise[i] = n(rng_);
     tip_ = clamp(r.commanded_mm + noise);
     r.tip_mm = tip_;
@@ -81,12 +92,11 @@ class PointRobot final : public calfree::Robot {
 
  private:
   calfree::Vec3 clamp(const calfree::Vec3& p) const {
-    const calfree::Vec3 half = calfree::Vec3::Constant(box_);
-    return p.cwiseMax(home_ - half).cwiseMin(home_ + half);
+    const calfree::Vec3 half = calfree::Vec3::Constant(cfg_.box_mm);
+    return p.cwiseMax(cfg_.home_mm - half).cwiseMin(cfg_.home_mm + half);
   }
 
-  calfree::Vec3 home_;
-  double noise_, box_;
+  PointParameters cfg_;
   std::mt19937_64 rng_;
   calfree::Vec3 tip_;
   std::optional<calfree::Vec3> goal_;

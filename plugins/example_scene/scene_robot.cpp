@@ -10,13 +10,7 @@
 // (a gantry never turns its tool), so the config's `cameras` see the tip and, from home, the
 // `targets` box.
 //
-// Config keys (`robot: {plugin: example_scene, ...}`):
-//   home_mm            [x, y, z] mm, default [450, 0, 600]: tip position at home
-//   travel.min_mm      [x, y, z] mm, default [200, -500, 200]: lower end of each axis' travel
-//   travel.max_mm      [x, y, z] mm, default [1000, 500, 1000]: upper end of each axis' travel
-//   speed_mm_s         mm/s, default 500: tip speed toward a streamed goal (calfree track)
-//   marker_radius_mm   mm, default 10: radius of the white tip marker
-//   target_radius_mm   mm, default 20: radius of the red target ball
+// Config keys (`robot: {plugin: example_scene, ...}`): the members of SceneParameters below.
 #include <calfree/plugin.hpp>
 #include <calfree/scene.hpp>
 
@@ -25,36 +19,52 @@
 
 namespace example {
 
+// One member per config key, its initializer the default; fields() gives each key its name,
+// unit, doc and range once, and both the schema and the loading come from it (params.hpp).
+struct SceneParameters {
+  calfree::Vec3 home_mm{450, 0, 600};
+  calfree::Vec3 travel_min_mm{200, -500, 200};
+  calfree::Vec3 travel_max_mm{1000, 500, 1000};
+  double speed_mm_s = 500;
+  double marker_radius_mm = 10;
+  double target_radius_mm = 20;
+
+  static calfree::Fields<SceneParameters> fields() {
+    using P = SceneParameters;
+    using namespace calfree::param;
+    return {
+        field("home_mm", &P::home_mm, "mm", "tip position at home"),
+        // a dotted key is a nested map in YAML: `travel: {min_mm: [...], max_mm: [...]}`
+        field("travel.min_mm", &P::travel_min_mm, "mm", "lower end of each axis' travel"),
+        field("travel.max_mm", &P::travel_max_mm, "mm", "upper end of each axis' travel"),
+        field("speed_mm_s", &P::speed_mm_s, "mm/s", "tip speed toward a streamed goal", 1, 1e5),
+        field("marker_radius_mm", &P::marker_radius_mm, "mm", "radius of the white tip marker", 1,
+              100),
+        field("target_radius_mm", &P::target_radius_mm, "mm", "radius of the red target ball", 1,
+              200),
+    };
+  }
+};
+
 class SceneRobot final : public calfree::Robot, public calfree::SimScene {
  public:
-  static calfree::Schema schema() {
-    namespace param = calfree::param;
-    return {
-        param::vec3("home_mm", {450, 0, 600}, "mm", "tip position at home"),
-        param::vec3("travel.min_mm", {200, -500, 200}, "mm", "lower end of each axis' travel"),
-        param::vec3("travel.max_mm", {1000, 500, 1000}, "mm", "upper end of each axis' travel"),
-        param::number("speed_mm_s", 500, "mm/s", "tip speed toward a streamed goal", 1, 1e5),
-        param::number("marker_radius_mm", 10, "mm", "radius of the white tip marker", 1, 100),
-        param::number("target_radius_mm", 20, "mm", "radius of the red target ball", 1, 200),
-    };
+  using Parameters = SceneParameters;  // the registration macro derives the schema from it
+
+  // Well-typed but unusable values, checked before the constructor runs (and by calfree check):
+  // one line naming the file, the line and the key.
+  static void validate(const calfree::Params& p) {
+    const auto c = calfree::load<Parameters>(p);
+    if ((c.travel_min_mm.array() >= c.travel_max_mm.array()).any())
+      p.fail("travel.max_mm", "must be above travel.min_mm on every axis");
+    if (clamp(c, c.home_mm) != c.home_mm) p.fail("home_mm", "lies outside the axes' travel");
   }
 
   explicit SceneRobot(const calfree::Params& p)
-      : home_(p.vec3("home_mm")),
-        min_(p.vec3("travel.min_mm")),
-        max_(p.vec3("travel.max_mm")),
-        speed_(p.number("speed_mm_s")),
-        marker_radius_(p.number("marker_radius_mm")),
-        target_radius_(p.number("target_radius_mm")),
-        tip_(home_),
-        goal_(home_),
+      : cfg_(calfree::load<Parameters>(p)),
+        tip_(cfg_.home_mm),
+        goal_(cfg_.home_mm),
         // somewhere in front of the tip until the engine places it
-        target_(home_ + calfree::Vec3(300, 0, 0)) {
-    // well-typed but unusable values: one line naming the file, the line and the key
-    if ((min_.array() >= max_.array()).any())
-      p.fail("travel.max_mm", "must be above travel.min_mm on every axis");
-    if (clamp(home_) != home_) p.fail("home_mm", "lies outside the axes' travel");
-  }
+        target_(cfg_.home_mm + calfree::Vec3(300, 0, 0)) {}
 
   // Robot
   calfree::RobotState do_state() override {
@@ -70,13 +80,13 @@ class SceneRobot final : public calfree::Robot, public calfree::SimScene {
     if (!(dt_s > 0)) return;
     time_ += dt_s;
     const calfree::Vec3 d = goal_ - tip_;
-    const double step = speed_ * dt_s;
+    const double step = cfg_.speed_mm_s * dt_s;
     tip_ = d.norm() <= step ? goal_ : calfree::Vec3(tip_ + d.normalized() * step);
   }
 
   calfree::MoveResult do_home() override {
-    tip_ = goal_ = home_;  // the same state every time: episodes do not depend on their order
-    return {calfree::MoveStatus::Reached, tip_, home_, 0, ""};
+    tip_ = goal_ = cfg_.home_mm;  // the same state every time: episodes do not depend on order
+    return {calfree::MoveStatus::Reached, tip_, cfg_.home_mm, 0, ""};
   }
 
   void do_stop() override { goal_ = tip_; }
@@ -100,21 +110,21 @@ class SceneRobot final : public calfree::Robot, public calfree::SimScene {
     // the tool: a grey rod from the carriage 100 mm behind the tip (cylinders lie along their
     // local z, turned here onto x); neither white nor red, so the detector never takes it for a
     // marker
-    const calfree::Pose rod = at(tip_ - calfree::Vec3(50 + marker_radius_ / 2, 0, 0)) *
+    const calfree::Pose rod = at(tip_ - calfree::Vec3(50 + cfg_.marker_radius_mm / 2, 0, 0)) *
                               Eigen::AngleAxisd(EIGEN_PI / 2, calfree::Vec3::UnitY());
     return {
-        shape(VisualShape::Kind::Cylinder, {4, 4, 100 - marker_radius_}, rod, {0.3f, 0.3f, 0.3f},
-              "tool"),
-        shape(VisualShape::Kind::Sphere, calfree::Vec3::Constant(marker_radius_), at(tip_),
+        shape(VisualShape::Kind::Cylinder, {4, 4, 100 - cfg_.marker_radius_mm}, rod,
+              {0.3f, 0.3f, 0.3f}, "tool"),
+        shape(VisualShape::Kind::Sphere, calfree::Vec3::Constant(cfg_.marker_radius_mm), at(tip_),
               {1, 1, 1}, "tip_marker"),
-        shape(VisualShape::Kind::Sphere, calfree::Vec3::Constant(target_radius_), at(target_),
-              {0.9f, 0.05f, 0.05f}, "target"),
+        shape(VisualShape::Kind::Sphere, calfree::Vec3::Constant(cfg_.target_radius_mm),
+              at(target_), {0.9f, 0.05f, 0.05f}, "target"),
     };
   }
   calfree::Pose mount_pose() const override { return calfree::Pose(Eigen::Translation3d(tip_)); }
   calfree::Vec3 tip_marker() const override { return tip_; }
   calfree::Vec3 target() const override { return target_; }
-  double target_radius_mm() const override { return target_radius_; }
+  double target_radius_mm() const override { return cfg_.target_radius_mm; }
   void set_target(const calfree::Vec3& position_mm) override { target_ = position_mm; }
 
  protected:
@@ -130,10 +140,12 @@ class SceneRobot final : public calfree::Robot, public calfree::SimScene {
   void do_set_goal(const calfree::Vec3& tip_mm) override { goal_ = clamp(tip_mm); }
 
  private:
-  calfree::Vec3 clamp(const calfree::Vec3& p) const { return p.cwiseMax(min_).cwiseMin(max_); }
+  static calfree::Vec3 clamp(const SceneParameters& c, const calfree::Vec3& p) {
+    return p.cwiseMax(c.travel_min_mm).cwiseMin(c.travel_max_mm);
+  }
+  calfree::Vec3 clamp(const calfree::Vec3& p) const { return clamp(cfg_, p); }
 
-  calfree::Vec3 home_, min_, max_;
-  double speed_, marker_radius_, target_radius_;
+  SceneParameters cfg_;
   calfree::Vec3 tip_, goal_, target_;
   double time_ = 0;
 };
