@@ -96,7 +96,8 @@ Params defaults(const Schema& schema, const std::string& section) {
 
 void spsa_iteration(benchmark::State& state, Robot& robot) {
   const CameraRig rig = sim_rig();
-  ProjectedVision vision(defaults(ProjectedVision::schema(), "vision"), {rig, robot});
+  ProjectedVision vision(defaults(calfree::schema_of<ProjectedVision::Parameters>(), "vision"),
+                         {rig, robot});
   SpsaOptions o = spsa_options(SpsaKeys{}, EndCondition{}, Refinement{});  // the tuned defaults
   o.max_iterations = 1;
   o.stop_J_px = 0;  // never converged before the iteration
@@ -131,7 +132,7 @@ void spsa_iteration(benchmark::State& state, Robot& robot) {
 }
 
 void BM_SpsaIteration_Pa10(benchmark::State& state) {
-  Params p = defaults(bullet_pa10::BulletPa10::schema(), "robot");
+  Params p = defaults(calfree::schema_of<bullet_pa10::BulletPa10::Parameters>(), "robot");
   p.set("dynamics", {std::string("kinematic"), "bench", ""});
   bullet_pa10::BulletPa10 robot(p);
   spsa_iteration(state, robot);
