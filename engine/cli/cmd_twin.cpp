@@ -212,7 +212,7 @@ void add_twin_command(CLI::App& app, Runner& runner) {
       to.mjpeg.jitter_s = opts->camera_jitter_s;
       std::optional<engine::Trajectory> path;
       if (opts->ball_path) {
-        path.emplace(setup->params("track"));
+        path.emplace(setup->section<engine::TrackSection>().path);
         to.ball_path = [&path](double t, double dt) { return path->at(t, dt); };
       }
       to.camera_sync = !opts->no_camera_sync;

@@ -95,7 +95,7 @@ void print_json(const nlohmann::json& j) {
 
 // The report folder, --report or else report.dir; checked before the job's first move.
 std::string report_dir(const engine::Setup& setup, const std::string& flag) {
-  const std::string dir = flag.empty() ? setup.params("report").text("dir") : flag;
+  const std::string dir = flag.empty() ? setup.section<engine::ReportSection>().dir : flag;
   check_output_dir(dir, flag.empty() ? "report.dir" : "--report");
   return dir;
 }

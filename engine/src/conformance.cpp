@@ -378,7 +378,7 @@ std::vector<Check> check_learner(const Setup& setup, Session& session, int episo
       const MoveResult home = robot.home();
       if (std::string why = bad_move("the robot's home()", home); !why.empty()) return fail(why);
       if (SimScene* scene = robot.scene()) scene->set_target(sample_target(setup, robot, rng));
-      Environment env(robot, *session.vision, setup.rig(), make_limits(setup.params("episode")),
+      Environment env(robot, *session.vision, setup.rig(), setup.section<EpisodeSection>().limits,
                       session.truth.get());
       try {
         results.push_back(session.learner->run(env, db, rng));

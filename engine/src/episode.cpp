@@ -40,7 +40,7 @@ EpisodeRun run_episode(const Setup& setup, Session& session, const Database& db,
   Robot& robot = *session.robot;
   // the SDK checks what the plugins return (robot.hpp, vision.hpp, learner.hpp): a NaN, a marker
   // outside its image or a sample no image gives is a PluginFault, which fails this episode
-  Environment env(robot, *session.vision, setup.rig(), make_limits(setup.params("episode")),
+  Environment env(robot, *session.vision, setup.rig(), setup.section<EpisodeSection>().limits,
                   session.truth.get());
   try {
     const MoveResult home = robot.home();
@@ -102,9 +102,8 @@ Vec3 box_corner(const Vec3& lo, const Vec3& hi, int k) {
 std::vector<std::string> reach_warnings(const Setup& setup, const std::optional<Vec3>& home_tip) {
   std::vector<std::string> out;
   if (!setup.config().sections().count("robot")) return out;  // nothing to reach with
-  const Params& t = setup.params("targets");
+  const auto [lo, hi] = setup.section<TargetsSection>();
   const Params& r = setup.params("robot");
-  const Vec3 lo = t.vec3("min_mm"), hi = t.vec3("max_mm");
   auto text = [](const Vec3& v) { return fmt::format("({:g}, {:g}, {:g})", v.x(), v.y(), v.z()); };
   if (const auto box = workspace_box(r)) {
     const auto& [wlo, whi] = *box;
@@ -164,8 +163,7 @@ RigReport explain_rig(const Setup& setup, SimScene& scene, const Vec3& home_tip,
   r.grid = grid;
   for (int c = 0; c < 2; ++c) r.tip[c] = image_point(rig.cameras[c], mount, r.tip_mm);
   r.hand_eye = r.tip[0].where == "in the image" && r.tip[1].where == "in the image";
-  const Params& t = setup.params("targets");
-  const Vec3 lo = t.vec3("min_mm"), hi = t.vec3("max_mm");
+  const auto [lo, hi] = setup.section<TargetsSection>();
   for (int k = 0; k < 8; ++k) {
     r.corners_mm[k] = box_corner(lo, hi, k);
     for (int c = 0; c < 2; ++c)
@@ -210,8 +208,7 @@ RigReport explain_rig(const Setup& setup, SimScene& scene, const Vec3& home_tip,
 Vec3 sample_target(const Setup& setup, Robot& robot, Rng& rng) {
   SimScene* scene = robot.scene();
   if (!scene) throw ConfigError("drawing targets needs a simulated robot; this robot has no scene");
-  const Params& t = setup.params("targets");
-  const Vec3 lo = t.vec3("min_mm"), hi = t.vec3("max_mm");  // in order: check_engine_section
+  const auto [lo, hi] = setup.section<TargetsSection>();  // in order: check_engine_section
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const Pose mount = scene->mount_pose();
   for (int attempt = 0; attempt < 10000; ++attempt) {
@@ -219,7 +216,8 @@ Vec3 sample_target(const Setup& setup, Robot& robot, Rng& rng) {
     for (int i = 0; i < 3; ++i) p[i] = lo[i] + u(rng) * (hi[i] - lo[i]);
     if (target_in_view(setup.rig(), mount, p, scene->target_radius_mm())) return p;
   }
-  t.fail("min_mm", "no point of the targets box is in view of both cameras from the home pose");
+  setup.params("targets").fail(
+      "min_mm", "no point of the targets box is in view of both cameras from the home pose");
 }
 
 Params adapt_params(const Setup& setup, const std::string& section, const PluginInfo& plugin) {

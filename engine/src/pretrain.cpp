@@ -49,7 +49,7 @@ double mean_of(const std::vector<double>& v) {
 }
 
 std::string database_path(const Setup& setup, const std::string& override_path) {
-  return override_path.empty() ? setup.params("database").text("path") : override_path;
+  return override_path.empty() ? setup.section<DatabaseSection>().path : override_path;
 }
 
 DatabaseFile open_database(const Setup& setup, const std::string& path) {
@@ -66,7 +66,7 @@ DatabaseFile open_database(const Setup& setup, const std::string& path) {
 
 Database load_database(const Setup& setup, const DatabaseFile& file) {
   Database db = file.load();
-  db.set_answer_options(make_answer_options(setup.params("database")));
+  db.set_answer_options(setup.section<DatabaseSection>().answer);
   return db;
 }
 
@@ -155,7 +155,7 @@ class SessionPool {
 
 // pretrain.vision, when it names another plugin than the vision section.
 Override pretrain_vision(const Setup& setup) {
-  const std::string name = setup.params("pretrain").text("vision");
+  const std::string name = setup.section<PretrainSection>().vision;
   if (name.empty() || name == setup.plugin("vision").name) return {};
   const PluginInfo& plugin =
       setup.plugins().require(PluginKind::Vision, name, setup.params("pretrain").where("vision"));
@@ -174,7 +174,7 @@ std::int64_t meta_int(const DatabaseFile& f, const std::string& key, std::int64_
 }
 
 int resolve_threads(const Setup& setup, const std::optional<int>& threads) {
-  int t = threads ? *threads : static_cast<int>(setup.params("pretrain").integer("threads"));
+  int t = threads ? *threads : setup.section<PretrainSection>().threads;
   if (t <= 0) t = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   return t;
 }
@@ -192,11 +192,11 @@ struct RunPlan {
 
 // The run the file records (--resume) or a new one, recorded in the file.
 RunPlan plan_run(const Setup& setup, const PretrainOptions& options, DatabaseFile& file) {
-  const Params& p = setup.params("pretrain");
+  const auto p = setup.section<PretrainSection>();
   const std::string& path = file.path();
   RunPlan plan;
   plan.done_before = meta_int(file, "episodes_done", 0);
-  plan.seed = options.seed ? *options.seed : static_cast<std::uint64_t>(p.integer("seed"));
+  plan.seed = options.seed ? *options.seed : p.seed;
   if (options.resume) {
     if (!file.meta("episodes_target"))
       throw ConfigError(path + ": --resume: the database records no pretraining run");
@@ -212,7 +212,7 @@ RunPlan plan_run(const Setup& setup, const PretrainOptions& options, DatabaseFil
                         " episodes, not " + std::to_string(*options.episodes));
   } else {
     // a new run, continuing the episode numbering of whatever the file holds
-    plan.target = plan.done_before + (options.episodes ? *options.episodes : p.integer("episodes"));
+    plan.target = plan.done_before + (options.episodes ? *options.episodes : p.episodes);
     file.commit_cells({}, {{"run_seed", std::to_string(plan.seed)},
                            {"run_start", std::to_string(plan.done_before)},
                            {"episodes_target", std::to_string(plan.target)},
@@ -470,7 +470,7 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
     db = load_database(setup, *file);
     plan = plan_run(setup, options, *file);
   });
-  const std::int64_t batch = setup.params("pretrain").integer("batch");
+  const std::int64_t batch = setup.section<PretrainSection>().batch;
 
   PretrainSummary sum;
   sum.threads = resolve_threads(setup, options.threads);
@@ -503,7 +503,7 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
       plan = in.pod<RunPlan>();
       more = in.pod<bool>();
       read_cells(in, db);
-      db.set_answer_options(make_answer_options(setup.params("database")));
+      db.set_answer_options(setup.section<DatabaseSection>().answer);
       done = plan.done_before;
     });
   }
@@ -709,9 +709,9 @@ std::string eval_source(const Setup& setup, const Params& eval_learner, const st
 
 EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& options) {
   const Params& p = setup.params("eval");
-  const std::int64_t n = options.targets ? *options.targets : p.integer("targets");
-  const std::uint64_t seed =
-      options.seed ? *options.seed : static_cast<std::uint64_t>(p.integer("seed"));
+  const auto eval = setup.section<EvalSection>();
+  const std::int64_t n = options.targets ? *options.targets : eval.targets;
+  const std::uint64_t seed = options.seed ? *options.seed : eval.seed;
   const PluginInfo* db_only = setup.plugins().find("database_only");
   if (!db_only || db_only->kind != PluginKind::Learner)
     throw ConfigError("evaluation needs the learner plugin 'database_only', which was not found");
@@ -735,9 +735,8 @@ EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& 
   s.stop_ball = learner.number("stop_ball");
   s.stop_J_from = eval_source(setup, learner, "stop_J");
   s.stop_ball_from = eval_source(setup, learner, "stop_ball");
-  const Vec3 lo = setup.params("targets").vec3("min_mm"),
-             hi = setup.params("targets").vec3("max_mm");
-  const Vec3 mid = 0.5 * (lo + hi);
+  const auto box = setup.section<TargetsSection>();
+  const Vec3 mid = 0.5 * (box.min_mm + box.max_mm);
   std::map<std::string, EvalRegion> regions;
   // the first database move's J and tip error, and the final ones (where known)
   std::vector<double> first_Js, first_errors, final_Js, final_errors;
@@ -813,9 +812,9 @@ const std::vector<std::string>& compare_methods() {
 std::vector<CompareMethod> compare(const Setup& setup, const Database& db,
                                    const CompareOptions& options) {
   const Params& p = setup.params("eval");
-  const std::int64_t n = options.targets ? *options.targets : p.integer("targets");
-  const std::uint64_t seed =
-      options.seed ? *options.seed : static_cast<std::uint64_t>(p.integer("seed"));
+  const auto eval = setup.section<EvalSection>();
+  const std::int64_t n = options.targets ? *options.targets : eval.targets;
+  const std::uint64_t seed = options.seed ? *options.seed : eval.seed;
   const std::vector<std::string> names =
       options.methods.empty() ? compare_methods() : options.methods;
   for (const auto& name : names)

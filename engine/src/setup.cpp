@@ -106,7 +106,7 @@ std::shared_ptr<const Setup> Setup::from_config(Config config) {
   if (!bad.count("cameras")) attempt([&] { s->rig_ = make_rig(s->params_.at("cameras")); });
   if (!bad.count("truth"))
     attempt([&] {
-      if (const std::string& url = s->params_.at("truth").text("url"); !url.empty())
+      if (const std::string url = s->section<TruthSection>().url; !url.empty())
         check_truth_url(url);
     });
   errors.throw_if_any();
@@ -166,9 +166,8 @@ Session Setup::make_session() const {
   s.vision =
       plugins_.make_vision(plugin("vision"), params("vision"), VisionContext{rig_, *s.robot});
   s.learner = plugins_.make_learner(plugin("learner"), params("learner"));
-  const Params& truth = params("truth");
-  if (!truth.text("url").empty())
-    s.truth = make_http_truth(truth.text("url"), truth.number("timeout_s"));
+  if (const auto truth = section<TruthSection>(); !truth.url.empty())
+    s.truth = make_http_truth(truth.url, truth.timeout_s);
   return s;
 }
 

@@ -90,24 +90,25 @@ class StreamingSpsa {
 
 TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& options) {
   const Params& p = setup.params("track");
-  const double duration = options.duration_s ? *options.duration_s : p.number("duration_s");
-  const double period = 1.0 / p.number("rate_hz");
-  const double warmup = p.number("warmup_s");
-  BallFilter ball(p.number("smoothing_s"));
+  const auto cfg = setup.section<TrackSection>();
+  const double duration = options.duration_s ? *options.duration_s : cfg.duration_s;
+  const double period = 1.0 / cfg.rate_hz;
+  const double warmup = cfg.warmup_s;
+  BallFilter ball(cfg.smoothing_s);
   // when the view of the last database reading the filter took was seen: the frames' own time
   // where the vision stamps them (the gaps between camera frames, not the loop's), else robot time
   double last_reading_s = 0;
-  const std::string on_miss = p.text("on_miss");
+  const std::string& on_miss = cfg.on_miss;
   const bool neighbour = on_miss == "neighbour";
   std::optional<StreamingSpsa> spsa;
   if (on_miss == "spsa")
     spsa.emplace(setup.params("learner"), static_cast<std::uint64_t>(p.integer("seed")),
                  p.number("spsa_settle_s"));
-  const int window = static_cast<int>(p.integer("search_window"));
+  const int window = cfg.search_window;
   Session session = setup.make_session();
   Robot& robot = *session.robot;
   SimScene* scene = robot.scene();
-  Trajectory path(p);
+  Trajectory path(cfg.path);
   const Grid grid(setup.rig());
 
   // what people at the robot see: recordings and the live window (skipped without a display)
@@ -116,18 +117,18 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
     frames = std::make_unique<vision::Recorder>(options.save_frames_dir, vision::RecordFormat::Png);
   if (!options.record_dir.empty())
     video = std::make_unique<vision::Recorder>(options.record_dir, vision::RecordFormat::Video,
-                                               p.number("rate_hz"));
+                                               cfg.rate_hz);
   std::unique_ptr<vision::LiveView> view;
   if (options.view) view = std::make_unique<vision::LiveView>(setup.rig());
 
   robot.home();
   const Vec3 home_tip = robot.state().tip_mm;
-  const std::string on_lost = p.text("on_lost");
-  Recovery recovery({p.number("recover.predict_s"), p.number("recover.backoff_mm_s")}, home_tip);
+  const std::string& on_lost = cfg.on_lost;
+  Recovery recovery(cfg.recover, home_tip);
   TrackSummary s;
-  s.speed_mm_s = p.number("speed_mm_s");
+  s.speed_mm_s = cfg.path.speed_mm_s;
   s.truth = truth_source(session);
-  const double aim = p.number("aim");
+  const double aim = cfg.aim;
   std::optional<Vec4> goal_px;
   if (aim > 0) {
     goal_px = db.goal_offsets(1);

@@ -5,42 +5,36 @@
 
 namespace calfree::engine {
 
-Trajectory::Trajectory(const Params& p)
-    : kind_(p.text("trajectory")),
-      speed_(p.number("speed_mm_s")),
-      center_(p.vec3("center_mm")),
-      radius_(p.number("radius_mm")),
-      rng_(static_cast<std::uint64_t>(p.integer("seed"))) {
-  if (kind_ == "line") {
-    points_ = {p.vec3("from_mm"), p.vec3("to_mm")};
-  } else if (kind_ == "waypoints") {
-    const auto& w = p.numbers("waypoints_mm");
-    if (w.size() < 6 || w.size() % 3 != 0)
-      p.fail("waypoints_mm", "needs at least two points, three numbers (x, y, z) each");
-    for (std::size_t i = 0; i < w.size(); i += 3) points_.emplace_back(w[i], w[i + 1], w[i + 2]);
+Trajectory::Trajectory(const TrajectoryParameters& path)
+    : p_(path), rng_(path.seed), walk_(path.center_mm) {
+  if (p_.trajectory == "line") {
+    points_ = {p_.from_mm, p_.to_mm};
+  } else if (p_.trajectory == "waypoints") {
+    const auto& w = p_.waypoints_mm;
+    for (std::size_t i = 0; i + 2 < w.size(); i += 3)
+      points_.emplace_back(w[i], w[i + 1], w[i + 2]);
   }
-  walk_ = center_;
 }
 
 Vec3 Trajectory::at(double t, double dt) {
-  const double s = speed_ * t;  // arc length travelled
-  if (kind_ == "circle") {
-    const double a = s / radius_;
-    return center_ + Vec3(0, radius_ * std::cos(a), radius_ * std::sin(a));
+  const double s = p_.speed_mm_s * t;  // arc length travelled
+  if (p_.trajectory == "circle") {
+    const double a = s / p_.radius_mm;
+    return p_.center_mm + Vec3(0, p_.radius_mm * std::cos(a), p_.radius_mm * std::sin(a));
   }
-  if (kind_ == "random_walk") {
+  if (p_.trajectory == "random_walk") {
     // constant speed, heading drifting smoothly, kept within 2 radii of the centre
     std::normal_distribution<double> n(0.0, 1.0);
     heading_ += Vec3(0, n(rng_), n(rng_)) * std::sqrt(dt) * 2.0;
-    if ((walk_ - center_).norm() > 2 * radius_) heading_ = (center_ - walk_);
+    if ((walk_ - p_.center_mm).norm() > 2 * p_.radius_mm) heading_ = (p_.center_mm - walk_);
     if (heading_.norm() < 1e-9) heading_ = Vec3(0, 1, 0);
     heading_.normalize();
-    walk_ += heading_ * speed_ * dt;
+    walk_ += heading_ * p_.speed_mm_s * dt;
     return walk_;
   }
   // line (back and forth) and waypoints (a closed loop)
   std::vector<Vec3> loop = points_;
-  if (kind_ == "line") loop = {points_[0], points_[1]};
+  if (p_.trajectory == "line") loop = {points_[0], points_[1]};
   double total = 0;
   for (std::size_t i = 0; i < loop.size(); ++i)
     total += (loop[(i + 1) % loop.size()] - loop[i]).norm();

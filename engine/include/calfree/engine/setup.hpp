@@ -5,6 +5,7 @@
 
 #include <calfree/engine/config.hpp>
 #include <calfree/engine/loader.hpp>
+#include <calfree/engine/sections.hpp>
 #include <calfree/truth.hpp>
 
 #include <map>
@@ -45,6 +46,11 @@ class Setup {
   const PluginRegistry& plugins() const { return plugins_; }
   // Validated parameters of a section: robot, vision, learner, or an engine section.
   const Params& params(const std::string& section) const;
+  // An engine section as its typed struct (sections.hpp): section<TrackSection>().
+  template <typename S>
+  S section() const {
+    return calfree::load<S>(params(S::kSection));
+  }
   const PluginInfo& plugin(const std::string& section) const;
   const CameraRig& rig() const { return rig_; }
   // What the database depends on: the camera rig and grid (see docs/config.md).
