@@ -51,7 +51,7 @@ eval:
   targets: 200
 track:
   # section V: the white marker pursues the red ball from the database built with c = 30, alpha = 2.0
-  on_miss: neighbour   # the nearest datum in the search area (on_miss: spsa: docs/paper.md)
+  on_miss: neighbour   # the nearest datum in the search area (on_miss: learner: docs/paper.md)
   trajectory: circle
   center_mm: [530, 0, 615]
   radius_mm: 30

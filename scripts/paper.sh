@@ -27,7 +27,7 @@ rm -f "$out"/*.db "$out"/*.db-wal "$out"/*.db-shm
 "$bin" track -c "$cfg" --db "$out/paper.db" --report "$out/track_50" --json \
   --set track.speed_mm_s=50 > "$out/track_50.json"
 "$bin" track -c "$cfg" --db "$out/paper.db" --report "$out/track_spsa" --json \
-  --set track.on_miss=spsa > "$out/track_spsa.json"
+  --set track.on_miss=learner > "$out/track_spsa.json"
 
 # the same online establishment over the twin (serial line, MJPEG cameras), and in simulation
 # for the same number of episodes

@@ -290,7 +290,7 @@ void add_track_command(CLI::App& app, Runner& runner) {
       if (!o->run.record_dir.empty()) check_output_dir(o->run.record_dir, "--record");
       if (o->duration > 0) o->run.duration_s = o->duration;
       const std::string path = engine::database_path(*setup, o->run.db_path);
-      // tracking only reads: a missing file is not created (on_miss: spsa can start from
+      // tracking only reads: a missing file is not created (on_miss: learner can start from
       // nothing, so it is no error, but it is worth a word)
       Database db(setup->rig().grid);
       if (std::filesystem::exists(path))

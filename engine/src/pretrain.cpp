@@ -50,7 +50,7 @@ double mean_of(const std::vector<double>& v) {
 }
 
 std::string database_path(const Setup& setup, const std::string& override_path) {
-  return override_path.empty() ? setup.params("database").text("path") : override_path;
+  return override_path.empty() ? setup.section<DatabaseSection>().path : override_path;
 }
 
 DatabaseFile open_database(const Setup& setup, const std::string& path) {
@@ -67,7 +67,7 @@ DatabaseFile open_database(const Setup& setup, const std::string& path) {
 
 Database load_database(const Setup& setup, const DatabaseFile& file) {
   Database db = file.load();
-  db.set_answer_options(make_answer_options(setup.params("database")));
+  db.set_answer_options(setup.section<DatabaseSection>().answer);
   return db;
 }
 
@@ -156,7 +156,7 @@ class SessionPool {
 
 // pretrain.vision, when it names another plugin than the vision section.
 Override pretrain_vision(const Setup& setup) {
-  const std::string name = setup.params("pretrain").text("vision");
+  const std::string name = setup.section<PretrainSection>().vision;
   if (name.empty() || name == setup.plugin("vision").name) return {};
   const PluginInfo& plugin =
       setup.plugins().require(PluginKind::Vision, name, setup.params("pretrain").where("vision"));
@@ -175,7 +175,7 @@ std::int64_t meta_int(const DatabaseFile& f, const std::string& key, std::int64_
 }
 
 int resolve_threads(const Setup& setup, const std::optional<int>& threads) {
-  int t = threads ? *threads : static_cast<int>(setup.params("pretrain").integer("threads"));
+  int t = threads ? *threads : setup.section<PretrainSection>().threads;
   if (t <= 0) t = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   return t;
 }
@@ -193,11 +193,11 @@ struct RunPlan {
 
 // The run the file records (--resume) or a new one, recorded in the file.
 RunPlan plan_run(const Setup& setup, const PretrainOptions& options, DatabaseFile& file) {
-  const Params& p = setup.params("pretrain");
+  const auto p = setup.section<PretrainSection>();
   const std::string& path = file.path();
   RunPlan plan;
   plan.done_before = meta_int(file, "episodes_done", 0);
-  plan.seed = options.seed ? *options.seed : static_cast<std::uint64_t>(p.integer("seed"));
+  plan.seed = options.seed ? *options.seed : p.seed;
   if (options.resume) {
     if (!file.meta("episodes_target"))
       throw ConfigError(path + ": --resume: the database records no pretraining run");
@@ -213,7 +213,7 @@ RunPlan plan_run(const Setup& setup, const PretrainOptions& options, DatabaseFil
                         " episodes, not " + std::to_string(*options.episodes));
   } else {
     // a new run, continuing the episode numbering of whatever the file holds
-    plan.target = plan.done_before + (options.episodes ? *options.episodes : p.integer("episodes"));
+    plan.target = plan.done_before + (options.episodes ? *options.episodes : p.episodes);
     file.commit_cells({}, {{"run_seed", std::to_string(plan.seed)},
                            {"run_start", std::to_string(plan.done_before)},
                            {"episodes_target", std::to_string(plan.target)},
@@ -471,7 +471,7 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
     db = load_database(setup, *file);
     plan = plan_run(setup, options, *file);
   });
-  const std::int64_t batch = setup.params("pretrain").integer("batch");
+  const std::int64_t batch = setup.section<PretrainSection>().batch;
 
   PretrainSummary sum;
   sum.threads = resolve_threads(setup, options.threads);
@@ -504,7 +504,7 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
       plan = in.pod<RunPlan>();
       more = in.pod<bool>();
       read_cells(in, db);
-      db.set_answer_options(make_answer_options(setup.params("database")));
+      db.set_answer_options(setup.section<DatabaseSection>().answer);
       done = plan.done_before;
     });
   }
@@ -714,9 +714,9 @@ double eval_value(const Setup& setup, const std::string& key) {
 
 EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& options) {
   const Params& p = setup.params("eval");
-  const std::int64_t n = options.targets ? *options.targets : p.integer("targets");
-  const std::uint64_t seed =
-      options.seed ? *options.seed : static_cast<std::uint64_t>(p.integer("seed"));
+  const auto eval = setup.section<EvalSection>();
+  const std::int64_t n = options.targets ? *options.targets : eval.targets;
+  const std::uint64_t seed = options.seed ? *options.seed : eval.seed;
 
   cv::setNumThreads(1);
   tbb::task_arena arena(resolve_threads(setup, options.threads));
@@ -727,7 +727,7 @@ EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& 
   Progress progress("eval", n, options.quiet);
   const std::vector<EpisodeRun> runs = run_held_out(
       setup, arena, pool, db, n, seed, [&](std::int64_t k) { progress.update(k); },
-      static_cast<int>(p.integer("max_moves")));
+      static_cast<int>(eval.max_moves));
   progress.finish();
 
   EvalSummary s;
@@ -737,9 +737,8 @@ EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& 
   s.stop_ball = eval_value(setup, "stop_ball");
   s.stop_J_from = eval_source(setup, "stop_J");
   s.stop_ball_from = eval_source(setup, "stop_ball");
-  const Vec3 lo = setup.params("targets").vec3("min_mm"),
-             hi = setup.params("targets").vec3("max_mm");
-  const Vec3 mid = 0.5 * (lo + hi);
+  const auto box = setup.section<TargetsSection>();
+  const Vec3 mid = 0.5 * (box.min_mm + box.max_mm);
   std::map<std::string, EvalRegion> regions;
   // the first database move's J and tip error, and the final ones (where known)
   std::vector<double> first_Js, first_errors, final_Js, final_errors;
@@ -815,9 +814,9 @@ const std::vector<std::string>& compare_methods() {
 std::vector<CompareMethod> compare(const Setup& setup, const Database& db,
                                    const CompareOptions& options) {
   const Params& p = setup.params("eval");
-  const std::int64_t n = options.targets ? *options.targets : p.integer("targets");
-  const std::uint64_t seed =
-      options.seed ? *options.seed : static_cast<std::uint64_t>(p.integer("seed"));
+  const auto eval = setup.section<EvalSection>();
+  const std::int64_t n = options.targets ? *options.targets : eval.targets;
+  const std::uint64_t seed = options.seed ? *options.seed : eval.seed;
   const std::vector<std::string> names =
       options.methods.empty() ? compare_methods() : options.methods;
   for (const auto& name : names)
@@ -846,7 +845,8 @@ std::vector<CompareMethod> compare(const Setup& setup, const Database& db,
       learner.set(key, Params::Entry{std::move(v), "compare: " + name, ""});
     };
     if (name == "spsa_paper") set("spsa.c_mm", 30.0), set("spsa.alpha", 2.0);
-    if (name == "database") set("db_corrections", ParamValue{p.integer("max_moves") - 1});
+    if (name == "database")
+      set("db_corrections", ParamValue{static_cast<std::int64_t>(eval.max_moves) - 1});
     if (name == "database_mean") set("db_corrections", ParamValue{std::int64_t{0}});
     if (name == "broyden") set("broyden.init", std::string("probe"));
     if (name == "broyden_seeded") set("broyden.init", std::string("database"));

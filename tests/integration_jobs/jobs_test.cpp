@@ -366,9 +366,9 @@ TEST(Track, RecoversAFastBallOnARolledRig) {
   EXPECT_TRUE(recover.contains("lost_why"));
 }
 
-// on_miss: spsa: with nothing in the database the loop still closes in on a ball at rest by
+// on_miss: learner: with nothing in the database the loop still closes in on a ball at rest by
 // SPSA iterations streamed to the arm; on_miss: hold never moves it.
-TEST(Track, SpsaOnMissApproachesTheBallWithAnEmptyDatabase) {
+TEST(Track, LearnerOnMissApproachesTheBallWithAnEmptyDatabase) {
   const auto cfg = config("track_spsa.yaml", "bullet_pa10");
   auto final_error = [&](const std::string& on_miss) {
     const auto p = db("track_spsa_" + on_miss + ".db");
@@ -389,20 +389,20 @@ TEST(Track, SpsaOnMissApproachesTheBallWithAnEmptyDatabase) {
     return std::stod(cell);
   };
   const double held = final_error("hold");
-  const double spsa = final_error("spsa");
+  const double spsa = final_error("learner");
   // tracking only reads: the missing database file was not made
   EXPECT_FALSE(std::filesystem::exists(kDir / "track_spsa_hold.db"));
   EXPECT_NEAR(held, 305.9, 1.0);  // never moved from home
   EXPECT_LT(spsa, held - 50);
 }
 
-TEST(Track, SpsaOnMissNeedsALearnerWithGains) {
+TEST(Track, LearnerOnMissNeedsALearnerWithAStreamingOptimiser) {
   const auto cfg = config("track_spsa_dbonly.yaml", "mock");
   const auto r = run(kBin + " track -c " + cfg +
-                     " --set learner.plugin=database_only --set track.on_miss=spsa -d 1 --db " +
+                     " --set learner.plugin=database_only --set track.on_miss=learner -d 1 --db " +
                      db("track_spsa_dbonly.db"));
   EXPECT_EQ(r.status, 2);
-  EXPECT_THAT(r.err, HasSubstr("on_miss: spsa needs a learner with a streaming optimiser (learner "
+  EXPECT_THAT(r.err, HasSubstr("on_miss: learner needs a learner with a streaming optimiser (learner "
                                "plugin 'database_only' has none"));
 }
 
