@@ -713,7 +713,6 @@ double eval_value(const Setup& setup, const std::string& key) {
 }  // namespace
 
 EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& options) {
-  const Params& p = setup.params("eval");
   const auto eval = setup.section<EvalSection>();
   const std::int64_t n = options.targets ? *options.targets : eval.targets;
   const std::uint64_t seed = options.seed ? *options.seed : eval.seed;
@@ -813,7 +812,6 @@ const std::vector<std::string>& compare_methods() {
 
 std::vector<CompareMethod> compare(const Setup& setup, const Database& db,
                                    const CompareOptions& options) {
-  const Params& p = setup.params("eval");
   const auto eval = setup.section<EvalSection>();
   const std::int64_t n = options.targets ? *options.targets : eval.targets;
   const std::uint64_t seed = options.seed ? *options.seed : eval.seed;
