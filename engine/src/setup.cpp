@@ -160,8 +160,8 @@ std::unique_ptr<Robot> Setup::make_robot() const {
 
 Session Setup::make_session() const {
   Session s;
-  plugin("vision");
-  plugin("learner");  // all sections present before anything is made
+  for (const char* section : {"robot", "vision", "learner"})
+    plugin(section);  // all sections present before anything is made, the first missing named
   s.robot = make_robot();
   s.vision =
       plugins_.make_vision(plugin("vision"), params("vision"), VisionContext{rig_, *s.robot});

@@ -68,7 +68,13 @@ TEST_F(BadInput, EmptyConfigNamesTheMissingSection) {
   expect_refused(program({"move", "-c", f, "--by", "1,0,0"}),
                  "empty.yaml: missing required section 'robot' (with its `plugin: NAME`)");
   expect_refused(program({"reach", "-c", f, "--db", path("r.db")}),
-                 "empty.yaml: missing required section 'learner' (with its `plugin: NAME`)");
+                 "empty.yaml: missing required section 'robot' (with its `plugin: NAME`)");
+  // robot and vision there: the learner is named
+  const auto g =
+      write_file(dir_ / "nolearner.yaml", "robot: {plugin: mock}\nvision: {plugin: projected}\n");
+  expect_refused(program({"reach", "-c", g, "--db", path("r.db")}),
+                 "nolearner.yaml: missing required section 'learner' (with its `plugin: NAME`)");
+  EXPECT_FALSE(std::filesystem::exists(path("r.db")));
 }
 
 TEST_F(BadInput, NonFiniteNumbersInTheConfig) {
