@@ -11,7 +11,27 @@ add_library(calfree_sdk SHARED
   sdk/environment.cpp
   sdk/database.cpp)
 add_library(calfree::sdk ALIAS calfree_sdk)
-# calfree/version.hpp: the project's VERSION, which plugins' handshakes carry
+# calfree/version.hpp: the project's VERSION, which plugins' handshakes carry, and the libstdc++
+# string ABI the SDK is built with (plugin.hpp refuses a plugin compiled with the other one)
+include(CheckCXXSourceCompiles)
+check_cxx_source_compiles("#include <string>
+#ifndef _GLIBCXX_USE_CXX11_ABI
+#error not libstdc++
+#endif
+int main() {}" CALFREE_LIBSTDCXX)
+check_cxx_source_compiles("#include <string>
+#if !(_GLIBCXX_USE_CXX11_ABI == 1)
+#error old string ABI
+#endif
+int main() {}" CALFREE_LIBSTDCXX_CXX11_ABI)
+if(NOT CALFREE_LIBSTDCXX)
+  set(abi -1)
+elseif(CALFREE_LIBSTDCXX_CXX11_ABI)
+  set(abi 1)
+else()
+  set(abi 0)
+endif()
+set(CALFREE_SDK_CXX11_ABI ${abi} CACHE INTERNAL "libstdc++ string ABI of the SDK (-1: not libstdc++)")
 configure_file(include/calfree/version.hpp.in include/calfree/version.hpp @ONLY)
 target_include_directories(calfree_sdk PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

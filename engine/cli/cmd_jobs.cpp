@@ -162,10 +162,11 @@ void add_eval_command(CLI::App& app, Runner& runner) {
   auto o = std::make_shared<Options>();
   auto* cmd = app.add_subcommand(
       "eval",
-      "Rate a database on held-out targets: database_only from the home pose, judged by the "
-      "learner section's end condition, learner.stop_J and learner.stop_ball (database_only's "
-      "defaults where the configured learner has no such key); the first line of the text and "
-      "the JSON's end_condition say which values and where each came from");
+      "Rate a database on held-out targets: each reached from the home pose by the database alone "
+      "(the configured learner's DatabaseReacher: its search window, at most eval.max_moves "
+      "database moves), judged by the learner's end condition, learner.stop_J and "
+      "learner.stop_ball; the first line of the text and the JSON's end_condition say which "
+      "values and where each came from");
   add_config_options(*cmd, o->config);
   add_truth_option(*cmd, o->config);
   add_db_option(*cmd, o->run.db_path);

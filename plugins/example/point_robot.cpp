@@ -53,6 +53,9 @@ class PointRobot final : public calfree::Robot {
   explicit PointRobot(const calfree::Params& p)
       : cfg_(calfree::load<Parameters>(p)), rng_(cfg_.seed), tip_(cfg_.home_mm) {}
 
+ protected:
+  // What the interface's public methods call after checking their arguments (robot.hpp): the
+  // engine calls state(), move_by(), ..., never these.
   calfree::RobotState do_state() override {
     calfree::RobotState s;
     s.tip_mm = tip_;
@@ -73,7 +76,6 @@ class PointRobot final : public calfree::Robot {
 
   void do_stop() override { goal_.reset(); }
 
- protected:
   calfree::MoveResult do_move_by(const calfree::Vec3& delta_mm) override {
     calfree::MoveResult r;
     r.commanded_mm = clamp(tip_ + delta_mm);

@@ -67,29 +67,6 @@ class SceneRobot final : public calfree::Robot, public calfree::SimScene {
         target_(cfg_.home_mm + calfree::Vec3(300, 0, 0)) {}
 
   // Robot
-  calfree::RobotState do_state() override {
-    calfree::RobotState s;
-    s.tip_mm = tip_;
-    s.joints = {tip_.x(), tip_.y(), tip_.z()};  // the gantry's three axes, mm
-    s.moving = tip_ != goal_;
-    s.time_s = time_;
-    return s;
-  }
-
-  void do_advance(double dt_s) override {
-    if (!(dt_s > 0)) return;
-    time_ += dt_s;
-    const calfree::Vec3 d = goal_ - tip_;
-    const double step = cfg_.speed_mm_s * dt_s;
-    tip_ = d.norm() <= step ? goal_ : calfree::Vec3(tip_ + d.normalized() * step);
-  }
-
-  calfree::MoveResult do_home() override {
-    tip_ = goal_ = cfg_.home_mm;  // the same state every time: episodes do not depend on order
-    return {calfree::MoveStatus::Reached, tip_, cfg_.home_mm, 0, ""};
-  }
-
-  void do_stop() override { goal_ = tip_; }
 
   calfree::SimScene* scene() override { return this; }
 
@@ -128,6 +105,32 @@ class SceneRobot final : public calfree::Robot, public calfree::SimScene {
   void set_target(const calfree::Vec3& position_mm) override { target_ = position_mm; }
 
  protected:
+  // What the interface's public methods call after checking their arguments (robot.hpp): the
+  // engine calls state(), move_by(), ..., never these.
+  calfree::RobotState do_state() override {
+    calfree::RobotState s;
+    s.tip_mm = tip_;
+    s.joints = {tip_.x(), tip_.y(), tip_.z()};  // the gantry's three axes, mm
+    s.moving = tip_ != goal_;
+    s.time_s = time_;
+    return s;
+  }
+
+  void do_advance(double dt_s) override {
+    if (!(dt_s > 0)) return;
+    time_ += dt_s;
+    const calfree::Vec3 d = goal_ - tip_;
+    const double step = cfg_.speed_mm_s * dt_s;
+    tip_ = d.norm() <= step ? goal_ : calfree::Vec3(tip_ + d.normalized() * step);
+  }
+
+  calfree::MoveResult do_home() override {
+    tip_ = goal_ = cfg_.home_mm;  // the same state every time: episodes do not depend on order
+    return {calfree::MoveStatus::Reached, tip_, cfg_.home_mm, 0, ""};
+  }
+
+  void do_stop() override { goal_ = tip_; }
+
   // each axis drives to its end of travel at most: a move past it is cut there (clamped)
   calfree::MoveResult do_move_by(const calfree::Vec3& delta_mm) override {
     const calfree::Vec3 wanted = tip_ + delta_mm;

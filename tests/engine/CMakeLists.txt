@@ -21,7 +21,7 @@ target_compile_definitions(calfree_plugin_older PRIVATE BAD_CASE=4 BAD_NAME="old
 # symbol nothing defines
 bad_plugin(other_stdlib oldabi bad_plugins/manifest.cpp)
 target_compile_definitions(calfree_plugin_oldabi PRIVATE BAD_CASE=0 BAD_NAME="oldabi"
-                           _GLIBCXX_USE_CXX11_ABI=0)
+                           _GLIBCXX_USE_CXX11_ABI=0 CALFREE_ALLOW_ABI_MISMATCH)
 target_link_options(calfree_plugin_oldabi PRIVATE "LINKER:-z,undefs")
 bad_plugin(undefined undefsym bad_plugins/manifest.cpp)
 target_compile_definitions(calfree_plugin_undefsym PRIVATE BAD_CASE=5 BAD_NAME="undefsym")

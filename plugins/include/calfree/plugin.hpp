@@ -42,6 +42,13 @@
 #include <string>
 #include <vector>
 
+// (CALFREE_ALLOW_ABI_MISMATCH: only for the loader's tests, which build such a plugin on purpose)
+#if defined(_GLIBCXX_USE_CXX11_ABI) && CALFREE_SDK_CXX11_ABI >= 0 && \
+    _GLIBCXX_USE_CXX11_ABI != CALFREE_SDK_CXX11_ABI && !defined(CALFREE_ALLOW_ABI_MISMATCH)
+#error \
+    "calfree plugin: compiled with another libstdc++ string ABI (_GLIBCXX_USE_CXX11_ABI) than the calfree SDK was built with: remove -D_GLIBCXX_USE_CXX11_ABI from the plugin's flags"
+#endif
+
 namespace calfree {
 
 // Bumped whenever an SDK type changes layout or a virtual method is added or reordered.
