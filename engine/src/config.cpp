@@ -1,6 +1,7 @@
 #include <calfree/engine/config.hpp>
 
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <cmath>
@@ -360,8 +361,20 @@ void Config::apply_set(const std::string& assignment) {
   if (key == section + ".plugin") {
     auto old = leaves_.find(key);
     if (old != leaves_.end() && old->second.value.IsScalar() &&
-        old->second.value.Scalar() != value.Scalar())
+        old->second.value.Scalar() != value.Scalar()) {
+      // the section's keys belong to the old plugin: they go, and the user hears which
+      std::string dropped;
+      const std::string prefix = section + ".";
+      for (auto it = leaves_.lower_bound(prefix);
+           it != leaves_.end() && it->first.starts_with(prefix); ++it)
+        if (it->first != key) dropped += (dropped.empty() ? "" : ", ") + it->first;
+      if (!dropped.empty())
+        spdlog::warn(
+            "{}={}: the keys set for plugin '{}' are dropped ({}); set the ones plugin "
+            "'{}' has again with --set",
+            where, value.Scalar(), old->second.value.Scalar(), dropped, value.Scalar());
       erase_prefix(leaves_, section);
+    }
   }
   put(leaves_, key, Leaf{value, where, fs::current_path().string()});
   section_where_.emplace(section, where);

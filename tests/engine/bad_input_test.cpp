@@ -77,6 +77,24 @@ TEST_F(BadInput, EmptyConfigNamesTheMissingSection) {
   EXPECT_FALSE(std::filesystem::exists(path("r.db")));
 }
 
+// --set SECTION.plugin=OTHER drops the keys the file set for the old plugin (they may not exist
+// in the new one): the user is told which, on stderr, and the run goes on.
+TEST_F(BadInput, SwitchingAPluginWithSetNamesTheKeysItDrops) {
+  const auto f =
+      write_file(dir_ / "learner.yaml",
+                 "robot: {plugin: mock}\nvision: {plugin: projected}\n"
+                 "learner:\n  plugin: neighbour_spsa\n  stop_J: 12\n  learn_hits: true\n");
+  const Result r = program({"check", "-c", f, "--set", "learner.plugin=database_only"});
+  EXPECT_EQ(r.status, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("--set learner.plugin=database_only: the keys set for plugin "
+                               "'neighbour_spsa' are dropped (learner.learn_hits, learner.stop_J); "
+                               "set the ones plugin 'database_only' has again with --set"));
+  // the same plugin again drops nothing and says nothing
+  const Result same = program({"check", "-c", f, "--set", "learner.plugin=neighbour_spsa"});
+  EXPECT_EQ(same.status, 0) << same.err;
+  EXPECT_THAT(same.err, Not(HasSubstr("dropped")));
+}
+
 TEST_F(BadInput, NonFiniteNumbersInTheConfig) {
   expect_refused(program({"check", "--set", "robot.plugin=mock", "--set", "robot.noise_mm=.nan"}),
                  "--set robot.noise_mm: robot.noise_mm: expected a number, got '.nan'");
