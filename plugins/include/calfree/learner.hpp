@@ -30,6 +30,10 @@
 // - StreamingOptimiser (Learner::streaming_optimiser()): an optimiser that takes its steps one
 //   control cycle at a time, without blocking, for `calfree track` where the database has no
 //   answer (track.on_miss: learner).
+//
+// Keys the engine reads by name, where a learner's section declares them (only to report the
+// end condition: eval's end_condition, the pretraining summary): stop_J (J units), J_unit_px (px)
+// and stop_ball. A learner judged by another rule simply has none; eval then says so.
 #pragma once
 
 #include <calfree/database.hpp>

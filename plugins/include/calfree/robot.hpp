@@ -23,6 +23,12 @@
 // tip, every joint and the time of state(); the tip and commanded positions of move_by() and
 // home()) and its status one MoveStatus names, else the public method throws PluginFault
 // (types.hpp), which fails the episode but not the job.
+//
+// Keys the engine reads by name, where a robot's section declares them (the only ones it reads
+// of a robot's section; declare yours under these names and types if the robot has such
+// limits): workspace.min_mm and workspace.max_mm ([x, y, z], mm, base frame: the box the tip is
+// kept in) and max_move_mm (mm: the longest move_by()). `calfree check` warns when the targets
+// box reaches beyond them, and `calfree track` counts the goals it streamed outside the box.
 #pragma once
 
 #include <calfree/types.hpp>
