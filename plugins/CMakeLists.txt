@@ -47,7 +47,8 @@ install(TARGETS calfree_sdk EXPORT calfreeTargets
 install(DIRECTORY include/calfree DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} PATTERN *.in EXCLUDE)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/include/calfree/version.hpp
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/calfree)
-# what an author starts from: the guide and the two examples (without and with a scene)
-install(DIRECTORY example example_scene DESTINATION ${CMAKE_INSTALL_DATADIR}/calfree)
+# what an author starts from: the guide and the three examples (a robot without and one with a
+# scene, a learner)
+install(DIRECTORY example example_scene example_learner DESTINATION ${CMAKE_INSTALL_DATADIR}/calfree)
 install(FILES ${PROJECT_SOURCE_DIR}/docs/plugin-guide.md
         DESTINATION ${CMAKE_INSTALL_DATADIR}/calfree)

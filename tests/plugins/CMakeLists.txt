@@ -14,7 +14,8 @@ set_tests_properties(Sdk.ExamplePluginBuildsAgainstInstalledSdk PROPERTIES TIMEO
 # The two examples built in the tree as well (their out-of-tree build against the installed SDK
 # is the test above), each into a folder of its own, off the program's plugin folder, and held
 # to the robot contract as their own CMakeLists hold them (calfree_add_conformance_test).
-foreach(example example:example_point:point_robot example_scene:example_scene:scene_robot)
+foreach(example example:example_point:point_robot example_scene:example_scene:scene_robot
+                example_learner:example_greedy:greedy_learner)
   string(REPLACE ":" ";" parts ${example})
   list(GET parts 0 dir)
   list(GET parts 1 plugin)

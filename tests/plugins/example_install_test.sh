@@ -7,7 +7,9 @@
 #    defs in this build, cmake/CalfreePlugin.cmake says when not);
 #  - plugins/example_scene: builds, loads and pretrains on its scene through projected cameras,
 #    and a few episodes through rendered ones;
-#  - both pass their own conformance test (calfree_add_conformance_test, run by ctest).
+#  - plugins/example_learner: builds, pretrains on the mock arm and projected cameras, and eval
+#    rates the database with it;
+#  - all three pass their own conformance test (calfree_add_conformance_test, run by ctest).
 set -euo pipefail
 build_dir=$1
 source_dir=$2
@@ -46,21 +48,24 @@ build_example() {
 }
 build_example example
 build_example example_scene
+build_example example_learner
 test -f "$work/example/build/calfree-example_point.so"
 test -f "$work/example_scene/build/calfree-example_scene.so"
+test -f "$work/example_learner/build/calfree-example_greedy.so"
 # each example's CMakeLists holds it to the robot contract (calfree_add_conformance_test): the
 # installed calfree runs `conformance` on the file just built, which is on no plugin path
-for example in example example_scene; do
+for example in example example_scene example_learner; do
   out=$(ctest --test-dir "$work/$example/build" --output-on-failure 2>&1) ||
     { echo "$out" >&2; exit 1; }
   grep -q "100% tests passed, 0 tests failed out of 1" <<< "$out" || { echo "$out" >&2; exit 1; }
 done
-export CALFREE_PLUGIN_PATH=$work/example/build:$work/example_scene/build
+export CALFREE_PLUGIN_PATH=$work/example/build:$work/example_scene/build:$work/example_learner/build
 # read it whole first: grep -q stops reading at its match, and under pipefail the writer's
 # SIGPIPE would fail the test whenever the list is longer than a pipe's buffer
 plugins=$("$prefix/bin/calfree" plugins --json)
 grep -q '"name": "example_point"' <<< "$plugins"
 grep -q '"name": "example_scene"' <<< "$plugins"
+grep -q '"name": "example_greedy"' <<< "$plugins"
 grep -q '"name": "mock"' <<< "$plugins"   # the installed plugins too
 
 out=$("$prefix/bin/calfree" move --json -c "$work/example/example.yaml" --by 10,-20,30)
@@ -95,8 +100,20 @@ echo "$out"
 [ "$(field failed "$out")" = 0 ]
 [ "$(field converged "$out")" -ge 3 ]
 
+# the learner example pretrains on the built-in mock arm and projected cameras, and eval rates
+# the database with it (its DatabaseReacher)
+greedy=$work/example_learner/example_learner.yaml
+out=$("$prefix/bin/calfree" pretrain -c "$greedy" -n 60 --db "$work/greedy.db" --no-report --json)
+echo "$out"
+[ "$(field episodes "$out")" = 60 ]
+[ "$(field failed "$out")" = 0 ]
+[ "$(field converged "$out")" -ge 30 ]
+[ "$(field cells "$out")" -gt 0 ]
+"$prefix/bin/calfree" eval -c "$greedy" -n 10 --db "$work/greedy.db" --json > "$work/greedy_eval.json"
+grep -q '"hit_rate"' "$work/greedy_eval.json"
+
 if [ "$zdefs" != defs ]; then
-  echo "SDK headers stand alone; both examples built against the installed SDK (no -z defs here)"
+  echo "SDK headers stand alone; the three examples built against the installed SDK (no -z defs here)"
   exit 0
 fi
 # calfree_add_plugin links with -z defs: a symbol the plugin uses but nobody defines is a link
@@ -113,6 +130,6 @@ if cmake --build "$work/missing/build" > "$work/missing.log" 2>&1; then
 fi
 grep -q "undefined reference to .calfree_example_defined_nowhere" "$work/missing.log" ||
   { cat "$work/missing.log" >&2; exit 1; }
-echo "SDK headers stand alone; both examples built against the installed SDK and conform:" \
+echo "SDK headers stand alone; the three examples built against the installed SDK and conform:" \
   "example_point moved, example_scene pretrained (projected and rendered); a missing symbol" \
   "fails its link"
