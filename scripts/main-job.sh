@@ -34,7 +34,7 @@ lines = [
     f"- pretraining: {p['episodes']} episodes in {p['wall_s']:.1f} s ({p['episodes_per_s']:.1f}/s, {p['threads']} threads); "
     f"hit {p['hit']}, neighbour {p['neighbour']}, cold {p['cold']}, failed {p['failed']}",
     f"- database: {p['cells']} cells",
-    f"- held-out evaluation ({e['targets']} targets, database_only): exact hit {100*e['hit_rate']:.1f} %, "
+    f"- held-out evaluation ({e['targets']} targets, the database alone): exact hit {100*e['hit_rate']:.1f} %, "
     f"neighbour {100*e['neighbour_rate']:.1f} %, miss {100*e['miss_rate']:.1f} %; "
     f"database moves clamped {100*e['first_move']['clamped_rate']:.1f} %",
     f"  - answers (affine, the default; the paper's cell mean in brackets): after the first database move "

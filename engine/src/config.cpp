@@ -367,7 +367,9 @@ void Config::apply_set(const std::string& assignment) {
       const std::string prefix = section + ".";
       for (auto it = leaves_.lower_bound(prefix);
            it != leaves_.end() && it->first.starts_with(prefix); ++it)
-        if (it->first != key) dropped += (dropped.empty() ? "" : ", ") + it->first;
+        // (the embedded default's keys go silently: switching its plugin is the common case)
+        if (it->first != key && !it->second.where.starts_with("<embedded"))
+          dropped += (dropped.empty() ? "" : ", ") + it->first;
       if (!dropped.empty())
         spdlog::warn(
             "{}={}: the keys set for plugin '{}' are dropped ({}); set the ones plugin "
