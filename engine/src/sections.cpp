@@ -1,19 +1,19 @@
 #include <calfree/engine/sections.hpp>
 
 namespace calfree::engine {
-namespace {
-template <typename S>
-std::pair<const std::string, Schema> section() {
-  return {S::kSection, schema_of<S>()};
-}
-}  // namespace
 
 const std::map<std::string, Schema>& engine_sections() {
-  static const std::map<std::string, Schema> sections = {
-      section<CamerasSection>(),  section<DatabaseSection>(), section<TargetsSection>(),
-      section<PretrainSection>(), section<EvalSection>(),     section<TrackSection>(),
-      section<ReportSection>(),   section<TruthSection>(),    section<EpisodeSection>(),
-  };
+  static const std::map<std::string, Schema> sections = [] {
+    std::map<std::string, Schema> out;
+    std::apply(
+        [&out](const auto&... section) {
+          (out.emplace(std::decay_t<decltype(section)>::kSection,
+                       schema_of<std::decay_t<decltype(section)>>()),
+           ...);
+        },
+        EngineSections{});
+    return out;
+  }();
   return sections;
 }
 

@@ -106,10 +106,19 @@ std::shared_ptr<const Setup> Setup::from_config(Config config) {
   if (!bad.count("cameras")) attempt([&] { s->rig_ = make_rig(s->params_.at("cameras")); });
   if (!bad.count("truth"))
     attempt([&] {
-      if (const std::string url = s->section<TruthSection>().url; !url.empty())
+      if (const std::string url =
+              calfree::load<TruthSection>(s->params_.at(TruthSection::kSection)).url;
+          !url.empty())
         check_truth_url(url);
     });
   errors.throw_if_any();
+  std::apply(
+      [&s](auto&... section) {
+        ((section = calfree::load<std::decay_t<decltype(section)>>(
+              s->params_.at(std::decay_t<decltype(section)>::kSection))),
+         ...);
+      },
+      s->sections_);
   return s;
 }
 

@@ -16,6 +16,7 @@
 #include <cstdint>
 #include <map>
 #include <string>
+#include <tuple>
 
 namespace calfree::engine {
 
@@ -295,7 +296,13 @@ struct EpisodeSection {
   }
 };
 
-// Section name -> schema, for every engine section above.
+// Every engine section above, once: engine_sections() lists their schemas from it, and Setup
+// holds one of each, loaded when the config is (Setup::section<S>()).
+using EngineSections =
+    std::tuple<CamerasSection, DatabaseSection, TargetsSection, PretrainSection, EvalSection,
+               TrackSection, ReportSection, TruthSection, EpisodeSection>;
+
+// Section name -> schema, for every engine section of EngineSections.
 const std::map<std::string, Schema>& engine_sections();
 // The plugin sections: robot, vision, learner, with the kind each holds.
 const std::map<std::string, PluginKind>& plugin_sections();

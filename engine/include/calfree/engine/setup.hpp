@@ -46,10 +46,11 @@ class Setup {
   const PluginRegistry& plugins() const { return plugins_; }
   // Validated parameters of a section: robot, vision, learner, or an engine section.
   const Params& params(const std::string& section) const;
-  // An engine section as its typed struct (sections.hpp): section<TrackSection>().
+  // An engine section as its typed struct (sections.hpp): section<TrackSection>(). Loaded once,
+  // with the config: cheap enough for every episode.
   template <typename S>
-  S section() const {
-    return calfree::load<S>(params(S::kSection));
+  const S& section() const {
+    return std::get<S>(sections_);
   }
   const PluginInfo& plugin(const std::string& section) const;
   const CameraRig& rig() const { return rig_; }
@@ -64,6 +65,7 @@ class Setup {
   PluginRegistry plugins_;
   std::map<std::string, Params> params_;
   std::map<std::string, const PluginInfo*> section_plugins_;
+  EngineSections sections_;  // the engine sections of params_, loaded
   CameraRig rig_;
 };
 
