@@ -1,19 +1,10 @@
 #include <calfree/learning/reaching.hpp>
 
 #include <cmath>
-#include <cstdio>
 #include <limits>
 #include <string>
 
 namespace calfree {
-
-// (snprintf, not "(" + std::to_string(...) + ...: GCC 12's -Wrestrict misfires on that inside
-// std::string at -O3, which made Release builds fail under -Werror)
-std::string key_text(const Key& k) {
-  char text[64];
-  std::snprintf(text, sizeof text, "(%d, %d, %d, %d)", k.ax, k.ay, k.bx, k.by);
-  return text;
-}
 
 Fields<EndCondition> EndCondition::fields() {
   using P = EndCondition;

@@ -174,6 +174,13 @@ std::int64_t meta_int(const DatabaseFile& f, const std::string& key, std::int64_
   }
 }
 
+// The learner section's value of a key the engine reads by name (learner.hpp: stop_J, J_unit_px,
+// stop_ball, to report the end condition), NaN where the learner has none.
+double learner_number(const Setup& setup, const std::string& key) {
+  const Params& learner = setup.params("learner");
+  return learner.has(key) ? learner.number(key) : std::numeric_limits<double>::quiet_NaN();
+}
+
 int resolve_threads(const Setup& setup, const std::optional<int>& threads) {
   int t = threads ? *threads : setup.section<PretrainSection>().threads;
   if (t <= 0) t = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
@@ -478,10 +485,11 @@ PretrainSummary pretrain(const Setup& setup, const PretrainOptions& options,
   sum.ranks = n_ranks;
   {
     // for Fig. 11, in the learner's units where it states them (a plugin learner may not)
-    const Params learner = setup.params("learner");
-    if (learner.has("J_unit_px")) sum.J_unit_px = learner.number("J_unit_px");
-    if (learner.has("stop_J") && (!learner.has("stop_ball") || learner.number("stop_ball") == 0))
-      sum.stop_J = learner.number("stop_J");
+    if (const double unit = learner_number(setup, "J_unit_px"); !std::isnan(unit))
+      sum.J_unit_px = unit;
+    const double stop_J = learner_number(setup, "stop_J"),
+                 stop_ball = learner_number(setup, "stop_ball");
+    if (!std::isnan(stop_J) && (std::isnan(stop_ball) || stop_ball == 0)) sum.stop_J = stop_J;
   }
   cv::setNumThreads(1);  // OpenCV's own pool would fight TBB's workers
   tbb::task_arena arena(sum.threads);
@@ -705,11 +713,6 @@ std::string eval_source(const Setup& setup, const std::string& key) {
   if (where != "default") return "learner." + key + " (" + where + ")";
   return "learner." + key + " (the default of " + plugin + ")";
 }
-// The learner's value of an end-condition key, NaN where it has none.
-double eval_value(const Setup& setup, const std::string& key) {
-  const Params& learner = setup.params("learner");
-  return learner.has(key) ? learner.number(key) : std::numeric_limits<double>::quiet_NaN();
-}
 }  // namespace
 
 EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& options) {
@@ -732,8 +735,8 @@ EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& 
   EvalSummary s;
   s.n = n;
   s.truth = pool.truth();
-  s.stop_J = eval_value(setup, "stop_J");
-  s.stop_ball = eval_value(setup, "stop_ball");
+  s.stop_J = learner_number(setup, "stop_J");
+  s.stop_ball = learner_number(setup, "stop_ball");
   s.stop_J_from = eval_source(setup, "stop_J");
   s.stop_ball_from = eval_source(setup, "stop_ball");
   const auto box = setup.section<TargetsSection>();

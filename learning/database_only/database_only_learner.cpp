@@ -14,9 +14,7 @@ EpisodeResult DatabaseOnlyLearner::do_run(Environment& env, const Database& db, 
 }
 
 EpisodeResult DatabaseOnlyLearner::do_reach(Environment& env, const Database& db, int max_moves) {
-  DatabaseMoves moves = parameters_.moves;
-  moves.db_corrections = max_moves - 1;
-  return reach_from_database(env, db, moves, parameters_.end);
+  return reach_from_database(env, db, parameters_.moves.at_most(max_moves), parameters_.end);
 }
 
 }  // namespace calfree

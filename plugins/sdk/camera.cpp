@@ -1,8 +1,17 @@
 #include <calfree/camera.hpp>
 
 #include <cmath>
+#include <cstdio>
 
 namespace calfree {
+
+// (snprintf, not "(" + std::to_string(...) + ...: GCC 12's -Wrestrict misfires on that inside
+// std::string at -O3, which made Release builds fail under -Werror)
+std::string key_text(const Key& k) {
+  char text[64];
+  std::snprintf(text, sizeof text, "(%d, %d, %d, %d)", k.ax, k.ay, k.bx, k.by);
+  return text;
+}
 
 std::string CameraModel::edges_crossed(const Vec2& min, const Vec2& max) const {
   std::string out;

@@ -31,11 +31,6 @@ namespace {
   throw PluginFault(PluginKind::Learner, problem);
 }
 
-std::string key_text(const Key& k) {
-  return "(" + std::to_string(k.ax) + ", " + std::to_string(k.ay) + ", " + std::to_string(k.bx) +
-         ", " + std::to_string(k.by) + ")";
-}
-
 // A px or mm figure the learner may not know: NaN, else finite and >= 0.
 void check_unknown_or_size(const std::string& field, double v) {
   if (!std::isnan(v) && !(std::isfinite(v) && v >= 0))

@@ -52,6 +52,8 @@ struct Key {
   friend bool operator==(const Key&, const Key&) = default;
   friend auto operator<=>(const Key&, const Key&) = default;
 };
+// "(ax, ay, bx, by)", for messages.
+std::string key_text(const Key& key);
 
 // Maps pixel offsets to keys for one rig. Cell size of camera i = its image size / grid size:
 // cols across the width, rows down the height.

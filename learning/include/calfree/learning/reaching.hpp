@@ -85,6 +85,12 @@ struct DatabaseMoves {
   int search_window = 2;
   int db_corrections = 3;
   static Fields<DatabaseMoves> fields();
+  // The same with at most `max_moves` database moves in all (DatabaseReacher::reach).
+  DatabaseMoves at_most(int max_moves) const {
+    DatabaseMoves m = *this;
+    m.db_corrections = max_moves - 1;
+    return m;
+  }
 };
 
 // Keys max_iterations, learn_visited, length_unit_mm: the optimiser's budget and what a converged
@@ -163,9 +169,6 @@ void refine_by_broyden(Environment& env, const Database& db, const BroydenOption
 // from there to the tip's position now.
 std::vector<Sample> collect_samples(Environment& env, const EpisodeScope& scope, const View& start,
                                     double final_J, bool learn_visited);
-
-// "(ax, ay, bx, by)", for messages.
-std::string key_text(const Key& key);
 
 template <typename Refine>
 EpisodeResult cold_episode(Environment& env, const EndCondition& end, bool learn_visited,
