@@ -372,10 +372,23 @@ std::optional<MarkerSighting> MarkerDetector::find_in(cv::Mat& mask, const cv::P
     double radius = 0;
     // plausible: the visible part of a disc lies within one radius of its centre and spans
     // at least about one radius
-    if (fit_sphere(contours_[best], image, *camera, c, radius) && (c - s.px).norm() <= radius &&
-        radius <= std::max(box.width, box.height) + 1.0 && (!cut || camera->in_image(c, 0.0))) {
+    const bool fitted = fit_sphere(contours_[best], image, *camera, c, radius) &&
+                        (c - s.px).norm() <= radius &&
+                        radius <= std::max(box.width, box.height) + 1.0;
+    if (fitted && camera->in_image(c, 0.0)) {
       s.px = c;
       s.radius_px = radius;
+    } else if (fitted && !cut) {
+      // the ball's centre is past the edge though its visible part is not at the border (the
+      // part near the border is hidden, e.g. behind the tip marker): the ball is out of the
+      // image, as the projected cameras say of it; a sighting's pixel lies in its image
+      MarkerSighting none;
+      char text[160];
+      std::snprintf(text, sizeof text,
+                    "out of the image, past the %s (its sphere fit's centre at (%.1f, %.1f) px)",
+                    camera->edges_crossed(c, c).c_str(), c.x(), c.y());
+      none.why = text;
+      return none;
     } else if (config_.reject_border && cut) {
       MarkerSighting none;
       none.why = cut_why() + " and its centre is not in the image";

@@ -160,6 +160,39 @@ TEST(Detector, SphereFitKeepsABallCutByTheBorderWhoseCentreIsInTheImage) {
   EXPECT_GE(gone, 3);
 }
 
+// A ball whose centre is past the bottom edge, its part near the border hidden behind the tool
+// (a grey bar): the red left does not touch the border, but its sphere fit's centre lies outside
+// the image. That is a ball out of the image (as the projected cameras say), never a sighting
+// outside it, which the SDK refuses (tracking on tests/rigs/near.yaml met one, and lost the view
+// as a vision plugin fault).
+TEST(Detector, ABallWhoseFittedCentreIsPastTheEdgeIsOutOfTheImage) {
+  CameraModel cam;  // 320 x 240, the world in the camera's frame (x right, y down, z ahead)
+  const double f = cam.focal_px(), cx = 0.5 * cam.width, cy = 0.5 * cam.height;
+  // the exact silhouette of the ball (r 25 mm, 120 mm ahead, its image centre about 3 px past
+  // the bottom edge), ray-cast per pixel
+  const Vec3 ball(0, 71, 120);
+  const double radius = 25;
+  cv::Mat m = canvas();
+  for (int v = 0; v < cam.height; ++v)
+    for (int u = 0; u < cam.width; ++u) {
+      const Vec3 d = Vec3((u + 0.5 - cx) / f, (v + 0.5 - cy) / f, 1).normalized();
+      if ((ball - ball.dot(d) * d).squaredNorm() <= radius * radius)
+        m.at<cv::Vec3b>(v, u) = cv::Vec3b(13, 13, 230);  // kRed
+    }
+  cv::rectangle(m, cv::Point(0, cam.height - 6), cv::Point(cam.width - 1, cam.height - 1), kGrey,
+                cv::FILLED);
+  cv::Mat red;
+  cv::inRange(m, kRed, kRed, red);
+  ASSERT_GT(cv::countNonZero(red), 500) << "most of the ball's image is in view";
+  const MarkerSighting fit = MarkerDetector().detect(m, &cam).target;
+  EXPECT_FALSE(fit.visible) << "at " << fit.px.transpose();
+  EXPECT_NE(fit.why.find("out of the image, past the bottom edge"), std::string::npos) << fit.why;
+  // without a camera (no sphere fit) the centroid of what is in view: a sighting in the image
+  const MarkerSighting centroid = MarkerDetector().detect(m).target;
+  ASSERT_TRUE(centroid.visible);
+  EXPECT_TRUE(cam.in_image(centroid.px, 0.0));
+}
+
 TEST(Detector, HueBandWrapsAndCanBeMoved) {
   cv::Mat m = canvas();
   disc(m, {100, 100}, 10, cv::Scalar(60, 40, 220));  // red leaning to magenta: hue ~ 354 deg

@@ -28,7 +28,10 @@
 // (reject_border) the largest blob touches the image border, where part of the marker is cut
 // off and the centroid would be biased, and the sphere fit (centre: sphere, with a camera)
 // cannot find its centre inside the image from the rest of the outline. A ball that slips
-// part-way past the edge of a narrow view stays in sight that way.
+// part-way past the edge of a narrow view stays in sight that way. A sphere fit whose centre
+// lies outside the image, its outline clear of the border (the part near the border hidden, say
+// behind the tool), is a ball out of the image too, as the projected cameras say: a sighting
+// is always inside its image (vision.hpp).
 //
 // Config keys (under `detector.` in the sections of `rendered` and `captured`): DetectorConfig's
 // members, its defaults theirs (they fit the simulated scenes and a well-lit real red ball and
