@@ -1,4 +1,5 @@
 #include <calfree/vision/detector.hpp>
+#include <calfree/vision/geometry.hpp>
 
 #include <opencv2/imgproc.hpp>
 
@@ -383,11 +384,7 @@ std::optional<MarkerSighting> MarkerDetector::find_in(cv::Mat& mask, const cv::P
       // part near the border is hidden, e.g. behind the tip marker): the ball is out of the
       // image, as the projected cameras say of it; a sighting's pixel lies in its image
       MarkerSighting none;
-      char text[160];
-      std::snprintf(text, sizeof text,
-                    "out of the image, past the %s (its sphere fit's centre at (%.1f, %.1f) px)",
-                    camera->edges_crossed(c, c).c_str(), c.x(), c.y());
-      none.why = text;
+      none.why = out_of_image_why(*camera, c, c, c, "its sphere fit's centre at");
       return none;
     } else if (config_.reject_border && cut) {
       MarkerSighting none;

@@ -224,6 +224,14 @@ double visible_fraction(const std::vector<VisualShape>& shapes,
   return static_cast<double>(clear) / n;
 }
 
+std::string out_of_image_why(const CameraModel& camera, const Vec2& min, const Vec2& max,
+                             const Vec2& at, const char* where) {
+  char text[200];
+  std::snprintf(text, sizeof text, "out of the image, past the %s (%s (%.1f, %.1f) px)",
+                camera.edges_crossed(min, max).c_str(), where, at.x(), at.y());
+  return text;
+}
+
 std::string why_unseen(const CameraModel& camera, const Pose& mount_in_world,
                        const std::vector<VisualShape>& shapes, std::size_t self, const Vec3& centre,
                        double radius, double near_mm, double min_visible,
@@ -238,12 +246,7 @@ std::string why_unseen(const CameraModel& camera, const Pose& mount_in_world,
     std::snprintf(text, sizeof text, "too near the camera (%.0f mm ahead)", z);
     return text;
   }
-  if (!img->inside(camera)) {
-    const std::string edges = camera.edges_crossed(img->min, img->max);
-    std::snprintf(text, sizeof text, "out of the image, past the %s (at (%.1f, %.1f) px)",
-                  edges.c_str(), img->centre.x(), img->centre.y());
-    return text;
-  }
+  if (!img->inside(camera)) return out_of_image_why(camera, img->min, img->max, img->centre);
   if (min_visible <= 0) return {};
   // the plain test first (projected's every observation); which shape hides it only if one does
   const double seen = visible_fraction(shapes, {self}, cam.translation(), centre, radius);

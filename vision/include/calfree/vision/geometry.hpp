@@ -58,6 +58,12 @@ double visible_fraction(const std::vector<VisualShape>& shapes,
                         double radius, int rim_points = 8, double rim = 0.9,
                         std::size_t* blocker = nullptr);
 
+// "out of the image, past the <edges> (<where> (u, v) px)": a marker whose image box [min, max]
+// reaches past the image, `at` the point named by `where`. One text for why_unseen and the
+// detector, as lost_why counts reasons by the part before " (".
+std::string out_of_image_why(const CameraModel& camera, const Vec2& min, const Vec2& max,
+                             const Vec2& at, const char* where = "at");
+
 // Why camera `camera` (its mount frame at `mount_in_world`) does not see the sphere marker
 // shapes[self] (centre, radius; self may be shapes.size() for a marker not among them), from the
 // scene's geometry alone, as MarkerSighting::why; empty when it sees it. Checked in this order:
