@@ -113,7 +113,7 @@ Vec3 box_corner(const Vec3& lo, const Vec3& hi, int k) {
 std::vector<std::string> reach_warnings(const Setup& setup, const std::optional<Vec3>& home_tip) {
   std::vector<std::string> out;
   if (!setup.config().sections().count("robot")) return out;  // nothing to reach with
-  const auto [lo, hi] = setup.section<TargetsSection>();
+  const auto& [lo, hi] = setup.section<TargetsSection>();
   const Params& r = setup.params("robot");
   auto text = [](const Vec3& v) { return fmt::format("({:g}, {:g}, {:g})", v.x(), v.y(), v.z()); };
   if (const auto box = workspace_box(r)) {
@@ -174,7 +174,7 @@ RigReport explain_rig(const Setup& setup, SimScene& scene, const Vec3& home_tip,
   r.grid = grid;
   for (int c = 0; c < 2; ++c) r.tip[c] = image_point(rig.cameras[c], mount, r.tip_mm);
   r.hand_eye = r.tip[0].where == "in the image" && r.tip[1].where == "in the image";
-  const auto [lo, hi] = setup.section<TargetsSection>();
+  const auto& [lo, hi] = setup.section<TargetsSection>();
   for (int k = 0; k < 8; ++k) {
     r.corners_mm[k] = box_corner(lo, hi, k);
     for (int c = 0; c < 2; ++c)
@@ -219,7 +219,7 @@ RigReport explain_rig(const Setup& setup, SimScene& scene, const Vec3& home_tip,
 Vec3 sample_target(const Setup& setup, Robot& robot, Rng& rng) {
   SimScene* scene = robot.scene();
   if (!scene) throw ConfigError("drawing targets needs a simulated robot; this robot has no scene");
-  const auto [lo, hi] = setup.section<TargetsSection>();  // in order: check_engine_section
+  const auto& [lo, hi] = setup.section<TargetsSection>();  // in order: check_engine_section
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const Pose mount = scene->mount_pose();
   for (int attempt = 0; attempt < 10000; ++attempt) {

@@ -156,7 +156,7 @@ class SessionPool {
 
 // pretrain.vision, when it names another plugin than the vision section.
 Override pretrain_vision(const Setup& setup) {
-  const std::string name = setup.section<PretrainSection>().vision;
+  const std::string& name = setup.section<PretrainSection>().vision;
   if (name.empty() || name == setup.plugin("vision").name) return {};
   const PluginInfo& plugin =
       setup.plugins().require(PluginKind::Vision, name, setup.params("pretrain").where("vision"));
@@ -200,7 +200,7 @@ struct RunPlan {
 
 // The run the file records (--resume) or a new one, recorded in the file.
 RunPlan plan_run(const Setup& setup, const PretrainOptions& options, DatabaseFile& file) {
-  const auto p = setup.section<PretrainSection>();
+  const auto& p = setup.section<PretrainSection>();
   const std::string& path = file.path();
   RunPlan plan;
   plan.done_before = meta_int(file, "episodes_done", 0);
@@ -716,7 +716,7 @@ std::string eval_source(const Setup& setup, const std::string& key) {
 }  // namespace
 
 EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& options) {
-  const auto eval = setup.section<EvalSection>();
+  const auto& eval = setup.section<EvalSection>();
   const std::int64_t n = options.targets ? *options.targets : eval.targets;
   const std::uint64_t seed = options.seed ? *options.seed : eval.seed;
 
@@ -739,7 +739,7 @@ EvalSummary evaluate(const Setup& setup, const Database& db, const EvalOptions& 
   s.stop_ball = learner_number(setup, "stop_ball");
   s.stop_J_from = eval_source(setup, "stop_J");
   s.stop_ball_from = eval_source(setup, "stop_ball");
-  const auto box = setup.section<TargetsSection>();
+  const auto& box = setup.section<TargetsSection>();
   const Vec3 mid = 0.5 * (box.min_mm + box.max_mm);
   std::map<std::string, EvalRegion> regions;
   // the first database move's J and tip error, and the final ones (where known)
@@ -815,7 +815,7 @@ const std::vector<std::string>& compare_methods() {
 
 std::vector<CompareMethod> compare(const Setup& setup, const Database& db,
                                    const CompareOptions& options) {
-  const auto eval = setup.section<EvalSection>();
+  const auto& eval = setup.section<EvalSection>();
   const std::int64_t n = options.targets ? *options.targets : eval.targets;
   const std::uint64_t seed = options.seed ? *options.seed : eval.seed;
   const std::vector<std::string> names =

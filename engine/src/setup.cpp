@@ -175,7 +175,7 @@ Session Setup::make_session() const {
   s.vision =
       plugins_.make_vision(plugin("vision"), params("vision"), VisionContext{rig_, *s.robot});
   s.learner = plugins_.make_learner(plugin("learner"), params("learner"));
-  if (const auto truth = section<TruthSection>(); !truth.url.empty())
+  if (const auto& truth = section<TruthSection>(); !truth.url.empty())
     s.truth = make_http_truth(truth.url, truth.timeout_s);
   return s;
 }

@@ -26,7 +26,7 @@ constexpr const char* kVisionFault = "a vision plugin fault (an observation the 
 }  // namespace
 
 TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& options) {
-  const auto cfg = setup.section<TrackSection>();
+  const auto& cfg = setup.section<TrackSection>();
   const double duration = options.duration_s ? *options.duration_s : cfg.duration_s;
   const double period = 1.0 / cfg.rate_hz;
   const double warmup = cfg.warmup_s;
