@@ -138,6 +138,9 @@ class SessionPool {
       }
       if (learner_.plugin)
         slot->learner = setup_.plugins().make_learner(*learner_.plugin, learner_.params);
+      // a session is the robot's model and the plugins (about 150 ms for the Bullet PA-10): one
+      // per worker thread, made once; --log-level trace counts them (the MPI test reads it)
+      spdlog::trace("session {} made for a worker thread", ++made_);
     }
     return *slot;
   }
@@ -152,6 +155,7 @@ class SessionPool {
   const Setup& setup_;
   Override vision_, learner_;
   tbb::enumerable_thread_specific<std::unique_ptr<Session>> sessions_;
+  std::atomic<int> made_{0};
 };
 
 // pretrain.vision, when it names another plugin than the vision section.
@@ -337,70 +341,75 @@ void run_batch(Ranks& ranks, tbb::task_arena& arena, std::int64_t first, std::in
     if (size == 1) {
       compute();
     } else {
-      std::thread workers(compute);  // this thread talks to MPI (funneled)
-      try {
-        // until every other rank has been told "no more" and has sent back all it was given
-        std::vector<int> given(static_cast<std::size_t>(size), 0);
-        for (int r = 1; r < size; ++r)
-          given[static_cast<std::size_t>(r)] = first_share(r, size, n).second > 0 ? 1 : 0;
-        std::vector<char> closed(static_cast<std::size_t>(size), 0);
-        std::vector<std::int64_t> waiting(static_cast<std::size_t>(size), 0);  // held asks
-        int open = size - 1;
-        auto answer = [&](std::size_t to, std::int64_t their_threads) {
-          const std::int64_t left = std::max<std::int64_t>(0, n - next.load());
-          const std::int64_t share = std::max(their_threads, left / (2 * size));
-          const std::int64_t k = next.fetch_add(share);
-          const std::int64_t count = k < n ? std::min(share, n - k) : 0;
-          wire::Writer reply;
-          reply.pod(k);
-          reply.pod(count);
-          ranks.send(static_cast<int>(to), reply.bytes());
-          if (count > 0)
-            ++given[to];
-          else
-            closed[to] = 1;
-        };
-        while (open > 0) {
-          // naps short enough not to keep a rank waiting at the batch's end, long enough to leave
-          // the workers their cores (spinning instead costs more than it saves on a busy machine)
-          const bool held = std::any_of(waiting.begin(), waiting.end(), [](auto t) { return t; });
-          auto message = ranks.receive(5000, computed || held ? 50 : 250);
-          if (!message) continue;
-          const auto from = static_cast<std::size_t>(message->first);
-          wire::Reader in(message->second);
-          if (in.pod<Say>() == Say::Ask) {
-            const auto their_threads = std::max<std::int64_t>(1, in.pod<int>());
-            const bool in_hand = in.pod<bool>();
-            // near the batch's end a rank that still has a share waits for the next one until
-            // it has sent that back: a share given early would keep it busy after the others
-            if (in_hand && n - next.load() < 4 * size * their_threads)
-              waiting[from] = their_threads;
+      // the episodes run here, on the thread whose session was made before the run (a thread
+      // of their own would make another, about 150 ms of the first batch); a thread of its own
+      // talks to MPI meanwhile (serialized: this one makes no MPI call until it is joined)
+      std::thread hand_out([&] {
+        try {
+          // until every other rank has been told "no more" and has sent back all it was given
+          std::vector<int> given(static_cast<std::size_t>(size), 0);
+          for (int r = 1; r < size; ++r)
+            given[static_cast<std::size_t>(r)] = first_share(r, size, n).second > 0 ? 1 : 0;
+          std::vector<char> closed(static_cast<std::size_t>(size), 0);
+          std::vector<std::int64_t> waiting(static_cast<std::size_t>(size), 0);  // held asks
+          int open = size - 1;
+          auto answer = [&](std::size_t to, std::int64_t their_threads) {
+            const std::int64_t left = std::max<std::int64_t>(0, n - next.load());
+            const std::int64_t share = std::max(their_threads, left / (2 * size));
+            const std::int64_t k = next.fetch_add(share);
+            const std::int64_t count = k < n ? std::min(share, n - k) : 0;
+            wire::Writer reply;
+            reply.pod(k);
+            reply.pod(count);
+            ranks.send(static_cast<int>(to), reply.bytes());
+            if (count > 0)
+              ++given[to];
             else
-              answer(from, their_threads);
-          } else {
-            --given[from];
-            try {
-              for (auto c = in.pod<std::uint32_t>(); c > 0; --c) {
-                const auto k = in.pod<std::int64_t>();
-                if (k < 0 || k >= n)
-                  throw std::runtime_error("a rank sent an episode not of its batch");
-                out.runs[static_cast<std::size_t>(k)] = messages::get_run(in);
+              closed[to] = 1;
+          };
+          while (open > 0) {
+            // naps short enough not to keep a rank waiting at the batch's end, long enough to leave
+            // the workers their cores (spinning instead costs more than it saves on a busy machine)
+            const bool held = std::any_of(waiting.begin(), waiting.end(), [](auto t) { return t; });
+            auto message = ranks.receive(5000, computed || held ? 50 : 250);
+            if (!message) continue;
+            const auto from = static_cast<std::size_t>(message->first);
+            wire::Reader in(message->second);
+            if (in.pod<Say>() == Say::Ask) {
+              const auto their_threads = std::max<std::int64_t>(1, in.pod<int>());
+              const bool in_hand = in.pod<bool>();
+              // near the batch's end a rank that still has a share waits for the next one until
+              // it has sent that back: a share given early would keep it busy after the others
+              if (in_hand && n - next.load() < 4 * size * their_threads)
+                waiting[from] = their_threads;
+              else
+                answer(from, their_threads);
+            } else {
+              --given[from];
+              try {
+                for (auto c = in.pod<std::uint32_t>(); c > 0; --c) {
+                  const auto k = in.pod<std::int64_t>();
+                  if (k < 0 || k >= n)
+                    throw std::runtime_error("a rank sent an episode not of its batch");
+                  out.runs[static_cast<std::size_t>(k)] = messages::get_run(in);
+                }
+                in.expect_end();
+              } catch (...) {
+                // the hand-out goes on to its end (no more shares), so no rank is left waiting
+                if (!serve_error) serve_error = std::current_exception();
+                next = n;
               }
-              in.expect_end();
-            } catch (...) {
-              // the hand-out goes on to its end (no more shares), so no rank is left waiting
-              if (!serve_error) serve_error = std::current_exception();
-              next = n;
+              if (waiting[from]) answer(from, std::exchange(waiting[from], 0));
             }
-            if (waiting[from]) answer(from, std::exchange(waiting[from], 0));
+            if (closed[from] == 1 && given[from] == 0) closed[from] = 2, --open;
           }
-          if (closed[from] == 1 && given[from] == 0) closed[from] = 2, --open;
+        } catch (...) {
+          if (!serve_error) serve_error = std::current_exception();
+          next = n;
         }
-      } catch (...) {
-        if (!serve_error) serve_error = std::current_exception();
-        next = n;
-      }
-      workers.join();
+      });
+      compute();
+      hand_out.join();
       if (serve_error) std::rethrow_exception(serve_error);
     }
     if (local_error) std::rethrow_exception(local_error);

@@ -1,5 +1,7 @@
-// Ranks over MPI's world communicator (Open MPI from Debian; any MPI-3 library would do). Only
-// the thread that made the object calls MPI (MPI_THREAD_FUNNELED): TBB's workers never do.
+// Ranks over MPI's world communicator (Open MPI from Debian; any MPI-3 library would do). One
+// thread at a time calls MPI (MPI_THREAD_SERIALIZED): the one that made the object, or, while
+// rank 0's own episodes run on it, the thread that hands out the batch (pretrain.cpp's
+// run_batch); TBB's workers never do.
 #include <calfree/engine/ranks.hpp>
 #include <calfree/types.hpp>
 
@@ -49,7 +51,13 @@ class MpiWorld final : public Ranks {
     MPI_Initialized(&initialised);
     if (initialised) throw ConfigError("--mpi: MPI is already initialised in this process");
     int provided = 0;
-    check(MPI_Init_thread(nullptr, nullptr, MPI_THREAD_FUNNELED, &provided), "MPI_Init_thread");
+    check(MPI_Init_thread(nullptr, nullptr, MPI_THREAD_SERIALIZED, &provided), "MPI_Init_thread");
+    if (provided < MPI_THREAD_SERIALIZED) {
+      MPI_Finalize();
+      throw ConfigError(
+          "--mpi: this MPI library does not support MPI_THREAD_SERIALIZED (rank 0 hands out "
+          "episodes from a second thread)");
+    }
     // errors come back as codes (and exceptions here) instead of aborting the job unseen
     MPI_Comm_set_errhandler(MPI_COMM_WORLD, MPI_ERRORS_RETURN);
     MPI_Comm_rank(MPI_COMM_WORLD, &rank_);

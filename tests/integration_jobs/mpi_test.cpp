@@ -70,8 +70,9 @@ class Mpi : public ::testing::Test {
     for (const char* ext : {"", "-wal", "-shm"}) std::filesystem::remove(p + ext);
     return p;
   }
-  std::string pretrain(const std::string& path, const std::string& args) {
-    return kBin + " pretrain -c " + cfg_ + " --no-report --db " + path + " " + args;
+  std::string pretrain(const std::string& path, const std::string& args,
+                       const std::string& before = "") {
+    return kBin + before + " pretrain -c " + cfg_ + " --no-report --db " + path + " " + args;
   }
   std::string export_csv(const std::string& path) {
     const auto r = run(kBin + " db export " + path + " --csv");
@@ -110,6 +111,27 @@ TEST_F(Mpi, AnyRanksAndThreadsGiveTheDatabaseOfOneProcess) {
     EXPECT_GE(t["between_batches"].get<double>(), 0);
     EXPECT_EQ(export_csv(path), expected) << "2 ranks x " << threads << " threads";
   }
+}
+
+// Rank 0 runs its episodes on the thread whose session it made before the run, as one process
+// does: one session per worker (it used to run them on a thread of their own, which made a second
+// session, about 150 ms, inside the first batch).
+TEST_F(Mpi, RankZeroMakesOneSessionPerWorkerAsOneProcessDoes) {
+  auto sessions = [](const std::string& err) {
+    std::size_t n = 0;
+    for (auto at = err.find("made for a worker thread"); at != std::string::npos;
+         at = err.find("made for a worker thread", at + 1))
+      ++n;
+    return n;
+  };
+  const auto one = run(pretrain(db("s1.db"), "-n 100 -t 1", " --log-level trace"));
+  ASSERT_EQ(one.status, 0) << one.err;
+  EXPECT_EQ(sessions(one.err), 1u) << one.err;
+  const auto two =
+      run(line(mpirun(2)) + " " + pretrain(db("s2.db"), "--mpi -n 100 -t 1", " --log-level trace"),
+          120);
+  ASSERT_EQ(two.status, 0) << two.err;
+  EXPECT_EQ(sessions(two.err), 1u) << "rank 0 (the only rank that logs): " << two.err;
 }
 
 TEST_F(Mpi, WithoutMpiEveryProcessWouldRunTheWholeJobSoItIsRefused) {

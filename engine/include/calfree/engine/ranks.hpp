@@ -89,8 +89,9 @@ std::unique_ptr<Ranks> single_process();
 // OpenMPI).
 bool mpi_built();
 
-// MPI's world (MPI_Init_thread, funneled: only the calling thread talks to MPI; finalised with
-// the object). ConfigError when the program was built without MPI.
+// MPI's world (MPI_Init_thread, serialized: one thread at a time talks to MPI, the calling one or
+// rank 0's hand-out thread; finalised with the object). ConfigError when the program was built
+// without MPI.
 std::unique_ptr<Ranks> mpi_world();
 
 // The process count of the MPI launch this process belongs to (mpirun's environment), 0 when it
