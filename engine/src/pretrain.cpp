@@ -140,7 +140,7 @@ class SessionPool {
         slot->learner = setup_.plugins().make_learner(*learner_.plugin, learner_.params);
       // a session is the robot's model and the plugins (about 150 ms for the Bullet PA-10): one
       // per worker thread, made once; --log-level trace counts them (the MPI test reads it)
-      spdlog::trace("session {} made for a worker thread", ++made_);
+      spdlog::trace("a session made for a worker thread");
     }
     return *slot;
   }
@@ -155,7 +155,6 @@ class SessionPool {
   const Setup& setup_;
   Override vision_, learner_;
   tbb::enumerable_thread_specific<std::unique_ptr<Session>> sessions_;
-  std::atomic<int> made_{0};
 };
 
 // pretrain.vision, when it names another plugin than the vision section.
