@@ -60,13 +60,16 @@ class Mpi : public ::testing::Test {
 #ifndef CALFREE_HAVE_MPI
     GTEST_SKIP() << "built without MPI";
 #endif
-    std::filesystem::create_directories(kDir);
-    cfg_ = write_file(kDir / "pa10.yaml", "include: " + std::string(CALFREE_CONFIGS) +
+    // a folder per test: ctest runs two at a time, and a config rewritten by one test's SetUp
+    // while the other's ranks read it could be read empty
+    dir_ = kDir / ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    std::filesystem::create_directories(dir_);
+    cfg_ = write_file(dir_ / "pa10.yaml", "include: " + std::string(CALFREE_CONFIGS) +
                                               "/sim.yaml\n"
                                               "pretrain: {batch: 25}\n");
   }
   std::string db(const std::string& name) {
-    const auto p = (kDir / name).string();
+    const auto p = (dir_ / name).string();
     for (const char* ext : {"", "-wal", "-shm"}) std::filesystem::remove(p + ext);
     return p;
   }
@@ -84,6 +87,7 @@ class Mpi : public ::testing::Test {
     EXPECT_EQ(s.status, 0) << s.err;
     return std::stoll(nlohmann::json::parse(s.out)["meta"]["episodes_done"].get<std::string>());
   }
+  std::filesystem::path dir_;
   std::string cfg_;
 };
 
@@ -165,8 +169,8 @@ TEST_F(Mpi, AKilledRankKeepsEveryCommittedBatchAndResumesWithAnyRankCount) {
   for (const char* a : {"--log-level", "debug", "pretrain", "-c", cfg_.c_str(), "--no-report",
                         "--mpi", "-n", "600", "-t", "1", "--db", part.c_str()})
     argv.emplace_back(a);
-  const std::string out = (kDir / "kill.out").string(), err = (kDir / "kill.err").string();
-  calfree::test::Child c(argv, kDir, out, err);
+  const std::string out = (dir_ / "kill.out").string(), err = (dir_ / "kill.err").string();
+  calfree::test::Child c(argv, dir_, out, err);
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
   while (c.err().find("committed batch 2 ") == std::string::npos && c.running() &&
          std::chrono::steady_clock::now() < deadline)
@@ -197,8 +201,8 @@ TEST_F(Mpi, SigtermToRankZeroStopsEveryRankAndResumeOnTwoRanksFinishes) {
   for (const char* a : {"--log-level", "debug", "pretrain", "-c", cfg_.c_str(), "--no-report",
                         "--json", "--mpi", "-n", "600", "-t", "1", "--db", part.c_str()})
     argv.emplace_back(a);
-  const std::string out = (kDir / "term.out").string(), err = (kDir / "term.err").string();
-  calfree::test::Child c(argv, kDir, out, err);
+  const std::string out = (dir_ / "term.out").string(), err = (dir_ / "term.err").string();
+  calfree::test::Child c(argv, dir_, out, err);
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
   while (c.err().find("committed batch 2 ") == std::string::npos && c.running() &&
          std::chrono::steady_clock::now() < deadline)
