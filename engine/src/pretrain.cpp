@@ -360,7 +360,7 @@ void run_batch(Ranks& ranks, tbb::task_arena& arena, std::int64_t first, std::in
             wire::Writer reply;
             reply.pod(k);
             reply.pod(count);
-            ranks.send(static_cast<int>(to), reply.bytes());
+            ranks.send(static_cast<int>(to), std::move(reply.bytes()));
             if (count > 0)
               ++given[to];
             else
@@ -419,7 +419,7 @@ void run_batch(Ranks& ranks, tbb::task_arena& arena, std::int64_t first, std::in
     w.pod(Say::Ask);
     w.pod(threads);
     w.pod(in_hand);
-    ranks.send(0, w.bytes());
+    ranks.send(0, std::move(w.bytes()));
   };
   auto answer = [&] {
     for (;;)  // this rank's workers are idle meanwhile: short naps
@@ -451,7 +451,7 @@ void run_batch(Ranks& ranks, tbb::task_arena& arena, std::int64_t first, std::in
       w.pod(k + j);
       messages::put(w, part[static_cast<std::size_t>(j)], false);
     }
-    ranks.send(0, w.bytes());
+    ranks.send(0, std::move(w.bytes()));
     for (std::int64_t j = 0; j < count; ++j)
       out.mine.emplace_back(first + k + j, std::move(part[static_cast<std::size_t>(j)]));
   }

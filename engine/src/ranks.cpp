@@ -78,7 +78,7 @@ class SingleProcess final : public Ranks {
   void broadcast(std::vector<char>&) override {}
   std::vector<std::vector<char>> gather(const std::vector<char>& bytes) override { return {bytes}; }
   int max_over_ranks(int value) override { return value; }
-  void send(int, const std::vector<char>&) override {
+  void send(int, std::vector<char>) override {
     throw std::logic_error("a single process has no other rank to send to");
   }
   std::optional<std::pair<int, std::vector<char>>> receive(int, int) override {

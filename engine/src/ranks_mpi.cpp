@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <chrono>
 #include <climits>
+#include <deque>
 #include <string>
 #include <thread>
 #endif
@@ -63,7 +64,12 @@ class MpiWorld final : public Ranks {
     MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
     MPI_Comm_size(MPI_COMM_WORLD, &size_);
   }
-  ~MpiWorld() override { MPI_Finalize(); }
+  ~MpiWorld() override {
+    // sends still in flight (a run ended by an error between two collectives) are delivered or
+    // fail before MPI ends; their buffers live until then
+    for (auto& s : sending_) MPI_Wait(&s.request, MPI_STATUS_IGNORE);
+    MPI_Finalize();
+  }
   MpiWorld(const MpiWorld&) = delete;
   MpiWorld& operator=(const MpiWorld&) = delete;
 
@@ -72,6 +78,7 @@ class MpiWorld final : public Ranks {
 
   void broadcast(std::vector<char>& bytes) override {
     auto n = static_cast<std::uint64_t>(bytes.size());
+    finish_sends();
     check(MPI_Bcast(&n, 1, MPI_UINT64_T, 0, MPI_COMM_WORLD), "MPI_Bcast");
     bytes.resize(n);
     check(MPI_Bcast(bytes.data(), count_of(n), MPI_BYTE, 0, MPI_COMM_WORLD), "MPI_Bcast");
@@ -79,6 +86,7 @@ class MpiWorld final : public Ranks {
   }
 
   std::vector<std::vector<char>> gather(const std::vector<char>& bytes) override {
+    finish_sends();
     const int mine = count_of(bytes.size());
     std::vector<int> counts(lead() ? static_cast<std::size_t>(size_) : 0);
     check(MPI_Gather(&mine, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD),
@@ -102,9 +110,12 @@ class MpiWorld final : public Ranks {
     return out;
   }
 
-  void send(int to, const std::vector<char>& bytes) override {
-    check(MPI_Send(bytes.data(), count_of(bytes.size()), MPI_BYTE, to, kTag, MPI_COMM_WORLD),
-          "MPI_Send");
+  void send(int to, std::vector<char> bytes) override {
+    reap();
+    auto& s = sending_.emplace_back(Sending{MPI_REQUEST_NULL, std::move(bytes)});
+    check(MPI_Isend(s.bytes.data(), count_of(s.bytes.size()), MPI_BYTE, to, kTag, MPI_COMM_WORLD,
+                    &s.request),
+          "MPI_Isend");
   }
 
   std::optional<std::pair<int, std::vector<char>>> receive(int wait_us, int max_nap_us) override {
@@ -113,6 +124,7 @@ class MpiWorld final : public Ranks {
     const auto most = std::chrono::microseconds(std::max(1, max_nap_us));
     auto nap = std::min(std::chrono::microseconds(20), most);  // doubling while nothing comes
     for (;;) {
+      reap();
       int flag = 0;
       MPI_Status status;
       check(MPI_Iprobe(MPI_ANY_SOURCE, kTag, MPI_COMM_WORLD, &flag, &status), "MPI_Iprobe");
@@ -133,13 +145,33 @@ class MpiWorld final : public Ranks {
   }
 
   int max_over_ranks(int value) override {
+    finish_sends();
     int out = 0;
     check(MPI_Allreduce(&value, &out, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD), "MPI_Allreduce");
     return out;
   }
 
  private:
+  // a send in flight and the bytes it reads from, in the order sent
+  struct Sending {
+    MPI_Request request;
+    std::vector<char> bytes;
+  };
+  // drops the sends delivered so far, from the oldest
+  void reap() {
+    while (!sending_.empty()) {
+      int done = 0;
+      check(MPI_Test(&sending_.front().request, &done, MPI_STATUS_IGNORE), "MPI_Test");
+      if (!done) return;
+      sending_.pop_front();
+    }
+  }
+  void finish_sends() {
+    for (auto& s : sending_) check(MPI_Wait(&s.request, MPI_STATUS_IGNORE), "MPI_Wait");
+    sending_.clear();
+  }
   int rank_ = 0, size_ = 1;
+  std::deque<Sending> sending_;  // a deque: MPI holds the address of each request
 };
 
 }  // namespace

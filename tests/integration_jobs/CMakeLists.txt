@@ -35,6 +35,10 @@ gtest_discover_tests(crash_safety_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT $
 # pretrain --mpi under a real mpirun, 2 ranks: the same database as one process for 1 and 2
 # threads per rank, rank 0 alone prints, a failing rank's message, a killed rank, SIGTERM,
 # --resume with another rank count (skipped when the build has no MPI)
+# two ranks sending each other a large message through Ranks before either receives
+add_executable(ranks_exchange ranks_exchange.cpp)
+target_link_libraries(ranks_exchange PRIVATE calfree::engine)
+calfree_warnings(ranks_exchange)
 add_executable(mpi_test mpi_test.cpp)
 target_include_directories(mpi_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(mpi_test PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json)
@@ -43,8 +47,9 @@ target_compile_definitions(mpi_test PRIVATE
   TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp"
   CALFREE_CONFIGS="${PROJECT_SOURCE_DIR}/configs"
   MPIEXEC="${MPIEXEC_EXECUTABLE}"
+  RANKS_EXCHANGE="$<TARGET_FILE:ranks_exchange>"
   $<$<BOOL:${CALFREE_HAVE_MPI}>:CALFREE_HAVE_MPI=1>)
-add_dependencies(mpi_test calfree calfree_plugin_bullet_pa10 calfree_plugin_projected
+add_dependencies(mpi_test calfree ranks_exchange calfree_plugin_bullet_pa10 calfree_plugin_projected
                  calfree_plugin_neighbour_spsa calfree_plugin_database_only)
 calfree_warnings(mpi_test)
 gtest_discover_tests(mpi_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${jobs_timeout})

@@ -138,6 +138,25 @@ TEST_F(Mpi, RankZeroMakesOneSessionPerWorkerAsOneProcessDoes) {
   EXPECT_EQ(sessions(two.err), 1u) << "rank 0 (the only rank that logs): " << two.err;
 }
 
+// Rank 1 sends its results and goes on with its next share: a send that waited until rank 0's
+// hand-out thread took the message (up to its nap, about 200 us each, 1.1 ms per batch of 100)
+// kept rank 1's worker idle. Here both ranks send 1 MiB before either receives; sends that wait
+// for their receiver would wait forever.
+TEST_F(Mpi, SendsReturnBeforeTheReceiverTakesThem) {
+  auto argv = mpirun(2);
+  argv.emplace_back(RANKS_EXCHANGE);
+  const std::string out = (dir_ / "exchange.out").string(), err = (dir_ / "exchange.err").string();
+  calfree::test::Child c(argv, dir_, out, err);
+  const auto status = c.wait_for(30);
+  if (!status) {  // the ranks spin in MPI_Send: end them, not only mpirun
+    for (int r : {0, 1})
+      if (const pid_t p = rank_pid(c.pid(), r)) ::kill(p, SIGKILL);
+    c.kill(SIGKILL);
+  }
+  ASSERT_TRUE(status) << "both ranks still in send after 30 s: " << c.err();
+  EXPECT_EQ(*status, 0) << c.err();
+}
+
 TEST_F(Mpi, WithoutMpiEveryProcessWouldRunTheWholeJobSoItIsRefused) {
   const auto path = db("plain.db");
   const auto r = run(line(mpirun(2)) + " " + pretrain(path, "-n 50"), 120);

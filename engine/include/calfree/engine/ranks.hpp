@@ -60,11 +60,13 @@ class Ranks {
   // Collective: the largest of every rank's value, on every rank.
   virtual int max_over_ranks(int value) = 0;
   // Point to point, for rank 0 handing out a batch's episodes as the ranks ask for them: `bytes`
-  // to rank `to` (returns once they are sent or buffered), and the next message from any rank,
-  // or nullopt when none came within `wait_us`. It polls: between probes it sleeps, from 20 us
-  // doubling up to `max_nap_us` (at least 1 us), so a rank whose workers are busy leaves them
-  // its cores.
-  virtual void send(int to, const std::vector<char>& bytes) = 0;
+  // to rank `to`, and the next message from any rank, or nullopt when none came within
+  // `wait_us`. send() returns at once and the bytes go in the background, in the order sent
+  // (a large message waits for the receiver to take it: a blocking send would keep the sender's
+  // workers idle until then); every collective first waits until they are all delivered.
+  // receive() polls: between probes it sleeps, from 20 us doubling up to `max_nap_us` (at least
+  // 1 us), so a rank whose workers are busy leaves them its cores.
+  virtual void send(int to, std::vector<char> bytes) = 0;
   virtual std::optional<std::pair<int, std::vector<char>>> receive(int wait_us, int max_nap_us) = 0;
 
   // Collective: runs `step` here and agrees with the other ranks on how it went, so no rank
