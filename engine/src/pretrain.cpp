@@ -318,7 +318,9 @@ void run_batch(Ranks& ranks, tbb::task_arena& arena, std::int64_t first, std::in
     out.runs.assign(static_cast<std::size_t>(n), {});
     out.own.assign(static_cast<std::size_t>(n), 0);
     std::atomic<std::int64_t> next{size > 1 ? first_share(size, size, n).first : 0};
-    std::atomic<bool> computed{false};  // rank 0's workers have no more to do
+    std::atomic<bool> computed{false};      // rank 0's workers have no more to do
+    std::atomic<std::int64_t> own_done{0};  // rank 0's episodes of the batch so far
+    const auto started = std::chrono::steady_clock::now();
     std::exception_ptr local_error, serve_error;
     auto compute = [&] {
       try {
@@ -330,6 +332,7 @@ void run_batch(Ranks& ranks, tbb::task_arena& arena, std::int64_t first, std::in
           if (k >= n) return;  // taken by another rank
           out.runs[static_cast<std::size_t>(k)] = episode(first + k);
           out.own[static_cast<std::size_t>(k)] = 1;
+          ++own_done;
         });
       } catch (...) {
         local_error = std::current_exception();
@@ -347,8 +350,11 @@ void run_batch(Ranks& ranks, tbb::task_arena& arena, std::int64_t first, std::in
         try {
           // until every other rank has been told "no more" and has sent back all it was given
           std::vector<int> given(static_cast<std::size_t>(size), 0);
-          for (int r = 1; r < size; ++r)
-            given[static_cast<std::size_t>(r)] = first_share(r, size, n).second > 0 ? 1 : 0;
+          std::vector<std::int64_t> latest(static_cast<std::size_t>(size), 0);  // share counts
+          for (int r = 1; r < size; ++r) {
+            latest[static_cast<std::size_t>(r)] = first_share(r, size, n).second;
+            given[static_cast<std::size_t>(r)] = latest[static_cast<std::size_t>(r)] > 0 ? 1 : 0;
+          }
           std::vector<char> closed(static_cast<std::size_t>(size), 0);
           std::vector<std::int64_t> waiting(static_cast<std::size_t>(size), 0);  // held asks
           int open = size - 1;
@@ -361,16 +367,35 @@ void run_batch(Ranks& ranks, tbb::task_arena& arena, std::int64_t first, std::in
             reply.pod(k);
             reply.pod(count);
             ranks.send(static_cast<int>(to), std::move(reply.bytes()));
+            latest[to] = count;
             if (count > 0)
               ++given[to];
             else
               closed[to] = 1;
           };
-          while (open > 0) {
-            // naps short enough not to keep a rank waiting at the batch's end, long enough to leave
-            // the workers their cores (spinning instead costs more than it saves on a busy machine)
+          // The longest nap between probes that answers every rank before it needs the answer:
+          // a rank asks for its next share as it starts the one it was given last, so that one's
+          // duration (its episodes x rank 0's mean episode so far) bounds the wait, a quarter of
+          // it with margin. Every wake-up takes a core from a worker: at a fixed 250 us the
+          // episodes ran 2 % slower than with 1 to 2 ms naps. A held ask, and rank 0's workers
+          // done, wait for results that end the batch: 50 us.
+          auto longest_nap_us = [&]() -> int {
             const bool held = std::any_of(waiting.begin(), waiting.end(), [](auto t) { return t; });
-            auto message = ranks.receive(5000, computed || held ? 50 : 250);
+            const std::int64_t done = own_done.load();
+            if (computed || held || done == 0) return 50;
+            std::int64_t fewest = n;
+            for (int r = 1; r < size; ++r)
+              if (!closed[static_cast<std::size_t>(r)])
+                fewest = std::min(fewest, latest[static_cast<std::size_t>(r)]);
+            const double mean_us = std::chrono::duration<double, std::micro>(
+                                       std::chrono::steady_clock::now() - started)
+                                       .count() /
+                                   static_cast<double>(done);
+            return static_cast<int>(
+                std::clamp(static_cast<double>(fewest) * mean_us / 4, 50.0, 2000.0));
+          };
+          while (open > 0) {
+            auto message = ranks.receive(5000, longest_nap_us());
             if (!message) continue;
             const auto from = static_cast<std::size_t>(message->first);
             wire::Reader in(message->second);
