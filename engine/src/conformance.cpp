@@ -169,12 +169,9 @@ std::vector<Check> check_robot(Robot& robot) {
     if (d1 > kTipToleranceMm && !s1.moving)
       return fail(
           fmt::format("{:.2f} mm from the goal after advance(0.01) and not reporting moving", d1));
-    if (d1 >= d0 && d1 > kTipToleranceMm)
-      return fail(
-          fmt::format("advance(0.01) did not move the tip toward the goal ({:.2f} -> {:.2f} "
-                      "mm)",
-                      d0, d1));
-    // then it gets there and stops moving, within a few seconds of robot time
+    // then it gets there and stops moving, within a few seconds of robot time. Not "closer after
+    // advance(0.01)": a device's dead time (a serial line, its controller's cycle, a loaded
+    // machine under `calfree twin`) may keep the tip where it is for longer, moving all the same
     RobotState s = s1;
     double t = 0.01;
     for (; t < 5 && (s.moving || (goal - s.tip_mm).norm() > kTipToleranceMm); t += 0.02) {

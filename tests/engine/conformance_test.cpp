@@ -57,6 +57,15 @@ TEST_F(ConformanceCommand, HealthyRobotFilePassesEveryRobotCheck) {
                                           "robot.advance", "robot.set_goal", "robot.stop"}));
 }
 
+// A device with dead time: a streamed goal starts the tip only 20 ms of robot time later, moving
+// all the while, as a serial arm does (stop 31's CI failed calfree.conformance.serial when the
+// loaded machine kept `calfree twin` from moving the tip within the check's first 10 ms).
+TEST_F(ConformanceCommand, RobotWithDeadTimeBeforeAStreamedGoalPassesSetGoal) {
+  const Result r = conformance({kFaultyRobot, "--set", "robot.goal_delay_s=0.02"});
+  EXPECT_EQ(r.status, 0) << describe(r);
+  EXPECT_THAT(r.out, HasSubstr("pass robot.set_goal"));
+}
+
 TEST_F(ConformanceCommand, RobotWhoseTipBecomesNaNFailsNamingTheCheck) {
   const Result r =
       conformance({kFaultyRobot, "--set", "robot.failure=nan", "--set", "robot.fail_at_move=1"});

@@ -9,9 +9,12 @@
 //            is gone): the job stops
 //   nan      the robot reports a NaN tip position from then until the next home
 //   construct  the factory itself throws (a plugin that cannot start: missing device, model)
+// goal_delay_s: a streamed goal is followed only after this much robot time (a device's dead
+// time), reporting `moving` meanwhile; a healthy behaviour, for the conformance check.
 #include <calfree/plugin.hpp>
 #include <calfree/scene.hpp>
 
+#include <algorithm>
 #include <limits>
 #include <stdexcept>
 #include <string>
@@ -29,6 +32,7 @@ class FaultyRobot final : public Robot, public SimScene {
         param::integer("fail_every", 0, "", "then every this many moves (0: only once)", 0),
         param::text("failure", "throw", "how a move misbehaves",
                     {"throw", "backend", "nan", "construct"}),
+        param::number("goal_delay_s", 0, "s", "dead time before a streamed goal is followed", 0),
     };
   }
 
@@ -37,7 +41,8 @@ class FaultyRobot final : public Robot, public SimScene {
         target_(p.vec3("target_mm")),
         fail_at_(p.integer("fail_at_move")),
         every_(p.integer("fail_every")),
-        failure_(p.text("failure")) {
+        failure_(p.text("failure")),
+        goal_delay_s_(p.number("goal_delay_s")) {
     if (failure_ == "construct") throw std::runtime_error("faulty_robot: cannot start (injected)");
     tip_ = goal_ = home_;
   }
@@ -55,8 +60,10 @@ class FaultyRobot final : public Robot, public SimScene {
     gone_check();
     if (dt_s <= 0) return;
     time_ += dt_s;
+    const double moving_s = std::min(dt_s, time_ - goal_from_s_);
+    if (moving_s <= 0) return;  // the dead time after the goal
     const Vec3 d = goal_ - tip_;
-    const double step = 500 * dt_s;
+    const double step = 500 * moving_s;
     if (tip_.allFinite()) tip_ = d.norm() <= step ? goal_ : Vec3(tip_ + d.normalized() * step);
   }
   MoveResult do_home() override {
@@ -95,7 +102,9 @@ class FaultyRobot final : public Robot, public SimScene {
     time_ += 0.5;
     return {MoveStatus::Reached, tip_, tip_, 0, ""};
   }
-  void do_set_goal(const Vec3& tip_mm) override { command(tip_mm); }
+  void do_set_goal(const Vec3& tip_mm) override {
+    if (command(tip_mm)) goal_from_s_ = time_ + goal_delay_s_;
+  }
 
  private:
   // One motion command (a move goes at once, a goal is followed as time advances), misbehaving
@@ -128,8 +137,10 @@ class FaultyRobot final : public Robot, public SimScene {
   Vec3 home_, target_;
   std::int64_t fail_at_, every_;
   std::string failure_;
+  double goal_delay_s_;
   Vec3 tip_, goal_;
   double time_ = 0;
+  double goal_from_s_ = 0;  // robot time from which the streamed goal is followed
   std::int64_t moves_ = 0;
   bool gone_ = false;
 };
