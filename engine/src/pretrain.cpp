@@ -375,10 +375,11 @@ void run_batch(Ranks& ranks, tbb::task_arena& arena, std::int64_t first, std::in
           };
           // The longest nap between probes that answers every rank before it needs the answer:
           // a rank asks for its next share as it starts the one it was given last, so that one's
-          // duration (its episodes x rank 0's mean episode so far) bounds the wait, a quarter of
-          // it with margin. Every wake-up takes a core from a worker: at a fixed 250 us the
-          // episodes ran 2 % slower than with 1 to 2 ms naps. A held ask, and rank 0's workers
-          // done, wait for results that end the batch: 50 us.
+          // duration (its episodes x rank 0's wall time per own episode so far, the commit at
+          // the batch's start included) bounds the wait, a quarter of it with margin. Every wake-up
+          // takes a core from a worker: at a fixed 250 us the episodes ran 2 % slower than with 1
+          // to 2 ms naps. A held ask, and rank 0's workers done, wait for results that end the
+          // batch: 50 us.
           auto longest_nap_us = [&]() -> int {
             const bool held = std::any_of(waiting.begin(), waiting.end(), [](auto t) { return t; });
             const std::int64_t done = own_done.load();

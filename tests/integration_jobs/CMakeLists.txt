@@ -32,13 +32,16 @@ calfree_warnings(crash_safety_test)
 math(EXPR crash_safety_timeout "300 * ${CALFREE_TEST_TIME_SCALE}")
 gtest_discover_tests(crash_safety_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${crash_safety_timeout})
 
-# pretrain --mpi under a real mpirun, 2 ranks: the same database as one process for 1 and 2
-# threads per rank, rank 0 alone prints, a failing rank's message, a killed rank, SIGTERM,
-# --resume with another rank count (skipped when the build has no MPI)
-# two ranks sending each other a large message through Ranks before either receives
+# two ranks sending each other a large message through Ranks before either receives (run by
+# mpi_test under mpirun)
 add_executable(ranks_exchange ranks_exchange.cpp)
 target_link_libraries(ranks_exchange PRIVATE calfree::engine)
 calfree_warnings(ranks_exchange)
+
+# pretrain --mpi under a real mpirun, 2 ranks: the same database as one process for 1 and 2
+# threads per rank, rank 0 alone prints, a failing rank's message, a killed rank, SIGTERM,
+# --resume with another rank count, sends that do not wait for their receiver (skipped when the
+# build has no MPI)
 add_executable(mpi_test mpi_test.cpp)
 target_include_directories(mpi_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(mpi_test PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json)
