@@ -20,6 +20,7 @@
 #include <functional>
 #include <limits>
 #include <mutex>
+#include <numeric>
 #include <set>
 #include <thread>
 #include <tuple>
@@ -358,9 +359,23 @@ void run_batch(Ranks& ranks, tbb::task_arena& arena, std::int64_t first, std::in
           std::vector<char> closed(static_cast<std::size_t>(size), 0);
           std::vector<std::int64_t> waiting(static_cast<std::size_t>(size), 0);  // held asks
           int open = size - 1;
-          auto answer = [&](std::size_t to, std::int64_t their_threads) {
+          // workers per rank, as their asks tell (rank 0's count until a rank has asked)
+          std::vector<std::int64_t> workers(static_cast<std::size_t>(size), threads);
+          auto answer = [&](std::size_t to, std::int64_t their_threads, bool in_hand) {
+            workers[to] = their_threads;
             const std::int64_t left = std::max<std::int64_t>(0, n - next.load());
-            const std::int64_t share = std::max(their_threads, left / (2 * size));
+            // A rank that asks with a share in hand starts this one when that one ends, and
+            // meanwhile every other worker takes about as many episodes as each of its own: the
+            // share is sized to what will be left then. Sized to what was left at the ask, a
+            // cold first batch (55 moves an episode against 9) kept rank 1 busy 15 ms after
+            // rank 0 had run out.
+            std::int64_t ahead = 0;
+            if (in_hand) {
+              const std::int64_t all =
+                  std::accumulate(workers.begin(), workers.end(), std::int64_t{0});
+              ahead = latest[to] * (all - their_threads) / their_threads;
+            }
+            const std::int64_t share = std::max(their_threads, (left - ahead) / (2 * size));
             const std::int64_t k = next.fetch_add(share);
             const std::int64_t count = k < n ? std::min(share, n - k) : 0;
             wire::Writer reply;
@@ -403,12 +418,15 @@ void run_batch(Ranks& ranks, tbb::task_arena& arena, std::int64_t first, std::in
             if (in.pod<Say>() == Say::Ask) {
               const auto their_threads = std::max<std::int64_t>(1, in.pod<int>());
               const bool in_hand = in.pod<bool>();
-              // near the batch's end a rank that still has a share waits for the next one until
-              // it has sent that back: a share given early would keep it busy after the others
-              if (in_hand && n - next.load() < 4 * size * their_threads)
+              // with fewer episodes left than one for each of ranks x its threads workers, a rank
+              // that still has a share waits for the next one until it has sent that back: an
+              // episode given early would keep it busy after the others. (Held from 4 x as many,
+              // as before the shares were sized ahead, rank 1 waited a round trip for each of
+              // its last shares: 3386 against 3410 episodes/s, paired, 2 ranks x 1.)
+              if (in_hand && n - next.load() < size * their_threads)
                 waiting[from] = their_threads;
               else
-                answer(from, their_threads);
+                answer(from, their_threads, in_hand);
             } else {
               --given[from];
               try {
@@ -424,7 +442,7 @@ void run_batch(Ranks& ranks, tbb::task_arena& arena, std::int64_t first, std::in
                 if (!serve_error) serve_error = std::current_exception();
                 next = n;
               }
-              if (waiting[from]) answer(from, std::exchange(waiting[from], 0));
+              if (waiting[from]) answer(from, std::exchange(waiting[from], 0), false);
             }
             if (closed[from] == 1 && given[from] == 0) closed[from] = 2, --open;
           }
