@@ -118,11 +118,14 @@ class MpiWorld final : public Ranks {
           "MPI_Isend");
   }
 
-  std::optional<std::pair<int, std::vector<char>>> receive(int wait_us, int max_nap_us) override {
-    // MPI's blocking receive spins on its core; this one probes, then sleeps a little
+  std::optional<std::pair<int, std::vector<char>>> receive(int wait_us, int nap_us) override {
+    // MPI's blocking receive spins on its core; this one probes, then sleeps the caller's nap.
+    // (Naps from 20 us doubling up to it woke rank 0's hand-out thread up to 7 times in the
+    // first 2.5 ms after each message, on a worker's core: 2 ranks x 1, paired, 3395 against
+    // 3441 episodes/s.)
     const auto until = std::chrono::steady_clock::now() + std::chrono::microseconds(wait_us);
-    const auto most = std::chrono::microseconds(std::max(1, max_nap_us));
-    auto nap = std::min(std::chrono::microseconds(20), most);  // doubling while nothing comes
+    const auto nap = std::min(std::chrono::microseconds(std::max(1, nap_us)),
+                              std::chrono::microseconds(std::max(1, wait_us)));
     for (;;) {
       reap();
       int flag = 0;
@@ -140,7 +143,6 @@ class MpiWorld final : public Ranks {
       }
       if (std::chrono::steady_clock::now() >= until) return std::nullopt;
       std::this_thread::sleep_for(nap);
-      nap = std::min({2 * nap, most, std::chrono::microseconds(wait_us)});
     }
   }
 

@@ -64,10 +64,10 @@ class Ranks {
   // `wait_us`. send() returns at once and the bytes go in the background, in the order sent
   // (a large message waits for the receiver to take it: a blocking send would keep the sender's
   // workers idle until then); every collective first waits until they are all delivered.
-  // receive() polls: between probes it sleeps, from 20 us doubling up to `max_nap_us` (at least
-  // 1 us), so a rank whose workers are busy leaves them its cores.
+  // receive() polls: it probes at once, then sleeps `nap_us` (at least 1 us) between probes,
+  // so a rank whose workers are busy leaves them its cores.
   virtual void send(int to, std::vector<char> bytes) = 0;
-  virtual std::optional<std::pair<int, std::vector<char>>> receive(int wait_us, int max_nap_us) = 0;
+  virtual std::optional<std::pair<int, std::vector<char>>> receive(int wait_us, int nap_us) = 0;
 
   // Collective: runs `step` here and agrees with the other ranks on how it went, so no rank
   // waits for one that has thrown. When every rank's step returned, so does this. Otherwise
