@@ -2,6 +2,7 @@
 #include <calfree/engine/ranks.hpp>
 #include <calfree/engine/runs.hpp>
 #include <calfree/engine/sections.hpp>
+#include <calfree/engine/shares.hpp>
 
 #include "messages.hpp"
 
@@ -302,15 +303,6 @@ struct BatchRuns {
   std::vector<std::pair<std::int64_t, EpisodeRun>> mine;  // the other ranks
 };
 
-// Rank r's (r >= 1) first share of a batch of n episodes on `size` ranks: [start, start + count).
-// As guided scheduling's first answer would be (a quarter of the batch at 2 ranks); count 0 for
-// a rank the batch is too small for (it asks as usual, and is told there is no more).
-std::pair<std::int64_t, std::int64_t> first_share(int r, int size, std::int64_t n) {
-  const std::int64_t share = std::max<std::int64_t>(1, n / (2 * size));
-  const std::int64_t start = std::min(n, (r - 1) * share);
-  return {start, std::min(share, n - start)};
-}
-
 void run_batch(Ranks& ranks, tbb::task_arena& arena, std::int64_t first, std::int64_t n,
                const std::function<EpisodeRun(std::int64_t)>& episode,
                const std::function<void()>& lead_first, BatchRuns& out) {
@@ -364,18 +356,10 @@ void run_batch(Ranks& ranks, tbb::task_arena& arena, std::int64_t first, std::in
           auto answer = [&](std::size_t to, std::int64_t their_threads, bool in_hand) {
             workers[to] = their_threads;
             const std::int64_t left = std::max<std::int64_t>(0, n - next.load());
-            // A rank that asks with a share in hand starts this one when that one ends, and
-            // meanwhile every other worker takes about as many episodes as each of its own: the
-            // share is sized to what will be left then. Sized to what was left at the ask, a
-            // cold first batch (55 moves an episode against 9) kept rank 1 busy 15 ms after
-            // rank 0 had run out.
-            std::int64_t ahead = 0;
-            if (in_hand) {
-              const std::int64_t all =
-                  std::accumulate(workers.begin(), workers.end(), std::int64_t{0});
-              ahead = latest[to] * (all - their_threads) / their_threads;
-            }
-            const std::int64_t share = std::max(their_threads, (left - ahead) / (2 * size));
+            // an ask with a share in hand: the one given last, which the rank has just started
+            const std::int64_t share =
+                next_share(left, in_hand ? latest[to] : 0, their_threads,
+                           std::accumulate(workers.begin(), workers.end(), std::int64_t{0}), size);
             const std::int64_t k = next.fetch_add(share);
             const std::int64_t count = k < n ? std::min(share, n - k) : 0;
             wire::Writer reply;
@@ -418,12 +402,7 @@ void run_batch(Ranks& ranks, tbb::task_arena& arena, std::int64_t first, std::in
             if (in.pod<Say>() == Say::Ask) {
               const auto their_threads = std::max<std::int64_t>(1, in.pod<int>());
               const bool in_hand = in.pod<bool>();
-              // with fewer episodes left than one for each of ranks x its threads workers, a rank
-              // that still has a share waits for the next one until it has sent that back: an
-              // episode given early would keep it busy after the others. (Held from 4 x as many,
-              // as before the shares were sized ahead, rank 1 waited a round trip for each of
-              // its last shares: 3386 against 3410 episodes/s, paired, 2 ranks x 1.)
-              if (in_hand && n - next.load() < size * their_threads)
+              if (in_hand && hold_ask(n - next.load(), their_threads, size))
                 waiting[from] = their_threads;
               else
                 answer(from, their_threads, in_hand);
