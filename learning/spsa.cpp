@@ -136,39 +136,57 @@ SpsaResult run_spsa(Environment& env, Rng& rng, const SpsaOptions& o) {
     it.s = draw_sign_vector(rng);
 
     // perturbation: move by c s_t and measure J(w_t + c s_t)
-    const Vec3 perturbation = g.c_mm * it.s;
-    const MoveResult pm = env.move_by(perturbation);
-    const View& pv = env.observe("perturb");
-    if (!pv.complete || pm.status != MoveStatus::Reached) {
+    Vec3 perturbation = g.c_mm * it.s;
+    MoveResult pm = env.move_by(perturbation);
+    const View* pv = &env.observe("perturb");
+    if (!pv->complete && pm.status == MoveStatus::Reached &&
+        o.on_lost == SpsaOptions::OnLost::Return) {
+      // the target left a camera: the mirrored perturbation -s_t (as likely a draw) from w_t,
+      // straight from here; near an image border one of the two usually keeps it in view
+      it.s = -it.s;
+      pm = env.move_by(-2.0 * perturbation);
+      perturbation = -perturbation;
+      pv = &env.observe("perturb");
+    }
+    if (!pv->complete || pm.status != MoveStatus::Reached) {
       it.lost = true;
       r.log.push_back(it);
-      const std::string what = !pv.complete
-                                   ? "not seen during a perturbation: " + missing_markers(pv)
+      const std::string what = !pv->complete
+                                   ? "not seen during a perturbation: " + missing_markers(*pv)
                                    : std::string("perturbation move ") + to_string(pm.status) +
                                          (pm.message.empty() ? "" : ": " + pm.message);
       if (!recover(what)) break;
       continue;
     }
-    it.J_perturbed = pv.J;
+    it.J_perturbed = pv->J;
 
     // update, eq. (3)-(4): dw_t from the two measurements, then undo the perturbation
-    Vec3 step = -g.alpha * (pv.J - J) / g.c_mm * it.s;
+    Vec3 step = -g.alpha * (pv->J - J) / g.c_mm * it.s;
     if (o.max_step_mm > 0 && step.norm() > o.max_step_mm) step *= o.max_step_mm / step.norm();
     it.step_mm = step;
     env.move_by(step - perturbation);
-    const View& nv = env.observe("update");
-    if (!nv.complete) {
+    const View* nv = &env.observe("update");
+    // an update that lost the target: the same direction, half as far (at most twice), straight
+    // from where it led; a step past the border or behind the ball would be drawn again
+    for (int h = 0;
+         h < kSpsaStepHalvings && !nv->complete && o.on_lost == SpsaOptions::OnLost::Return; ++h) {
+      step *= 0.5;
+      env.move_by(-step);
+      it.step_mm = step;
+      nv = &env.observe("update");
+    }
+    if (!nv->complete) {
       it.lost = true;
       r.log.push_back(it);
-      if (!recover("not seen after an update: " + missing_markers(nv))) break;
+      if (!recover("not seen after an update: " + missing_markers(*nv))) break;
       continue;
     }
-    it.J_next = nv.J;
+    it.J_next = nv->J;
     r.log.push_back(it);
     ++r.updates;
     good_tip = env.tip_mm();
-    J = nv.J;
-    stop = stop_threshold(nv, o.stop_J_px, o.stop_ball);
+    J = nv->J;
+    stop = stop_threshold(*nv, o.stop_J_px, o.stop_ball);
   }
   r.final_J = env.last().complete ? env.last().J : std::numeric_limits<double>::quiet_NaN();
   return r;

@@ -235,9 +235,9 @@ TEST(Spsa, LargestStepShortensTheUpdate) {
   }
 }
 
-TEST(Spsa, LostTargetReturnsToTheLastGoodPositionAndDrawsAgain) {
+TEST(Spsa, LostTargetTriesTheMirroredPerturbationThenReturnsToTheLastGoodPosition) {
   // camera A loses the target whenever the tip is above z = 5: perturbations with s_z = +1 from
-  // z = 0 leave the view
+  // z = 0 leave the view, their mirror images (s_z = -1) do not
   const Cone cone = make_cone(Vec3(150, 30, -60));
   PointRobot robot;
   AnalyticVision vision(
@@ -255,18 +255,61 @@ TEST(Spsa, LostTargetReturnsToTheLastGoodPositionAndDrawsAgain) {
   o.max_lost = 2000;
   const SpsaResult r = run_spsa(env, rng, o);
   EXPECT_TRUE(r.converged) << r.message;
-  EXPECT_GT(r.lost, 0);
-  // after every lost perturbation the next observation is a return to where the target was seen
   const auto& trace = env.trace();
-  for (std::size_t i = 0; i + 1 < trace.size(); ++i) {
+  int mirrored = 0;
+  for (std::size_t i = 1; i + 1 < trace.size(); ++i) {
     if (trace[i].complete) continue;
-    EXPECT_EQ(trace[i + 1].action, "return");
-    EXPECT_TRUE(trace[i + 1].complete);
-    EXPECT_LE(trace[i + 1].tip_mm.z(), 5);
+    const TraceStep& before = trace[i - 1];
+    const TraceStep& next = trace[i + 1];
+    if (trace[i].action == "perturb" && before.action != "perturb") {
+      // the first perturbation of an iteration lost it: the mirrored one, from the same w_t
+      EXPECT_EQ(next.action, "perturb");
+      EXPECT_LT((next.tip_mm + trace[i].tip_mm - 2 * before.tip_mm).norm(), 1e-6);
+      mirrored += next.complete;
+    } else if (trace[i].action == "update") {
+      // a lost update is halved (straight from where it led) or the run goes back
+      EXPECT_TRUE(next.action == "update" || next.action == "return") << next.action;
+    } else {
+      // after the mirror or the halvings: back to where the target was seen
+      EXPECT_EQ(next.action, "return");
+      EXPECT_TRUE(next.complete);
+      EXPECT_LE(next.tip_mm.z(), 5);
+    }
   }
+  EXPECT_GT(mirrored, 0);
   int lost_logged = 0;
   for (const auto& it : r.log) lost_logged += it.lost;
   EXPECT_EQ(lost_logged, r.lost);
+}
+
+TEST(Spsa, ALostUpdateIsHalvedBeforeTheRunGoesBack) {
+  // the target leaves camera A past x = 60: from x = 0 an update of more than 60 mm toward the
+  // goal (x = 150) loses it, and half of it does not
+  const Cone cone = make_cone(Vec3(150, 0, 0));
+  PointRobot robot;
+  AnalyticVision vision(
+      robot, [&](const Vec3& t) -> Vec2 { return cone.A * (cone.goal - t); },
+      [&](const Vec3& t) -> Vec2 { return cone.B * (cone.goal - t); },
+      [](const Vec3& t) { return t.x() <= 60; });
+  Environment env(robot, vision, rig(), EpisodeLimits{20000, 20000});
+  env.observe();
+  Rng rng(3);
+  SpsaOptions o;
+  o.c_mm = 10;
+  o.alpha = 40;  // long steps: the first updates overshoot x = 60
+  o.stop_J_px = 1;
+  o.max_iterations = 30;
+  o.max_lost = 2000;
+  run_spsa(env, rng, o);
+  const auto& trace = env.trace();
+  int halved = 0;
+  for (std::size_t i = 1; i + 1 < trace.size(); ++i)
+    if (!trace[i].complete && trace[i].action == "update" && trace[i + 1].action == "update") {
+      // half way back from where the update led, toward where it started
+      ++halved;
+      EXPECT_LT(trace[i + 1].tip_mm.x(), trace[i].tip_mm.x());
+    }
+  EXPECT_GT(halved, 0);
 }
 
 TEST(Spsa, LostTargetWithOnLostStopEndsTheRun) {
