@@ -478,13 +478,16 @@ bool MarkerDetector::fit_sphere(const std::vector<cv::Point>& contour, const cv:
     if (!valid(w)) break;
     best = w;
   }
+  // the cone as a sphere at distance 1: centre u, radius sin a
   const Vec3 u = best.normalized();
-  const double cos_a = 1.0 / best.norm(), sin_a = std::sqrt(1.0 - cos_a * cos_a);
-  const double den = u.z() * u.z() - sin_a * sin_a;
-  if (den <= 1e-9) return false;  // the silhouette is not an ellipse
-  // centre of the silhouette ellipse (geometry.hpp: project_sphere with C = u, r = sin a)
-  centre = Vec2(cx + f * u.x() * u.z() / den, cy + f * u.y() * u.z() / den);
-  radius_px = f * sin_a / cos_a;
+  const double sin_a = std::sqrt(1.0 - 1.0 / best.squaredNorm());
+  if (u.z() * u.z() - sin_a * sin_a <= 1e-9) return false;  // the silhouette is not an ellipse
+  const SphereImage img = sphere_image(camera, u, sin_a);
+  centre = img.centre;
+  // the silhouette's equivalent radius, as project_sphere's area gives it (off the optical axis
+  // the ellipse is larger than the on-axis f tan a); the boundary pixels' centres lie about half
+  // a pixel inside the silhouette's edge
+  radius_px = std::sqrt(img.area_px / M_PI) + 0.5;
   return true;
 }
 

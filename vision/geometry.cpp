@@ -30,11 +30,7 @@ bool SphereImage::inside(const CameraModel& camera, double margin_px) const {
          max.y() <= camera.height - margin_px;
 }
 
-std::optional<SphereImage> project_sphere(const CameraModel& camera, const Pose& mount_in_world,
-                                          const Vec3& centre_mm, double radius_mm, double near_mm) {
-  const Vec3 c = (mount_in_world * camera.mount).inverse() * centre_mm;  // camera frame
-  const double r = std::max(radius_mm, 0.0);
-  if (c.z() - r < near_mm) return std::nullopt;
+SphereImage sphere_image(const CameraModel& camera, const Vec3& c, double r) {
   const double f = camera.focal_px();
   Eigen::Matrix3d k;
   k << f, 0, 0.5 * camera.width, 0, f, 0.5 * camera.height, 0, 0, 1;
@@ -58,6 +54,14 @@ std::optional<SphereImage> project_sphere(const CameraModel& camera, const Pose&
     if (det2 > 0) s.area_px = M_PI * std::abs(q.determinant()) / std::pow(det2, 1.5);
   }
   return s;
+}
+
+std::optional<SphereImage> project_sphere(const CameraModel& camera, const Pose& mount_in_world,
+                                          const Vec3& centre_mm, double radius_mm, double near_mm) {
+  const Vec3 c = (mount_in_world * camera.mount).inverse() * centre_mm;  // camera frame
+  const double r = std::max(radius_mm, 0.0);
+  if (c.z() - r < near_mm) return std::nullopt;
+  return sphere_image(camera, c, r);
 }
 
 namespace {
@@ -246,7 +250,8 @@ std::string why_unseen(const CameraModel& camera, const Pose& mount_in_world,
     std::snprintf(text, sizeof text, "too near the camera (%.0f mm ahead)", z);
     return text;
   }
-  if (!img->inside(camera)) return out_of_image_why(camera, img->min, img->max, img->centre);
+  if (!camera.in_image(img->centre))
+    return out_of_image_why(camera, img->min, img->max, img->centre);
   if (min_visible <= 0) return {};
   // the plain test first (projected's every observation); which shape hides it only if one does
   const double seen = visible_fraction(shapes, {self}, cam.translation(), centre, radius);

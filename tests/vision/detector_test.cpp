@@ -148,6 +148,10 @@ TEST(Detector, SphereFitKeepsABallCutByTheBorderWhoseCentreIsInTheImage) {
         SCOPED_TRACE("target at y " + std::to_string(y) + ", z " + std::to_string(z));
         ASSERT_TRUE(s.visible);
         EXPECT_LT((s.px - want->centre).norm(), 1.0);
+        // the silhouette's equivalent radius, as projected reports it (off the optical axis the
+        // fitted cone's on-axis f tan a was up to a quarter smaller)
+        const double r = std::sqrt(want->area_px / M_PI);
+        EXPECT_NEAR(s.radius_px, r, 0.04 * r + 0.25);
         EXPECT_FALSE(MarkerDetector().detect(img).target.visible);  // no camera: centroid
         ++cut;
       } else if (!cam.in_image(want->centre, -2.0)) {
@@ -408,6 +412,8 @@ TEST(Detector, OnRenderedImagesMatchesGeometry) {
     EXPECT_LT((v.tip.px - tip->centre).norm(), 1.0);  // behind the tool rod
     EXPECT_LT((v.target.px - target->centre).norm(), 0.5);
     EXPECT_NEAR(v.target.area_px, target->area_px, 0.1 * target->area_px);
+    const double r = std::sqrt(target->area_px / M_PI);
+    EXPECT_NEAR(v.target.radius_px, r, 0.04 * r);
   }
 }
 

@@ -5,11 +5,13 @@
 // point a blob detector measures (off-axis it differs from the projection of the sphere's centre
 // by up to a few pixels). A marker is visible when
 //   - the whole sphere lies in front of the camera,
-//   - its whole silhouette lies inside the image (as the detector's reject_border), and
+//   - its silhouette's centre lies inside the image (as the rendered cameras' detector, whose
+//     sphere fit finds a ball the border cuts from the rest of its outline), and
 //   - (occlusion: true) at least min_visible of it is not hidden by other shapes (sampled at its
 //     centre and 8 points round its outline; vision::visible_fraction). The tool rod in front
 //     of the tip marker hides a little of it; the detector's sphere fit still finds its centre.
-// area_px is 0 (vision.hpp). time_s is the robot's time. A marker not visible says why
+// radius_px is the silhouette's equivalent radius, sqrt(area / pi) of its ellipse, as the
+// detector's sphere fit reports it. area_px is 0 (vision.hpp). time_s is the robot's time. A marker not visible says why
 // (MarkerSighting::why, from vision::why_unseen, the test above): behind the camera, out of the
 // image past which edge, or hidden behind which shape.
 //

@@ -78,18 +78,28 @@ TEST(Projected, OutOfViewAndBehindTheCameraAreNotVisible) {
   EXPECT_FALSE(dut.observe().cameras[0].target.visible);
   robot.set_target({100, 0, 650});  // behind the cameras
   EXPECT_FALSE(dut.observe().cameras[1].target.visible);
-  // partly out of the image counts as not visible (as the detector's reject_border)
+  // a ball the border cuts is seen while its silhouette's centre is in the image (as the
+  // rendered cameras' detector sees it, by its sphere fit), and not once the centre is past it
   const CameraModel& a = rig.cameras[0];
-  robot.set_target({700, 0, 600});
+  bool cut_seen = false;
   for (double z = 600; z < 2000; z += 5) {
     robot.set_target({700, 0, z});
     const auto s = vision::project_sphere(a, robot.mount_pose(), robot.target(), 20);
-    if (s && s->min.y() < 0 && s->centre.y() > 0) {
-      EXPECT_FALSE(dut.observe().cameras[0].target.visible) << z;
+    if (!s || s->min.y() >= 0) continue;
+    const MarkerSighting seen = dut.observe().cameras[0].target;
+    if (s->centre.y() > 0) {
+      ASSERT_TRUE(seen.visible) << z << ": " << seen.why;
+      EXPECT_LT((seen.px - s->centre).norm(), 1e-9);
+      EXPECT_NEAR(seen.radius_px, std::sqrt(s->area_px / M_PI), 1e-9);
+      cut_seen = true;
+    } else {
+      EXPECT_FALSE(seen.visible) << z;
+      EXPECT_EQ(seen.why.rfind("out of the image, past the top edge", 0), 0u) << seen.why;
+      EXPECT_TRUE(cut_seen) << "no pose found with the ball's centre just inside the top border";
       return;
     }
   }
-  FAIL() << "no pose found with the ball on the top border";
+  FAIL() << "no pose found with the ball's centre past the top border";
 }
 
 TEST(Projected, OccludedMarkersAreNotVisibleUnlessOcclusionIsOff) {

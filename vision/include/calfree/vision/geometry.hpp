@@ -31,6 +31,9 @@ struct SphereImage {
   bool inside(const CameraModel& camera, double margin_px = 0) const;
 };
 
+// Image of the sphere of centre `c` (camera frame, any unit) and radius `r` (the same unit), wholly
+// in front of the camera (c.z() > r).
+SphereImage sphere_image(const CameraModel& camera, const Vec3& c, double r);
 // Image of the sphere (centre `centre_mm`, radius `radius_mm`, world) in `camera` whose mount
 // frame is at `mount_in_world`. nullopt unless the whole sphere lies in front of the camera
 // (at least `near_mm` ahead of it); radius 0 gives a point.
@@ -69,8 +72,9 @@ std::string out_of_image_why(const CameraModel& camera, const Vec2& min, const V
 // scene's geometry alone, as MarkerSighting::why; empty when it sees it. Checked in this order:
 //   "behind the camera" (its centre) / "too near the camera (N mm ahead)" (not wholly near_mm
 //     ahead),
-//   "out of the image, past the left edge (at (u, v) px)": its silhouette not wholly inside the
-//     image; the edges it crosses and where its silhouette's centre is,
+//   "out of the image, past the left edge (at (u, v) px)": its silhouette's centre not inside
+//     the image (the detector's sphere fit keeps a ball the border cuts while its centre is in);
+//     the edges its silhouette crosses and where its centre is,
 //   "hidden behind the tool (N % of it in view)": less than min_visible of it unhidden
 //     (visible_fraction); the shape hiding the most of it, by role. min_visible 0: not checked.
 // `image` gets the marker's image when it is wholly in front.
