@@ -136,32 +136,23 @@ SpsaResult run_spsa(Environment& env, Rng& rng, const SpsaOptions& o) {
     it.s = draw_sign_vector(rng);
 
     // perturbation: move by c s_t and measure J(w_t + c s_t)
-    Vec3 perturbation = g.c_mm * it.s;
-    MoveResult pm = env.move_by(perturbation);
-    const View* pv = &env.observe("perturb");
-    if (!pv->complete && pm.status == MoveStatus::Reached &&
-        o.on_lost == SpsaOptions::OnLost::Return) {
-      // the target left a camera: the mirrored perturbation -s_t (as likely a draw) from w_t,
-      // straight from here; near an image border one of the two usually keeps it in view
-      it.s = -it.s;
-      pm = env.move_by(-2.0 * perturbation);
-      perturbation = -perturbation;
-      pv = &env.observe("perturb");
-    }
-    if (!pv->complete || pm.status != MoveStatus::Reached) {
+    const Vec3 perturbation = g.c_mm * it.s;
+    const MoveResult pm = env.move_by(perturbation);
+    const View& pv = env.observe("perturb");
+    if (!pv.complete || pm.status != MoveStatus::Reached) {
       it.lost = true;
       r.log.push_back(it);
-      const std::string what = !pv->complete
-                                   ? "not seen during a perturbation: " + missing_markers(*pv)
+      const std::string what = !pv.complete
+                                   ? "not seen during a perturbation: " + missing_markers(pv)
                                    : std::string("perturbation move ") + to_string(pm.status) +
                                          (pm.message.empty() ? "" : ": " + pm.message);
       if (!recover(what)) break;
       continue;
     }
-    it.J_perturbed = pv->J;
+    it.J_perturbed = pv.J;
 
     // update, eq. (3)-(4): dw_t from the two measurements, then undo the perturbation
-    Vec3 step = -g.alpha * (pv->J - J) / g.c_mm * it.s;
+    Vec3 step = -g.alpha * (pv.J - J) / g.c_mm * it.s;
     if (o.max_step_mm > 0 && step.norm() > o.max_step_mm) step *= o.max_step_mm / step.norm();
     it.step_mm = step;
     env.move_by(step - perturbation);

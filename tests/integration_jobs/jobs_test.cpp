@@ -364,6 +364,14 @@ TEST(Track, RecoversAFastBallOnARolledRig) {
   // every loss but perhaps one at the very end came back
   EXPECT_GE(recover["recoveries"].get<int>(), recover["losses"].get<int>() - 1);
   EXPECT_TRUE(recover.contains("lost_why"));
+  // track.aim (0.5) times the database's goal offsets, A then B: the ball lies beside the tip in
+  // both images, on opposite sides of it in u (the cameras on either side of the tool)
+  const auto& aim = recover["aim_offsets_px"];
+  ASSERT_EQ(aim.size(), 4u) << recover.dump();
+  EXPECT_LT(aim[0].get<double>() * aim[2].get<double>(), 0) << aim.dump();
+  const auto none =
+      run(kBin + " track -c " + rig + " --set track.aim=0 -d 1 --json --no-report --db " + p);
+  EXPECT_TRUE(nlohmann::json::parse(none.out)["aim_offsets_px"].empty()) << none.out;
 }
 
 // on_miss: learner: with nothing in the database the loop still closes in on a ball at rest by
@@ -402,8 +410,9 @@ TEST(Track, LearnerOnMissNeedsALearnerWithAStreamingOptimiser) {
                      " --set learner.plugin=database_only --set track.on_miss=learner -d 1 --db " +
                      db("track_spsa_dbonly.db"));
   EXPECT_EQ(r.status, 2);
-  EXPECT_THAT(r.err, HasSubstr("on_miss: learner needs a learner with a streaming optimiser (learner "
-                               "plugin 'database_only' has none"));
+  EXPECT_THAT(r.err,
+              HasSubstr("on_miss: learner needs a learner with a streaming optimiser (learner "
+                        "plugin 'database_only' has none"));
 }
 
 TEST(Database, ForeignFileIsRefusedAndKept) {

@@ -235,9 +235,9 @@ TEST(Spsa, LargestStepShortensTheUpdate) {
   }
 }
 
-TEST(Spsa, LostTargetTriesTheMirroredPerturbationThenReturnsToTheLastGoodPosition) {
+TEST(Spsa, LostTargetReturnsToTheLastGoodPositionAndDrawsAgain) {
   // camera A loses the target whenever the tip is above z = 5: perturbations with s_z = +1 from
-  // z = 0 leave the view, their mirror images (s_z = -1) do not
+  // z = 0 leave the view
   const Cone cone = make_cone(Vec3(150, 30, -60));
   PointRobot robot;
   AnalyticVision vision(
@@ -255,28 +255,17 @@ TEST(Spsa, LostTargetTriesTheMirroredPerturbationThenReturnsToTheLastGoodPositio
   o.max_lost = 2000;
   const SpsaResult r = run_spsa(env, rng, o);
   EXPECT_TRUE(r.converged) << r.message;
+  EXPECT_GT(r.lost, 0);
+  // after every lost perturbation the next observation is a return to where the target was
+  // seen; a lost update is first halved (ALostUpdateIsHalvedBeforeTheRunGoesBack)
   const auto& trace = env.trace();
-  int mirrored = 0;
-  for (std::size_t i = 1; i + 1 < trace.size(); ++i) {
+  for (std::size_t i = 0; i + 1 < trace.size(); ++i) {
     if (trace[i].complete) continue;
-    const TraceStep& before = trace[i - 1];
-    const TraceStep& next = trace[i + 1];
-    if (trace[i].action == "perturb" && before.action != "perturb") {
-      // the first perturbation of an iteration lost it: the mirrored one, from the same w_t
-      EXPECT_EQ(next.action, "perturb");
-      EXPECT_LT((next.tip_mm + trace[i].tip_mm - 2 * before.tip_mm).norm(), 1e-6);
-      mirrored += next.complete;
-    } else if (trace[i].action == "update") {
-      // a lost update is halved (straight from where it led) or the run goes back
-      EXPECT_TRUE(next.action == "update" || next.action == "return") << next.action;
-    } else {
-      // after the mirror or the halvings: back to where the target was seen
-      EXPECT_EQ(next.action, "return");
-      EXPECT_TRUE(next.complete);
-      EXPECT_LE(next.tip_mm.z(), 5);
-    }
+    if (trace[i].action == "update" && trace[i + 1].action == "update") continue;
+    EXPECT_EQ(trace[i + 1].action, "return");
+    EXPECT_TRUE(trace[i + 1].complete);
+    EXPECT_LE(trace[i + 1].tip_mm.z(), 5);
   }
-  EXPECT_GT(mirrored, 0);
   int lost_logged = 0;
   for (const auto& it : r.log) lost_logged += it.lost;
   EXPECT_EQ(lost_logged, r.lost);

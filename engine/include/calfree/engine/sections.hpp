@@ -177,7 +177,7 @@ struct TrackSection {
   double warmup_s = 3.0;
   TrajectoryParameters path;
   double smoothing_s = 0.1;
-  double aim = 0.35;
+  double aim = 0.5;
   std::string on_miss = "neighbour";
   int search_window = 2;
   double settle_s = 0.3;
@@ -205,7 +205,7 @@ struct TrackSection {
               "answers each view as if the ball were this share of those residual offsets "
               "(Database::goal_offsets) farther, so the tip closes in (0: the database's goal; "
               "1: the marker over the ball's centre in both images, inside the ball, where it "
-              "is hidden; 0.35 closes in to under 20 mm on most rigs of tests/rigs, and "
+              "is hidden; 0.5 closes in to under 20 mm on every rig of tests/rigs, and "
               "on_lost: recover backs off when the tip hides the ball: docs/answers.md)",
               0, 2),
         one_of("on_miss", &P::on_miss, {"hold", "neighbour", "learner"},

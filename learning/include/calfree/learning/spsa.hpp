@@ -43,10 +43,10 @@ namespace calfree {
 // definition: SpsaOptions, BroydenOptions and EndCondition (reaching.hpp) take it.
 inline constexpr double kDefaultStopJPx = 50;
 
-// With on_lost = return, a perturbation that loses the target is tried mirrored (-s_t) first, and
-// an update that does is halved up to this many times, before the run goes back to the last
-// position where both cameras saw it (the projected and rendered cameras see a ball cut by the
-// image border while its centre is inside: the last good position is often at the border).
+// With on_lost = return, an update that loses the target is halved up to this many times,
+// straight from where it led, before the run goes back to the last position where both cameras
+// saw it (the cameras see a ball the image border cuts while its centre is inside, so that
+// position is often at the border, and a step past it would be drawn again).
 inline constexpr int kSpsaStepHalvings = 2;
 
 // Defaults here are the paper's gains; the learners' tuned defaults are SpsaKeys' (below).
