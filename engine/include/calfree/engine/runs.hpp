@@ -186,7 +186,8 @@ struct TrackSample {
   Vec3 ball_mm = Vec3::Zero();  // simulation only (NaN elsewhere)
   double error_mm = 0;          // |tip - ball|, simulation only
   double J = 0;                 // NaN when the target was not seen
-  char lookup = 'm';  // 'h' hit, 'n' neighbour, 's' the learner's streaming optimiser (on_miss: learner), 'm' miss, 'l' lost
+  char lookup = 'm';  // 'h' hit, 'n' neighbour, 's' the learner's streaming optimiser (on_miss:
+                      // learner), 'm' miss, 'l' lost
 };
 
 struct TrackSummary {
