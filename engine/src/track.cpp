@@ -76,7 +76,7 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
   const double aim = cfg.aim;
   std::optional<Vec4> goal_px;
   if (aim > 0) {
-    goal_px = db.goal_offsets(1);
+    goal_px = db.goal_offsets(2);
     if (goal_px)
       for (int i = 0; i < 4; ++i) s.aim_offsets_px.push_back(aim * (*goal_px)[i]);
     if (!goal_px && db.size() > 0)

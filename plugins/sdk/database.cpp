@@ -113,8 +113,11 @@ Cell Database::pooled(const Key& key, int max_ring, std::int64_t wanted, int& ce
 }
 
 std::optional<Vec4> Database::goal_offsets(int ring) const {
+  // every cell within the ring, however many samples the nearer ones hold: the zero key's own
+  // neighbours alone gave estimates that differed by 10 px from one pretraining seed to the next
   int cells = 0;
-  const Cell pool = pooled(Key{}, std::clamp(ring, 1, 2), answer_options_.min_fit_samples, cells);
+  const Cell pool =
+      pooled(Key{}, std::clamp(ring, 1, 2), std::numeric_limits<std::int64_t>::max(), cells);
   Mat34 b;
   if (!fit_affine(pool, answer_options_, b)) return std::nullopt;
   const Vec4 p =
