@@ -62,7 +62,7 @@
 namespace calfree {
 
 // The default end condition relative to the ball (learner.stop_ball): J < r_A + r_B. At the goal
-// the ball is about 19 px in radius in each default camera and the floor of J (the marker
+// the ball is about 21 px in radius in each default camera and the floor of J (the marker
 // against the ball) 0.5 to 0.8 of r_A + r_B (scripts/answers.sh, docs/answers.md).
 inline constexpr double kDefaultStopBall = 1.0;
 
