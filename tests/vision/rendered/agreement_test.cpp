@@ -9,6 +9,7 @@
 #include "rendered_vision.hpp"
 #include "support.hpp"
 
+#include <cstdio>
 #include <random>
 
 namespace calfree {
@@ -74,6 +75,43 @@ TEST(Agreement, HoldsWithDistractors) {
   EXPECT_EQ(a.rendered_missed, 0);
   EXPECT_LT(a.max_tip_px, 1.0);
   EXPECT_LT(a.max_target_px, 1.0);
+}
+
+// Where the tip meets the ball, the two backends must agree on what is seen, or pretraining
+// (projected) learns goals in a region the deployed cameras (rendered) see otherwise. Tip
+// positions on a grid round a target, for the standard cameras and for cameras half as far
+// from the tip (tests/rigs/near.yaml); every marker sighting of both cameras compared: 18 of
+// 672 differ. With projected's old min_visible 0.5, 56 did (mostly a tip marker partly behind
+// the ball, which the detector still finds).
+TEST(Agreement, TheySeeTheSameWhereTheTipMeetsTheBall) {
+  CameraRig near_rig;
+  near_rig.cameras[0].mount = vision::look_at({-75, 50, 40}, {300, 0, 0});
+  near_rig.cameras[1].mount = vision::look_at({-75, -50, 40}, {300, 0, 0});
+  int sightings = 0, differ = 0;
+  for (const CameraRig& rig : {test::standard_rig(), near_rig}) {
+    test::SceneRobot robot;
+    RenderedVision rendered(
+        test::make_params(calfree::schema_of<RenderedVision::Parameters>(), "vision"),
+        {rig, robot});
+    ProjectedVision projected(
+        test::make_params(calfree::schema_of<ProjectedVision::Parameters>(), "vision"),
+        {rig, robot});
+    const Vec3 target(750, 0, 600);
+    robot.set_target(target);
+    for (double dz = -30; dz <= 30; dz += 10)
+      for (double sx = -10; sx <= 45; sx += 5) {
+        robot.set_tip(target - Vec3(sx, 0, dz));
+        const Observation r = rendered.observe(), p = projected.observe();
+        for (int c = 0; c < 2; ++c)
+          for (const auto m : {&CameraView::tip, &CameraView::target}) {
+            ++sightings;
+            differ += (r.cameras[c].*m).visible != (p.cameras[c].*m).visible;
+          }
+      }
+  }
+  RecordProperty("differ", differ);
+  std::printf("agreement round the ball: %d of %d sightings differ\n", differ, sightings);
+  EXPECT_LE(differ, sightings / 20) << differ << " of " << sightings;
 }
 
 }  // namespace

@@ -80,8 +80,9 @@ std::string out_of_image_why(const CameraModel& camera, const Vec2& min, const V
 // `image` gets the marker's image when it is wholly in front.
 // What a simulated camera takes for seeing a marker, unless configured otherwise: wholly this far
 // ahead of it, and at least this share of it unhidden (`projected`'s near_mm and min_visible
-// defaults; `rendered` explains its misses by the same).
-inline constexpr double kDefaultNearMm = 5, kDefaultMinVisible = 0.5;
+// defaults; `rendered` explains its misses by the same). 0.3: the detector still finds a tip
+// marker with about a third of it in view (Agreement.TheySeeTheSameWhereTheTipMeetsTheBall).
+inline constexpr double kDefaultNearMm = 5, kDefaultMinVisible = 0.3;
 std::string why_unseen(const CameraModel& camera, const Pose& mount_in_world,
                        const std::vector<VisualShape>& shapes, std::size_t self, const Vec3& centre,
                        double radius, double near_mm, double min_visible,
