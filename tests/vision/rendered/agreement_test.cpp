@@ -15,6 +15,17 @@
 namespace calfree {
 namespace {
 
+// Both backends with their default parameters, seeing `robot` through `rig`.
+struct Backends {
+  Backends(const CameraRig& rig, test::SceneRobot& robot)
+      : rendered(test::make_params(calfree::schema_of<RenderedVision::Parameters>(), "vision"),
+                 {rig, robot}),
+        projected(test::make_params(calfree::schema_of<ProjectedVision::Parameters>(), "vision"),
+                  {rig, robot}) {}
+  RenderedVision rendered;
+  ProjectedVision projected;
+};
+
 TEST(Agreement, RenderedMatchesProjectedWithinOnePixel) {
   Rng rng(episode_seed(2024, 0));
   std::uniform_real_distribution<double> u(-1, 1);
@@ -23,17 +34,12 @@ TEST(Agreement, RenderedMatchesProjectedWithinOnePixel) {
   for (int r = 0; r < kRigs; ++r) {
     const CameraRig rig = test::random_rig(rng);
     test::SceneRobot robot;
-    RenderedVision rendered(
-        test::make_params(calfree::schema_of<RenderedVision::Parameters>(), "vision"),
-        {rig, robot});
-    ProjectedVision projected(
-        test::make_params(calfree::schema_of<ProjectedVision::Parameters>(), "vision"),
-        {rig, robot});
+    Backends both(rig, robot);
     for (int i = 0; i < kPosesPerRig; ++i) {
       const Vec3 tip(450 + 200 * u(rng), 150 * u(rng), 600 + 150 * u(rng));
       robot.set_tip(tip);
       robot.set_target(tip + Vec3(150 + 125 * (u(rng) + 1), 200 * u(rng), 150 * u(rng)));
-      test::compare_once(rendered, projected, robot, rig, a);
+      test::compare_once(both.rendered, both.projected, robot, rig, a);
     }
   }
   RecordProperty("compared", a.compared);
@@ -58,10 +64,7 @@ TEST(Agreement, HoldsWithDistractors) {
   test::Agreement a;
   const CameraRig rig = test::standard_rig();
   test::SceneRobot robot;
-  RenderedVision rendered(
-      test::make_params(calfree::schema_of<RenderedVision::Parameters>(), "vision"), {rig, robot});
-  ProjectedVision projected(
-      test::make_params(calfree::schema_of<ProjectedVision::Parameters>(), "vision"), {rig, robot});
+  Backends both(rig, robot);
   for (int i = 0; i < 60; ++i) {
     const Vec3 tip(450 + 200 * u(rng), 150 * u(rng), 600 + 150 * u(rng));
     robot.set_tip(tip);
@@ -69,7 +72,7 @@ TEST(Agreement, HoldsWithDistractors) {
     robot.extra = {
         test::box(tip - Vec3(200, 0, 60), {160, 80, 80}, {0.6f, 0.6f, 0.6f}, "link"),
         test::sphere(tip + Vec3(300, 150 * u(rng), -120), 8, {0.9f, 0.05f, 0.05f}, "distractor")};
-    test::compare_once(rendered, projected, robot, rig, a);
+    test::compare_once(both.rendered, both.projected, robot, rig, a);
   }
   EXPECT_GE(a.compared, 20);
   EXPECT_EQ(a.rendered_missed, 0);
@@ -90,18 +93,13 @@ TEST(Agreement, TheySeeTheSameWhereTheTipMeetsTheBall) {
   int sightings = 0, differ = 0;
   for (const CameraRig& rig : {test::standard_rig(), near_rig}) {
     test::SceneRobot robot;
-    RenderedVision rendered(
-        test::make_params(calfree::schema_of<RenderedVision::Parameters>(), "vision"),
-        {rig, robot});
-    ProjectedVision projected(
-        test::make_params(calfree::schema_of<ProjectedVision::Parameters>(), "vision"),
-        {rig, robot});
+    Backends both(rig, robot);
     const Vec3 target(750, 0, 600);
     robot.set_target(target);
     for (double dz = -30; dz <= 30; dz += 10)
       for (double sx = -10; sx <= 45; sx += 5) {
         robot.set_tip(target - Vec3(sx, 0, dz));
-        const Observation r = rendered.observe(), p = projected.observe();
+        const Observation r = both.rendered.observe(), p = both.projected.observe();
         for (int c = 0; c < 2; ++c)
           for (const auto m : {&CameraView::tip, &CameraView::target}) {
             ++sightings;
