@@ -271,8 +271,9 @@ void add_track_command(CLI::App& app, Runner& runner) {
   cmd->add_flag(
       "--json", o->json,
       "print {mean_error_mm, p95_error_mm, mean_J, db_hit_rate, lost_fraction, "
-      "recoveries, lost_why (cycles per marker, camera and reason), aim_offsets_px (what track.aim "
-      "added to every view's image offsets, A then B), loop_hz, cycle_ms, camera_fps, "
+      "recoveries, lost_why (cycles per marker, camera and reason), tip_remembered_fraction "
+      "(cycles whole only with a tip marker from track.remember_tip), loop_hz, cycle_ms, "
+      "camera_fps, "
       "frame_skew_ms, truth, ...}");
   add_report_options(*cmd, o->report, o->no_report);
   cmd->add_option("--save-frames", o->run.save_frames_dir,
@@ -313,7 +314,7 @@ void add_track_command(CLI::App& app, Runner& runner) {
                             {"losses", s.losses},
                             {"recoveries", s.recoveries},
                             {"lost_why", s.lost_why},
-                            {"aim_offsets_px", s.aim_offsets_px},
+                            {"tip_remembered_fraction", s.tip_remembered_fraction},
                             {"loop_hz", s.loop_hz},
                             {"cycle_ms", s.cycle_ms},
                             {"camera_fps", finite(s.camera_fps)},

@@ -3,6 +3,7 @@
 #include <calfree/engine/progress.hpp>
 #include <calfree/engine/recovery.hpp>
 #include <calfree/engine/runs.hpp>
+#include <calfree/engine/tip_memory.hpp>
 #include <calfree/engine/trajectory.hpp>
 #include <calfree/scene.hpp>
 #include <calfree/vision/live_view.hpp>
@@ -22,6 +23,22 @@ namespace {
 
 // lost_why's entry for the cycles whose observation the SDK refused (a PluginFault of the vision)
 constexpr const char* kVisionFault = "a vision plugin fault (an observation the SDK refused)";
+
+// track.aim: the view's offsets as if the ball were `aim` of its image radius farther along the
+// line from the tip to it in each camera (in proportion within a radius, so the shift fades to
+// nothing as the ball comes over the tip). A database move ends where its episode met the end
+// condition, short of the ball along the way it came; that way is the line from the tip to the
+// ball, in every direction, so a fixed shift of the offsets cannot make up for it.
+Vec4 aimed_past(const Observation& obs, double aim) {
+  Vec4 offsets = obs.offsets_px();
+  for (int c = 0; c < 2; ++c) {
+    const double r = obs.cameras[static_cast<std::size_t>(c)].target.radius_px;
+    if (!(r > 0)) continue;  // a vision that reports no radius: no length to aim by
+    const Vec2 line = offsets.segment<2>(2 * c);
+    offsets.segment<2>(2 * c) += aim * r * line / std::max(line.norm(), r);
+  }
+  return offsets;
+}
 
 }  // namespace
 
@@ -73,16 +90,7 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
   TrackSummary s;
   s.speed_mm_s = cfg.path.speed_mm_s;
   s.truth = truth_source(session);
-  const double aim = cfg.aim;
-  std::optional<Vec4> goal_px;
-  if (aim > 0) {
-    goal_px = db.goal_offsets(2);
-    if (goal_px)
-      for (int i = 0; i < 4; ++i) s.aim_offsets_px.push_back(aim * (*goal_px)[i]);
-    if (!goal_px && db.size() > 0)
-      spdlog::warn(
-          "track: the database has no affine model around the zero key; track.aim ignored");
-  }
+  TipMemory tips;
   // the robot's workspace box, where its section has one: goals beyond it are clamped
   const auto workspace = workspace_box(setup.params("robot"));
   const double t0 = robot.state().time_s;
@@ -95,7 +103,8 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
   const double none = std::numeric_limits<double>::quiet_NaN();
   std::array<double, 2> first_frame{none, none}, last_frame{none, none};
   std::array<std::int64_t, 2> new_frames{0, 0};
-  std::int64_t hits = 0, looked = 0, faulty_views = 0, counted = 0, lost_cycles = 0;
+  std::int64_t hits = 0, looked = 0, faulty_views = 0, counted = 0, lost_cycles = 0,
+               remembered_cycles = 0;
   for (std::int64_t k = 0; k < cycles; ++k) {
     const double t = static_cast<double>(k) * period;
     const RobotState now = robot.state();
@@ -141,14 +150,12 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
                                 : sample.time_s;
     sample.tip_mm = state.tip_mm;
     sample.J = std::numeric_limits<double>::quiet_NaN();
+    const bool remembered = cfg.remember_tip && tips.fill(obs) > 0 && obs.complete();
     if (obs.complete()) {
       recovery.seen();
       sample.J = obs.J();
       ++looked;
-      // aiming past the database's goal: the view as if the ball were `aim` of the goal's
-      // residual offsets farther from the tip
-      Vec4 offsets = obs.offsets_px();
-      if (goal_px) offsets += aim * *goal_px;
+      const Vec4 offsets = aimed_past(obs, cfg.aim);
       const Key query = grid.key(offsets);
       std::optional<Answer> answer;
       if (spsa && spsa->busy()) {
@@ -197,6 +204,7 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
       if (std::isfinite(sample.error_mm)) errors.push_back(sample.error_mm);
       if (std::isfinite(sample.J)) Js.push_back(sample.J);
       ++counted;
+      if (remembered) ++remembered_cycles;
       if (sample.lookup == 'l') {
         ++lost_cycles;
         if (faulty_view)
@@ -232,6 +240,8 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
   for (double j : Js) sum += j;
   s.mean_J = Js.empty() ? std::nan("") : sum / static_cast<double>(Js.size());
   s.lost_fraction = counted ? static_cast<double>(lost_cycles) / static_cast<double>(counted) : 0;
+  s.tip_remembered_fraction =
+      counted ? static_cast<double>(remembered_cycles) / static_cast<double>(counted) : 0;
   s.losses = recovery.losses();
   s.recoveries = recovery.recoveries();
   s.db_hit_rate = looked ? static_cast<double>(hits) / static_cast<double>(looked) : 0;

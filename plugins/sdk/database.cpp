@@ -112,20 +112,6 @@ Cell Database::pooled(const Key& key, int max_ring, std::int64_t wanted, int& ce
   return pool;
 }
 
-std::optional<Vec4> Database::goal_offsets(int ring) const {
-  // every cell within the ring, however many samples the nearer ones hold: the zero key's own
-  // neighbours alone gave estimates that differed by 10 px from one pretraining seed to the next
-  int cells = 0;
-  const Cell pool =
-      pooled(Key{}, std::clamp(ring, 1, 2), std::numeric_limits<std::int64_t>::max(), cells);
-  Mat34 b;
-  if (!fit_affine(pool, answer_options_, b)) return std::nullopt;
-  const Vec4 p =
-      pool.fit_px - b.jacobiSvd(Eigen::ComputeFullU | Eigen::ComputeFullV).solve(pool.fit_mm);
-  if (!p.allFinite()) return std::nullopt;
-  return p;
-}
-
 std::optional<Answer> Database::answer(const Key& key, const Vec4& offsets_px, int window) const {
   const std::optional<Neighbour> near = nearest(key, window);
   if (!near) return std::nullopt;

@@ -364,14 +364,36 @@ TEST(Track, RecoversAFastBallOnARolledRig) {
   // every loss but perhaps one at the very end came back
   EXPECT_GE(recover["recoveries"].get<int>(), recover["losses"].get<int>() - 1);
   EXPECT_TRUE(recover.contains("lost_why"));
-  // track.aim (0.5) times the database's goal offsets, A then B: the ball lies beside the tip in
-  // both images, on opposite sides of it in u (the cameras on either side of the tool)
-  const auto& aim = recover["aim_offsets_px"];
-  ASSERT_EQ(aim.size(), 4u) << recover.dump();
-  EXPECT_LT(aim[0].get<double>() * aim[2].get<double>(), 0) << aim.dump();
-  const auto none =
-      run(kBin + " track -c " + rig + " --set track.aim=0 -d 1 --json --no-report --db " + p);
-  EXPECT_TRUE(nlohmann::json::parse(none.out)["aim_offsets_px"].empty()) << none.out;
+}
+
+// track.remember_tip (engine/tip_memory.hpp), the rolled rig and the 100 mm/s ball: the tip that
+// reaches the ball slips behind it from a camera most of the time. Taken for a lost view, that
+// backs the arm off the ball a quarter of the time; with the marker where the camera last saw it
+// the loop never loses the ball and stays closer to it.
+TEST(Track, TakesATipHiddenBehindTheBallToBeWhereItWasLastSeen) {
+  const std::string rig = std::string(CALFREE_TESTS) + "/rigs/rolled.yaml";
+  const auto p = db("track_remember.db");
+  ASSERT_EQ(run(kBin + " pretrain -c " + rig + " -n 5000 --no-report --db " + p).status, 0);
+  auto tracked = [&](bool remember) {
+    const auto r = run(kBin + " track -c " + rig + " --set track.remember_tip=" +
+                       (remember ? "true" : "false") + " -d 10 --json --no-report --db " + p);
+    EXPECT_EQ(r.status, 0) << r.err;
+    return nlohmann::json::parse(r.out);
+  };
+  const auto off = tracked(false), on = tracked(true);
+  RecordProperty("off", off["mean_error_mm"].dump() + " mm, lost " + off["lost_fraction"].dump());
+  RecordProperty("on", on["mean_error_mm"].dump() + " mm, lost " + on["lost_fraction"].dump() +
+                           ", remembered " + on["tip_remembered_fraction"].dump());
+  EXPECT_EQ(off["tip_remembered_fraction"].get<double>(), 0);
+  EXPECT_GT(off["lost_fraction"].get<double>(), 0.1);  // 0.24 here
+  EXPECT_GT(off["lost_why"].value("tip marker in camera A hidden behind the target", 0) +
+                off["lost_why"].value("tip marker in camera B hidden behind the target", 0),
+            0)
+      << off["lost_why"].dump();
+  EXPECT_GT(on["tip_remembered_fraction"].get<double>(), 0.2);                              // 0.69
+  EXPECT_LT(on["lost_fraction"].get<double>(), 0.25 * off["lost_fraction"].get<double>());  // 0
+  EXPECT_LT(on["mean_error_mm"].get<double>(),
+            off["mean_error_mm"].get<double>() - 2);  // 7.7 mm against 12.6
 }
 
 // on_miss: learner: with nothing in the database the loop still closes in on a ball at rest by

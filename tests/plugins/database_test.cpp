@@ -339,37 +339,5 @@ TEST(DatabaseAnswer, MergedModelStatisticsEqualAddingEverySample) {
             1e-9);
 }
 
-TEST(DatabaseAnswer, GoalOffsetsAreWhereTheModelAnswersNoMove) {
-  Database db;
-  AnswerOptions o;
-  o.ridge_px2 = 1e-6;
-  db.set_answer_options(o);
-  LinearMap m;
-  const Vec4 goal(12, -6, 10, -4);
-  m.a = -m.b * goal;  // d(p) = B (p - goal): no move at the goal's offsets
-  std::mt19937_64 rng(8);
-  std::uniform_real_distribution<double> u(-7, 7);
-  for (int i = 0; i < 60; ++i) {
-    const Vec4 p(u(rng), u(rng), u(rng), u(rng));
-    db.add(sample_at(Grid().key(p), p, m), i);
-  }
-  const auto g = db.goal_offsets(1);
-  ASSERT_TRUE(g);
-  EXPECT_LT(m.at(*g).norm(), 1e-3);  // the model's zero (the least-norm one of a 1-D family)
-  EXPECT_FALSE(Database().goal_offsets(1));  // nothing to fit
-  // ring 2 pools every cell within two of the zero key, though ring 1 has plenty: samples two
-  // cells out in A's u, of a model with its zero elsewhere, move the estimate
-  LinearMap far = m;
-  far.a = -m.b * Vec4(30, -6, 10, -4);
-  std::uniform_real_distribution<double> two(33, 40);
-  for (int i = 0; i < 60; ++i) {
-    const Vec4 p(two(rng), u(rng), u(rng), u(rng));
-    ASSERT_EQ(Grid().key(p).ax, 2) << p.transpose();
-    db.add(sample_at(Grid().key(p), p, far), 100 + i);
-  }
-  EXPECT_LT((*db.goal_offsets(1) - *g).norm(), 1e-9);  // ring 1 does not see them
-  EXPECT_GT((*db.goal_offsets(2) - *g).norm(), 1.0);
-}
-
 }  // namespace
 }  // namespace calfree

@@ -117,13 +117,6 @@ class Database {
   // few samples, evaluated at offsets_px. Deterministic: pooling follows key order.
   std::optional<Answer> answer(const Key& key, const Vec4& offsets_px, int window) const;
 
-  // The image offsets at which the database answers "no move": where its episodes ended, the
-  // end condition's residual (px). From the affine model pooled over every cell within `ring`
-  // (1 or 2) of the key (0, 0, 0, 0): p_g = p_mean - B^+ d_mean, the least-norm solution of
-  // d(p) = 0. nullopt where no such model can be fitted. `calfree track` pools ring 2 (625
-  // cells): ring 1 alone moved with the pretraining seed.
-  std::optional<Vec4> goal_offsets(int ring) const;
-
   const AnswerOptions& answer_options() const { return answer_options_; }
   void set_answer_options(const AnswerOptions& options) { answer_options_ = options; }
 

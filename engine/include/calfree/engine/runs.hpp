@@ -198,9 +198,10 @@ struct TrackSummary {
   // of view, and came back into both (losses - recoveries = 1: lost at the end)
   double lost_fraction = 0;
   std::int64_t losses = 0, recoveries = 0;
-  // What track.aim added to every view's offsets (A then B, px): aim times the database's goal
-  // offsets (Database::goal_offsets); empty when it added nothing.
-  std::vector<double> aim_offsets_px;
+  // Share of the cycles after the warm-up whose view was whole only with a tip marker filled in
+  // from where a camera last saw it (track.remember_tip, engine/tip_memory.hpp): the marker
+  // hidden behind the ball, mostly
+  double tip_remembered_fraction = 0;
   // Why those cycles lost the ball: per marker, camera and kind of reason (unseen_markers with
   // kinds only, e.g. "target in camera A hidden behind the tip marker"), the cycles it held in;
   // a cycle missing two markers counts under both, one whose observation the SDK refused (a

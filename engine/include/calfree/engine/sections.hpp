@@ -177,7 +177,8 @@ struct TrackSection {
   double warmup_s = 3.0;
   TrajectoryParameters path;
   double smoothing_s = 0.1;
-  double aim = 0.5;
+  double aim = 0.6;
+  bool remember_tip = true;
   std::string on_miss = "neighbour";
   int search_window = 2;
   double settle_s = 0.3;
@@ -199,15 +200,20 @@ struct TrackSection {
               "time constant of the filter (alpha-beta) on the ball's position that the "
               "database readings give (tip + the cell's move); 0: no filter",
               0, 10),
-        field("aim", &P::aim, "",
-              "how far past the database's goal the loop aims: its moves end where J met the "
-              "end condition, a ball's radius or so from the target in the images; the loop "
-              "answers each view as if the ball were this share of those residual offsets "
-              "(Database::goal_offsets) farther, so the tip closes in (0: the database's goal; "
-              "1: the marker over the ball's centre in both images, inside the ball, where it "
-              "is hidden; 0.5 closes in to under 20 mm on every rig of tests/rigs, and "
-              "on_lost: recover backs off when the tip hides the ball: docs/answers.md)",
-              0, 2),
+        field("aim", &P::aim, "ball radii",
+              "how far past the ball the loop aims: the database's moves end where J met the "
+              "end condition, short of the ball along the way they came in each image; the "
+              "loop answers each view as if the ball were this many of its image radii "
+              "farther along the line from the tip to it (in proportion when it is nearer than "
+              "a radius; nothing where the vision reports no radius). 0: the database's goal; "
+              "0.6: 6 to 15 mm on the rigs of tests/rigs, 0.4 up to 17 mm, 0.8 up to 16 mm "
+              "(docs/answers.md)",
+              0, 5),
+        field("remember_tip", &P::remember_tip, "",
+              "a tip marker a camera misses (hidden behind the ball the tip has reached) is "
+              "where that camera last saw it: the cameras are fixed on the tool, so it does "
+              "not move in their images (engine/tip_memory.hpp); false: such a cycle is a lost "
+              "view (on_lost)"),
         one_of("on_miss", &P::on_miss, {"hold", "neighbour", "learner"},
                "what the loop does when the database has no datum for the key: hold the last "
                "goal, use the nearest datum in the search area, or take one iteration of the "
