@@ -12,6 +12,11 @@
 #   calfree pretrain --config configs/hardware.yaml --set robot.port=/tmp/calfree-arm -t 1
 # A twin on another port: --set 'vision.sources=[http://127.0.0.1:PORT/camera/0.mjpg,
 # http://127.0.0.1:PORT/camera/1.mjpg]'.
+#
+# Tracking takes sim.yaml's track section: track.aim 0.6 brings the tip's centre inside the
+# ball, and track.remember_tip keeps it there while the ball hides the marker. A real ball the
+# tool must not touch wants --set track.aim=0 (the database's goal, the marker about touching
+# the ball); cameras not fixed on the tool's link want --set track.remember_tip=false.
 include: sim.yaml
 robot:
   plugin: serial

@@ -52,8 +52,8 @@ eval:
 track:
   # section V: the white marker pursues the red ball from the database built with c = 30, alpha = 2.0
   on_miss: neighbour   # the nearest datum in the search area (on_miss: learner: docs/paper.md)
-  aim: 0               # the database's own goal (sim.yaml aims 0.6 ball radii past it)
-  remember_tip: false  # a hidden marker is a lost view (sim.yaml: where the camera last saw it)
+  aim: 0               # the database's own goal (the default aims 0.6 ball radii past it)
+  remember_tip: false  # a hidden marker is a lost view (default: where the camera last saw it)
   trajectory: circle
   center_mm: [530, 0, 615]
   radius_mm: 30

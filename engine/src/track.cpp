@@ -1,3 +1,4 @@
+#include <calfree/engine/aim.hpp>
 #include <calfree/engine/ball_filter.hpp>
 #include <calfree/engine/episode.hpp>
 #include <calfree/engine/progress.hpp>
@@ -23,22 +24,6 @@ namespace {
 
 // lost_why's entry for the cycles whose observation the SDK refused (a PluginFault of the vision)
 constexpr const char* kVisionFault = "a vision plugin fault (an observation the SDK refused)";
-
-// track.aim: the view's offsets as if the ball were `aim` of its image radius farther along the
-// line from the tip to it in each camera (in proportion within a radius, so the shift fades to
-// nothing as the ball comes over the tip). A database move ends where its episode met the end
-// condition, short of the ball along the way it came; that way is the line from the tip to the
-// ball, in every direction, so a fixed shift of the offsets cannot make up for it.
-Vec4 aimed_past(const Observation& obs, double aim) {
-  Vec4 offsets = obs.offsets_px();
-  for (int c = 0; c < 2; ++c) {
-    const double r = obs.cameras[static_cast<std::size_t>(c)].target.radius_px;
-    if (!(r > 0)) continue;  // a vision that reports no radius: no length to aim by
-    const Vec2 line = offsets.segment<2>(2 * c);
-    offsets.segment<2>(2 * c) += aim * r * line / std::max(line.norm(), r);
-  }
-  return offsets;
-}
 
 }  // namespace
 
@@ -91,6 +76,7 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
   s.speed_mm_s = cfg.path.speed_mm_s;
   s.truth = truth_source(session);
   TipMemory tips;
+  bool warned_no_radius = false;
   // the robot's workspace box, where its section has one: goals beyond it are clamped
   const auto workspace = workspace_box(setup.params("robot"));
   const double t0 = robot.state().time_s;
@@ -156,6 +142,15 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
       sample.J = obs.J();
       ++looked;
       const Vec4 offsets = aimed_past(obs, cfg.aim);
+      if (cfg.aim > 0 && !warned_no_radius && !(obs.target_radius_sum_px() > 0)) {
+        warned_no_radius = true;
+        spdlog::warn(
+            "track: the vision reports no ball radius in camera {}; track.aim adds nothing "
+            "there",
+            obs.cameras[0].target.radius_px > 0   ? "B"
+            : obs.cameras[1].target.radius_px > 0 ? "A"
+                                                  : "A or B");
+      }
       const Key query = grid.key(offsets);
       std::optional<Answer> answer;
       if (spsa && spsa->busy()) {

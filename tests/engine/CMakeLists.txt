@@ -48,7 +48,7 @@ file(WRITE "${bad_root}/not_shared/calfree-text.so" "this is not an ELF file\n")
 add_executable(engine_test config_test.cpp loader_test.cpp cli_test.cpp plugin_fault_test.cpp
                            ball_filter_test.cpp bad_input_test.cpp truth_test.cpp
                            recovery_test.cpp conformance_test.cpp sections_test.cpp shares_test.cpp
-                           tip_memory_test.cpp)
+                           tip_memory_test.cpp aim_test.cpp)
 target_include_directories(engine_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(engine_test PRIVATE calfree::engine GTest::gtest_main GTest::gmock
                       nlohmann_json::nlohmann_json PkgConfig::CPPHTTPLIB)

@@ -310,7 +310,7 @@ TEST(Track, FollowsTheBallOnTheRenderedCameras) {
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_NEAR(j["loop_hz"].get<double>(), 100, 1);
   EXPECT_GT(j["db_hit_rate"].get<double>(), 0.5);
-  // it follows the ball (which starts 300 mm away): about 19 mm after the warm-up here, against
+  // it follows the ball (which starts 300 mm away): about 8 mm after the warm-up here, against
   // some 60 mm for an arm that lags the ball by a third of a second
   EXPECT_LT(j["mean_error_mm"].get<double>(), 35);
   RecordProperty("mean_error_mm", std::to_string(j["mean_error_mm"].get<double>()));
@@ -356,10 +356,10 @@ TEST(Track, RecoversAFastBallOnARolledRig) {
     RecordProperty((j == &hold ? "hold" : "recover"),
                    j->at("mean_error_mm").dump() + " mm, lost " + j->at("lost_fraction").dump());
   const double hold_lost = hold["lost_fraction"].get<double>();
-  EXPECT_GT(hold_lost, 0.2);                                           // 0.33 here
-  EXPECT_LT(recover["lost_fraction"].get<double>(), 0.5 * hold_lost);  // 0.11
+  EXPECT_GT(hold_lost, 0.2);                                           // 0.46 here
+  EXPECT_LT(recover["lost_fraction"].get<double>(), 0.5 * hold_lost);  // 0.14
   EXPECT_LT(recover["mean_error_mm"].get<double>(),
-            hold["mean_error_mm"].get<double>() - 10);  // 40 mm against 62
+            hold["mean_error_mm"].get<double>() - 10);  // 31 mm against 70
   EXPECT_GT(recover["losses"].get<int>(), 0);
   // every loss but perhaps one at the very end came back
   EXPECT_GE(recover["recoveries"].get<int>(), recover["losses"].get<int>() - 1);
@@ -394,6 +394,9 @@ TEST(Track, TakesATipHiddenBehindTheBallToBeWhereItWasLastSeen) {
   EXPECT_LT(on["lost_fraction"].get<double>(), 0.25 * off["lost_fraction"].get<double>());  // 0
   EXPECT_LT(on["mean_error_mm"].get<double>(),
             off["mean_error_mm"].get<double>() - 2);  // 7.7 mm against 12.6
+  // what is still lost is not a hidden marker: a filled-in one is no reason
+  for (const auto& [why, cycles] : on["lost_why"].items())
+    EXPECT_EQ(why.find("tip marker"), std::string::npos) << why << ": " << cycles;
 }
 
 // on_miss: learner: with nothing in the database the loop still closes in on a ball at rest by

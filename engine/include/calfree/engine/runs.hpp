@@ -198,15 +198,16 @@ struct TrackSummary {
   // of view, and came back into both (losses - recoveries = 1: lost at the end)
   double lost_fraction = 0;
   std::int64_t losses = 0, recoveries = 0;
-  // Share of the cycles after the warm-up whose view was whole only with a tip marker filled in
-  // from where a camera last saw it (track.remember_tip, engine/tip_memory.hpp): the marker
-  // hidden behind the ball, mostly
-  double tip_remembered_fraction = 0;
   // Why those cycles lost the ball: per marker, camera and kind of reason (unseen_markers with
   // kinds only, e.g. "target in camera A hidden behind the tip marker"), the cycles it held in;
   // a cycle missing two markers counts under both, one whose observation the SDK refused (a
   // vision PluginFault) under "a vision plugin fault (an observation the SDK refused)".
   std::map<std::string, std::int64_t> lost_why;
+  // Share of the cycles after the warm-up whose view was whole only with a tip marker filled in
+  // from where a camera last saw it (track.remember_tip, engine/tip_memory.hpp): the marker
+  // hidden behind the ball, mostly. Such a cycle is not lost, and a filled-in marker is not in
+  // lost_why.
+  double tip_remembered_fraction = 0;
   double loop_hz = 0;   // control cycles per second of robot time
   double cycle_ms = 0;  // wall-clock compute per cycle (observe, look up, command), median
   // New camera frames the loop got per second (the slower camera), and the median time between

@@ -206,14 +206,15 @@ struct TrackSection {
               "loop answers each view as if the ball were this many of its image radii "
               "farther along the line from the tip to it (in proportion when it is nearer than "
               "a radius; nothing where the vision reports no radius). 0: the database's goal; "
-              "0.6: 6 to 15 mm on the rigs of tests/rigs, 0.4 up to 17 mm, 0.8 up to 16 mm "
-              "(docs/answers.md)",
+              "0.6: 6 to 15 mm on the rigs of tests/rigs, 0.3 up to 16 mm, 0.8 up to 16 mm "
+              "(engine/aim.hpp, docs/answers.md)",
               0, 5),
         field("remember_tip", &P::remember_tip, "",
-              "a tip marker a camera misses (hidden behind the ball the tip has reached) is "
-              "where that camera last saw it: the cameras are fixed on the tool, so it does "
-              "not move in their images (engine/tip_memory.hpp); false: such a cycle is a lost "
-              "view (on_lost)"),
+              "a tip marker a camera misses, for any reason (mostly: hidden behind the ball the "
+              "tip has reached), is where that camera last saw it: the cameras are fixed on the "
+              "tool, so it does not move in their images (engine/tip_memory.hpp). Set false for "
+              "cameras on a link that a joint moves against the tip's; false: such a cycle is "
+              "a lost view (on_lost)"),
         one_of("on_miss", &P::on_miss, {"hold", "neighbour", "learner"},
                "what the loop does when the database has no datum for the key: hold the last "
                "goal, use the nearest datum in the search area, or take one iteration of the "
