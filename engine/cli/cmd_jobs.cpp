@@ -273,8 +273,7 @@ void add_track_command(CLI::App& app, Runner& runner) {
       "print {mean_error_mm, p95_error_mm, mean_J, db_hit_rate, lost_fraction, "
       "recoveries, lost_why (cycles per marker, camera and reason), tip_remembered_fraction "
       "(cycles whole only with a tip marker from track.remember_tip), loop_hz, cycle_ms, "
-      "camera_fps, "
-      "frame_skew_ms, truth, ...}");
+      "camera_fps, frame_skew_ms, truth, ...}");
   add_report_options(*cmd, o->report, o->no_report);
   cmd->add_option("--save-frames", o->run.save_frames_dir,
                   "write both camera streams as PNG sequences into DIR (a_%06d.png, b_...); "

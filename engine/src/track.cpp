@@ -234,12 +234,14 @@ TrackSummary track(const Setup& setup, const Database& db, const TrackOptions& o
   sum = 0;
   for (double j : Js) sum += j;
   s.mean_J = Js.empty() ? std::nan("") : sum / static_cast<double>(Js.size());
-  s.lost_fraction = counted ? static_cast<double>(lost_cycles) / static_cast<double>(counted) : 0;
-  s.tip_remembered_fraction =
-      counted ? static_cast<double>(remembered_cycles) / static_cast<double>(counted) : 0;
+  const auto share = [](std::int64_t part, std::int64_t whole) {
+    return whole ? static_cast<double>(part) / static_cast<double>(whole) : 0.0;
+  };
+  s.lost_fraction = share(lost_cycles, counted);
+  s.tip_remembered_fraction = share(remembered_cycles, counted);
   s.losses = recovery.losses();
   s.recoveries = recovery.recoveries();
-  s.db_hit_rate = looked ? static_cast<double>(hits) / static_cast<double>(looked) : 0;
+  s.db_hit_rate = share(hits, looked);
   return s;
 }
 

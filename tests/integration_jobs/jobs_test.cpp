@@ -337,19 +337,31 @@ TEST(Rigs, EveryTestRigIsAValidConfigWhoseCamerasSeeTheTip) {
   EXPECT_GE(rigs, 8);
 }
 
-// A rig the defaults were not tuned for (tests/rigs/rolled.yaml: both images rolled 30 degrees)
-// and a ball at 200 mm/s, twice the paper's: it slips out of a view again and again. on_lost:
-// hold keeps the arm where it lost the ball and waits for it to come round; on_lost: recover (the
-// default) backs off toward home and has it back sooner, every time.
-TEST(Track, RecoversAFastBallOnARolledRig) {
+// A rig the defaults were not tuned for (tests/rigs/rolled.yaml: both images rolled 30 degrees),
+// with a database of 5000 episodes pretrained from nothing into `name`, and what
+// `calfree track -d 10 --json` says on it with `sets` (--set KEY=VALUE ...).
+struct RolledRig {
   const std::string rig = std::string(CALFREE_TESTS) + "/rigs/rolled.yaml";
-  const auto p = db("track_rolled.db");
-  ASSERT_EQ(run(kBin + " pretrain -c " + rig + " -n 5000 --no-report --db " + p).status, 0);
-  auto tracked = [&](const std::string& on_lost) {
-    const auto r = run(kBin + " track -c " + rig + " --set track.on_lost=" + on_lost +
-                       " --set track.speed_mm_s=200 -d 10 --json --no-report --db " + p);
+  std::string path;
+  explicit RolledRig(const std::string& name) : path(db(name)) {
+    EXPECT_EQ(run(kBin + " pretrain -c " + rig + " -n 5000 --no-report --db " + path).status, 0);
+  }
+  nlohmann::json track(const std::string& sets) const {
+    const auto r =
+        run(kBin + " track -c " + rig + " " + sets + " -d 10 --json --no-report --db " + path);
     EXPECT_EQ(r.status, 0) << r.err;
     return nlohmann::json::parse(r.out);
+  }
+};
+
+// The rolled rig and a ball at 200 mm/s, twice the paper's: it slips out of a view again and again.
+// on_lost: hold keeps the arm where it lost the ball and waits for it to come round; on_lost:
+// recover (the default) backs off toward home and has it back sooner, every time.
+TEST(Track, RecoversAFastBallOnARolledRig) {
+  const RolledRig rolled("track_rolled.db");
+  ASSERT_FALSE(::testing::Test::HasFailure());  // the pretraining
+  auto tracked = [&](const std::string& on_lost) {
+    return rolled.track("--set track.on_lost=" + on_lost + " --set track.speed_mm_s=200");
   };
   const auto hold = tracked("hold"), recover = tracked("recover");
   for (const auto* j : {&hold, &recover})
@@ -371,16 +383,10 @@ TEST(Track, RecoversAFastBallOnARolledRig) {
 // backs the arm off the ball a quarter of the time; with the marker where the camera last saw it
 // the loop never loses the ball and stays closer to it.
 TEST(Track, TakesATipHiddenBehindTheBallToBeWhereItWasLastSeen) {
-  const std::string rig = std::string(CALFREE_TESTS) + "/rigs/rolled.yaml";
-  const auto p = db("track_remember.db");
-  ASSERT_EQ(run(kBin + " pretrain -c " + rig + " -n 5000 --no-report --db " + p).status, 0);
-  auto tracked = [&](bool remember) {
-    const auto r = run(kBin + " track -c " + rig + " --set track.remember_tip=" +
-                       (remember ? "true" : "false") + " -d 10 --json --no-report --db " + p);
-    EXPECT_EQ(r.status, 0) << r.err;
-    return nlohmann::json::parse(r.out);
-  };
-  const auto off = tracked(false), on = tracked(true);
+  const RolledRig rolled("track_remember.db");
+  ASSERT_FALSE(::testing::Test::HasFailure());  // the pretraining
+  const auto off = rolled.track("--set track.remember_tip=false"),
+             on = rolled.track("--set track.remember_tip=true");
   RecordProperty("off", off["mean_error_mm"].dump() + " mm, lost " + off["lost_fraction"].dump());
   RecordProperty("on", on["mean_error_mm"].dump() + " mm, lost " + on["lost_fraction"].dump() +
                            ", remembered " + on["tip_remembered_fraction"].dump());
